@@ -1,0 +1,126 @@
+"""What every twin node shares: typed, validated parameters and a clean main loop.
+
+Nodes are thin: parameters in, core objects built, messages out. Each node
+class lists its parameters as :class:`Param` (name, default, unit/meaning,
+check); ``--help`` prints them, and a bad value stops the node with a message
+naming the parameter, before anything runs.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from dataclasses import dataclass
+from typing import Any, Callable
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+import rclpy  # noqa: E402
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+
+# Every step's messages: reliable, deep enough that a slow subscriber never drops one in a run.
+STEP_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                      history=HistoryPolicy.KEEP_LAST)
+# Published once, delivered to late joiners.
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                         history=HistoryPolicy.KEEP_LAST)
+
+
+class ParameterError(ValueError):
+    """A node parameter has a bad value; the message names the parameter."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """One declared node parameter."""
+
+    name: str
+    default: Any
+    help: str
+    check: Callable[[Any], bool] | None = None
+    expected: str = ""
+
+    def validate(self, node_name: str, value: Any) -> Any:
+        if isinstance(self.default, float) and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if type(value) is not type(self.default):
+            raise ParameterError(f"{node_name}: parameter '{self.name}' must be "
+                                 f"{type(self.default).__name__}, got {value!r}")
+        if isinstance(value, float) and math.isnan(value):
+            raise ParameterError(f"{node_name}: parameter '{self.name}' is NaN")
+        if self.check is not None and not self.check(value):
+            raise ParameterError(f"{node_name}: parameter '{self.name}' must be {self.expected} "
+                                 f"(got {value!r})")
+        return value
+
+
+def positive(v) -> bool:
+    return v > 0
+
+
+def non_negative(v) -> bool:
+    return v >= 0
+
+
+def one_of(*choices):
+    return lambda v: v in choices
+
+
+class TwinNode(Node):
+    """A node with declared, validated parameters in ``self.p`` (a dict)."""
+
+    PARAMS: tuple[Param, ...] = ()
+
+    def __init__(self, name: str, **kwargs):
+        super().__init__(name, automatically_declare_parameters_from_overrides=False, **kwargs)
+        self.p = {}
+        for spec in self.PARAMS:
+            from rclpy.exceptions import InvalidParameterTypeException
+            try:
+                value = self.declare_parameter(spec.name, spec.default).value
+            except InvalidParameterTypeException as e:
+                raise ParameterError(f"{name}: parameter '{spec.name}' must be "
+                                     f"{type(spec.default).__name__}: {e}") from None
+            self.p[spec.name] = spec.validate(name, value)
+
+    def finish(self) -> None:
+        """Called once on the way out (end of run, Ctrl-C, shutdown): print summaries here."""
+
+
+def print_help(node_name: str, cls: type[TwinNode], doc: str) -> None:
+    print(f"{node_name}: {doc.strip().splitlines()[0]}\n")
+    print(f"usage: ros2 run oswec_ros {node_name} [--ros-args -p NAME:=VALUE "
+          f"| --params-file FILE]\n\nparameters:")
+    for spec in cls.PARAMS:
+        print(f"  {spec.name:<24} {spec.default!r:<14} {spec.help}")
+
+
+def run(node_name: str, cls: type[TwinNode], args: list[str] | None = None) -> int:
+    """Entry point of a node process: init, spin until done or Ctrl-C, finish, shut down."""
+    argv = sys.argv if args is None else args
+    if "--help" in argv[1:] or "-h" in argv[1:]:
+        print_help(node_name, cls, cls.__doc__ or "")
+        return 0
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = cls()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not getattr(node, "done", False):
+            executor.spin_once(timeout_sec=0.1)
+    except ParameterError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.finish()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return int(getattr(node, "exit_code", 0) or 0)

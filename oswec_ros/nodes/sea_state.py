@@ -1,0 +1,71 @@
+"""sea_state node: builds the wave field and publishes it.
+
+Publishes ``/wave_spectrum`` (WaveSpectrum) once, transient-local, so late
+joiners get it; then ``/sea_state`` (SeaState) at every step of ``/clock``,
+the simulation time owned by ``flap_dynamics``.
+"""
+
+from __future__ import annotations
+
+from rosgraph_msgs.msg import Clock
+
+from oswec_interfaces.msg import SeaState, WaveSpectrum
+
+from ..config import WaveSpec, load_device
+import numpy as np
+
+from ..waves import group_velocity
+from .base import LATCHED_QOS, STEP_QOS, Param, TwinNode, non_negative, one_of, positive, run
+from .convert import from_time, sea_state_msg, wave_to_msg
+from .params import DEVICE_PARAM, DT_PARAM
+
+NAME = "sea_state"
+
+
+class SeaStateNode(TwinNode):
+    """Publishes the wave field (/wave_spectrum, once) and the sea at the flap (/sea_state)."""
+
+    PARAMS = (
+        DEVICE_PARAM, DT_PARAM,
+        Param("wave.kind", "irregular", "regular | irregular", one_of("regular", "irregular"),
+              "'regular' or 'irregular'"),
+        Param("wave.height", 2.5, "regular wave height H [m]", positive, "> 0 [m]"),
+        Param("wave.period", 8.0, "regular wave period T [s]", positive, "> 0 [s]"),
+        Param("wave.hs", 2.5, "significant wave height [m]", positive, "> 0 [m]"),
+        Param("wave.tp", 8.0, "peak period [s]", positive, "> 0 [s]"),
+        Param("wave.spectrum", "pm", "pm | jonswap", one_of("pm", "jonswap"), "'pm' or 'jonswap'"),
+        Param("wave.gamma", 3.3, "JONSWAP peak enhancement [-]", lambda v: v >= 1, ">= 1"),
+        Param("wave.seed", 0, "seed of the random phases", non_negative, ">= 0"),
+        Param("wave.n_components", 500, "number of wave components", positive, "> 0"),
+        Param("wave.ramp_time", 100.0, "ramp duration [s]", non_negative, ">= 0 [s]"),
+        Param("wave.direction", 0.0, "direction [rad], 0 = head seas"),
+    )
+
+    def __init__(self):
+        super().__init__(NAME)
+        device = load_device(self.p["device"])
+        spec = WaveSpec(**{k.split(".", 1)[1]: v for k, v in self.p.items() if k.startswith("wave.")})
+        self.wave = spec.build(water_depth=device.water_depth)
+        self.dt = self.p["dt"]
+        self.spectrum_pub = self.create_publisher(WaveSpectrum, "/wave_spectrum", LATCHED_QOS)
+        self.sea_pub = self.create_publisher(SeaState, "/sea_state", STEP_QOS)
+        g = device.hydro.g
+        cg = group_velocity(self.wave.omega, self.wave.water_depth, g)
+        flux = float(0.5 * device.hydro.rho * g * np.sum(self.wave.amplitude**2 * cg))
+        self.spectrum_pub.publish(wave_to_msg(self.wave, flux))
+        self.create_subscription(Clock, "/clock", self.on_clock, STEP_QOS)
+        self.get_logger().info(f"{self.wave.kind} sea: Hs {self.wave.hs} m, Tp {self.wave.tp} s, "
+                               f"{len(self.wave.omega)} components, J {flux / 1e3:.2f} kW/m")
+
+    def on_clock(self, msg: Clock) -> None:
+        t = from_time(msg.clock)
+        step = int(round(t / self.dt))
+        self.sea_pub.publish(sea_state_msg(self.wave, step, t))
+
+
+def main(args=None) -> int:
+    return run(NAME, SeaStateNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
