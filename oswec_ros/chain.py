@@ -1,0 +1,185 @@
+"""Headless run: waves -> dynamics -> PTO -> power -> one results object (no ROS).
+
+:func:`simulate` runs a whole record with :class:`oswec_ros.dynamics.FlapSimulator`
+(the same stepping kernel as the ROS flap-dynamics node) and returns a
+:class:`SimulationResult`: an xarray Dataset of the time series (every variable
+with a ``units`` attribute) and a :class:`RunSummary`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from .dynamics import OUTPUT_FIELDS, OUTPUT_UNITS, ExcitationSeries, FlapSimulator, RadiationKernel
+from .hydro.coefficients import HingeHydro
+from .power import PowerSummary, energy_flux, running_mean, cumulative_energy, summarize
+from .pto import PtoModel
+from .waves import WaveField
+
+_DESCRIPTIONS = {
+    "pitch": "flap pitch about the hinge, positive top towards +x",
+    "pitch_rate": "pitch rate", "pitch_acc": "pitch acceleration",
+    "surge_top": "surge displacement of the flap top",
+    "torque_excitation": "wave excitation torque", "torque_radiation": "radiation memory torque",
+    "torque_added_mass": "infinite-frequency added-mass torque -A_inf theta''",
+    "torque_hydrostatic": "hydrostatic + gravity restoring torque -C_h theta",
+    "torque_drag": "quadratic drag torque", "torque_pto": "PTO torque on the flap",
+    "torque_total": "sum of the torques (= I_h theta'')",
+    "force_surge_excitation": "wave excitation surge force", "force_surge_radiation": "radiation memory surge force",
+    "force_surge_added_mass": "infinite-frequency added-mass surge force",
+    "force_surge_hydrostatic": "hydrostatic surge force (zero in linear theory)",
+    "force_surge_drag": "drag torque over the wave-load lever arm",
+    "force_surge_pto": "PTO torque over the wave-load lever arm", "force_surge_total": "sum of the surge forces",
+    "power": "absorbed PTO power -torque_pto * pitch_rate",
+    "power_mean": "running mean of the absorbed power since t = 0", "energy": "absorbed energy since t = 0",
+    "capture_factor_step": "the study's per-step capture factor P(t) / (J W)",
+    "elevation": "surface elevation at the flap, ramp included",
+}
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """One run: the power figures (:class:`oswec_ros.power.PowerSummary`) and what produced them."""
+
+    power: PowerSummary
+    duration: float       # [s]
+    dt: float             # [s]
+    n_steps: int          # [-]
+    wave_kind: str
+    hs: float             # [m] significant height (H for regular waves)
+    tp: float             # [s] peak period (T for regular waves)
+    seed: int
+    pto: str
+    pto_gains: dict       # name -> SI value
+    max_abs_pitch: float  # [rad]
+    max_abs_torque_pto: float  # [N m]
+    flap_width: float     # [m]
+    rho: float            # [kg/m^3]
+    g: float              # [m/s^2]
+
+    def to_dict(self) -> dict:
+        """Flat JSON-ready dict (power figures at the top level)."""
+        d = asdict(self)
+        return {**d.pop("power"), **d}
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Time series (``dataset``, dim ``time``) and ``summary`` of one run."""
+
+    dataset: xr.Dataset
+    summary: RunSummary
+
+    def to_netcdf(self, path: str | Path) -> None:
+        """Write the time series (NetCDF4) with the summary in the global attributes."""
+        self.dataset.to_netcdf(path)
+
+
+def _wave_info(wave):
+    if isinstance(wave, WaveField):
+        return wave.kind, float(wave.hs), float(wave.tp), int(wave.seed)
+    if isinstance(wave, ExcitationSeries):
+        return "excitation_series", math.nan, math.nan, -1
+    return "still_water", 0.0, 0.0, -1
+
+
+def _elevation(wave, t):
+    if isinstance(wave, WaveField):
+        return wave.elevation(t)
+    if isinstance(wave, ExcitationSeries):
+        return wave.elevation[: t.size]
+    return np.zeros_like(t)
+
+
+def simulate(hydro: HingeHydro, wave: WaveField | ExcitationSeries | None, pto_model: PtoModel,
+             duration: float = 400.0, dt: float = 0.1, *, window_start: float | None = None,
+             drag: float = 0.0, pitch0: float = 0.0, pitch_rate0: float = 0.0,
+             kernel: RadiationKernel | None = None, water_depth: float | None = None,
+             rho: float | None = None, g: float | None = None, progress: bool = False) -> SimulationResult:
+    """Run ``duration`` [s] at step ``dt`` [s] under ``pto_model``; see :class:`FlapSimulator`.
+
+    ``window_start`` [s]: start of the window for the mean power (default: the
+    wave's ramp time, i.e. the steady part). ``rho``/``g`` for the incident energy
+    flux default to the hydro data's (the capture factor is then consistent with
+    the loads). ``progress`` shows a rich progress bar.
+    """
+    n_steps = int(round(duration / dt))
+    if n_steps < 1 or abs(n_steps * dt - duration) > 1e-6 * dt:
+        raise ValueError(f"duration ({duration} s) must be a positive multiple of dt ({dt} s)")
+    sim = FlapSimulator(hydro, wave, dt, pitch0=pitch0, pitch_rate0=pitch_rate0, drag=drag,
+                        kernel=kernel, water_depth=water_depth)
+    rows = np.vstack([sim.initial_row, _run(sim, pto_model, n_steps, progress)])
+    return result_from_rows(rows, hydro, wave, dt, pto_name=pto_model.name, pto_gains=pto_model.gains,
+                            window_start=window_start, rho=rho, g=g)
+
+
+def result_from_rows(rows: np.ndarray, hydro: HingeHydro, wave: WaveField | ExcitationSeries | None,
+                     dt: float, *, pto_name: str, pto_gains: dict, window_start: float | None = None,
+                     rho: float | None = None, g: float | None = None) -> SimulationResult:
+    """The result of a run from its output rows (columns ``OUTPUT_FIELDS``, first row t = 0).
+
+    Shared by :func:`simulate` and the ROS twin's run record, so both report the
+    same figures. Defaults as in :func:`simulate`; ``window_start`` defaults to the
+    ramp time, or half the run when the run is shorter than twice the ramp.
+    """
+    rho = hydro.rho if rho is None else rho
+    g = hydro.g if g is None else g
+    t = rows[:, 0]
+    duration = float(t[-1] - t[0])
+    flux = energy_flux(wave, water_depth=hydro.water_depth, rho=rho, g=g) if isinstance(wave, WaveField) else math.nan
+    if window_start is None:
+        window_start = min(wave.ramp_time, duration / 2) if isinstance(wave, WaveField) else 0.0
+    power = rows[:, _col("power")]
+    psum = summarize(t, power, flux=flux, width=hydro.flap_width, window_start=window_start)
+    kind, hs, tp, seed = _wave_info(wave)
+    summary = RunSummary(
+        power=psum, duration=duration, dt=float(dt), n_steps=rows.shape[0] - 1, wave_kind=kind, hs=hs, tp=tp,
+        seed=seed, pto=pto_name, pto_gains={k: float(v) for k, v in pto_gains.items()},
+        max_abs_pitch=float(np.max(np.abs(rows[:, _col("pitch")]))),
+        max_abs_torque_pto=float(np.max(np.abs(rows[:, _col("torque_pto")]))),
+        flap_width=hydro.flap_width, rho=rho, g=g,
+    )
+    return SimulationResult(_dataset(rows, _elevation(wave, t), summary, hydro), summary)
+
+
+def _col(name: str) -> int:
+    return OUTPUT_FIELDS.index(name)
+
+
+def _run(sim: FlapSimulator, pto_model, n_steps: int, progress: bool) -> np.ndarray:
+    if not progress:
+        return sim.run(pto_model, n_steps)
+    from rich.progress import Progress
+
+    with Progress(transient=True) as bar:
+        task = bar.add_task("time stepping", total=n_steps)
+        return sim.run(pto_model, n_steps, progress=lambda done: bar.update(task, completed=done))
+
+
+def _dataset(rows, elevation, summary: RunSummary, hydro: HingeHydro) -> xr.Dataset:
+    t = rows[:, 0]
+    data = {name: rows[:, i] for i, name in enumerate(OUTPUT_FIELDS) if name != "t"}
+    data["power_mean"] = running_mean(t, data["power"])
+    data["energy"] = cumulative_energy(t, data["power"])
+    incident = summary.power.incident_power
+    data["capture_factor_step"] = data["power"] / incident if incident > 0 else np.full_like(t, np.nan)
+    data["elevation"] = elevation
+    units = {**OUTPUT_UNITS, "power_mean": "W", "energy": "J", "capture_factor_step": "1", "elevation": "m"}
+    ds = xr.Dataset(
+        {name: ("time", values, {"units": units[name], "long_name": _DESCRIPTIONS[name]})
+         for name, values in data.items()},
+        coords={"time": ("time", t, {"units": "s", "long_name": "simulation time"}),
+                "step": ("time", np.arange(t.size), {"units": "1", "long_name": "step index k"})},
+    )
+    attrs = {k: v for k, v in summary.to_dict().items() if k != "pto_gains"}
+    attrs.update({f"pto_gain_{k}": v for k, v in summary.pto_gains.items()})
+    attrs["hydro_source"] = str(hydro.meta.get("source", ""))
+    attrs["water_depth"] = hydro.water_depth
+    attrs["sign_convention"] = "absorbed power = -torque_pto * pitch_rate > 0; loads act on the flap"
+    ds.attrs = {k: (float(v) if isinstance(v, float) else v) for k, v in attrs.items()}
+    return ds
