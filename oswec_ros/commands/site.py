@@ -1,0 +1,148 @@
+"""``oswec site assess`` (hindcast -> port statistics and wave power) and ``oswec design``."""
+
+from __future__ import annotations
+
+import time
+from enum import Enum
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from ..config import CONFIG_DIR, REPO_ROOT, ConfigError, load_sites
+
+DEMO_HINDCAST = REPO_ROOT / "data" / "demo" / "caspian_demo_hindcast.nc"
+DEFAULT_OUT = REPO_ROOT / "reports" / "site"
+
+
+class Format(str, Enum):
+    swan = "swan"
+    ndbc = "ndbc"
+    wpto = "wpto"
+    csv = "csv"
+    netcdf = "netcdf"
+
+
+class Shape(str, Enum):
+    pm = "pm"
+    jonswap = "jonswap"
+
+
+def _fail(console: Console, message: str) -> None:
+    console.print(f"[bold red]error:[/] {message}", soft_wrap=True)
+    raise typer.Exit(code=1)
+
+
+def _synthetic_title(path: Path, fmt: str | None) -> str | None:
+    """The title of a hindcast labelled synthetic (NetCDF attribute ``synthetic = yes``)."""
+    if fmt not in (None, "netcdf") or path.suffix.lower() not in (".nc", ".nc4"):
+        return None
+    import xarray as xr
+
+    try:
+        with xr.open_dataset(path) as ds:
+            return ds.attrs.get("title", "synthetic data") if ds.attrs.get("synthetic") == "yes" else None
+    except (OSError, ValueError):
+        return None  # the reader reports the real problem
+
+
+def _summary_table(summary, meta: dict) -> Table:
+    t = Table(title="Most energetic point per port (IEC TS 62600-101 quantities, record means)")
+    for col, just in [("port", "left"), ("point", "left"), ("lon, lat [deg]", "right"),
+                      ("depth [m]", "right"), ("Hm0 [m]", "right"), ("Te [s]", "right"),
+                      ("Tp [s]", "right"), ("J [kW/m]", "right"), ("J deep [kW/m]", "right"),
+                      ("used", "right"), ("dropped (missing/non-phys/steep/depth/outlier)", "right")]:
+        t.add_column(col, justify=just)
+    for r in summary.to_dict("records"):
+        drops = "/".join(str(r[f"drop_{k}"]) for k in meta["qc_reasons"])
+        if r["note"]:
+            t.add_row(r["port"], f"[yellow]{r['note']}[/]", "", "", "", "", "", "", "",
+                      f"{r['n_used']:,}", f"{r['n_dropped']:,} ({drops})")
+            continue
+        t.add_row(r["port"], str(r["point_id"]), f"{r['lon']:.3f}, {r['lat']:.3f}",
+                  f"{r['depth']:.1f}", f"{r['Hm0']:.2f}", f"{r['Te']:.2f}", f"{r['Tp']:.2f}",
+                  f"{r['J'] / 1e3:.2f}", f"{r['J_deep'] / 1e3:.2f}", f"{r['n_used']:,}",
+                  f"{r['n_dropped']:,} ({drops})")
+    return t
+
+
+def assess_command(
+    hindcast: Path = typer.Option(DEMO_HINDCAST, "--hindcast", help="Hindcast file (default: the SYNTHETIC demo)."),
+    fmt: Format = typer.Option(None, "--format", help="File format (default: guessed from the file)."),
+    sites: Path = typer.Option(CONFIG_DIR / "sites.yaml", "--sites", help="Ports and their boxes."),
+    out: Path = typer.Option(DEFAULT_OUT, "--out", help="Output folder for the CSV and JSON files."),
+    spectrum: Shape = typer.Option(Shape.pm, help="Spectral shape for J and Te/Tp."),
+    gamma: float = typer.Option(3.3, help="JONSWAP peak enhancement."),
+    outlier_sigma: float = typer.Option(5.0, help="Outlier test on ln H in standard deviations (0: off)."),
+    chunk_size: int = typer.Option(500_000, min=1000, help="Records per chunk (memory bound)."),
+    lon: float = typer.Option(None, help="Longitude of a single-point file (NDBC) [deg E]."),
+    lat: float = typer.Option(None, help="Latitude of a single-point file (NDBC) [deg N]."),
+    depth: float = typer.Option(None, help="Water depth when the file has none [m]."),
+    meta: Path = typer.Option(None, help="WPTO meta CSV (default: <file>_meta.csv)."),
+    progress: bool = typer.Option(True, help="Show a progress bar."),
+) -> None:
+    """Read a hindcast, select each port's points, QC them, and report Hm0, Te, Tp and J."""
+    from ..site import AssessmentError, HindcastError, assess_file
+
+    console = Console()
+    fmt_name = fmt.value if fmt else None
+    try:
+        site_cfg = load_sites(sites)
+        title = _synthetic_title(hindcast, fmt_name)
+        if title:
+            console.print(f"[bold yellow]{title}[/]")
+        options = {"chunk_size": chunk_size, "lon": lon, "lat": lat, "depth": depth, "meta": meta}
+        t0 = time.perf_counter()
+        result = assess_file(hindcast, fmt_name, site_cfg, reader_options=options,
+                             spectrum=spectrum.value, gamma=gamma,
+                             outlier_sigma=outlier_sigma or None, progress=progress)
+        elapsed = time.perf_counter() - t0
+    except (HindcastError, AssessmentError, ConfigError) as e:
+        _fail(console, str(e))
+    result.meta["synthetic"] = bool(title)
+    paths = result.write(out)
+    console.print(_summary_table(result.summary, result.meta))
+    m = result.meta
+    console.print(f"{m['records_read']:,} records read in {elapsed:.2f} s "
+                  f"({m['records_read'] / elapsed:,.0f} records/s); {m['records_outside_boxes']:,} "
+                  f"outside the port boxes; Te = {m['te_over_tp']:.3f} Tp where only Tp is given "
+                  f"({m['spectrum']} shape).", soft_wrap=True)
+    for note in result.summary["note"]:
+        if note:
+            console.print(f"[yellow]warning:[/] a port has {note}")
+    console.print(f"wrote {', '.join(p.name for p in paths)} to {out}", soft_wrap=True)
+
+
+def design_command(
+    site: str = typer.Option(..., "--site", help="Port name from the sites file."),
+    sites: Path = typer.Option(CONFIG_DIR / "sites.yaml", "--sites"),
+    assessment: Path = typer.Option(DEFAULT_OUT / "summary.json", "--assessment",
+                                    help="summary.json of `oswec site assess` (depth, sea state)."),
+    widths: str = typer.Option("10,14,18,22,26", help="Flap widths to sweep with the BEM [m]."),
+    panel_size: float = typer.Option(1.0, help="BEM panel size for the sweep [m] (coarse)."),
+    out: Path = typer.Option(None, help="Device file to write (default config/devices/<port>.yaml)."),
+    progress: bool = typer.Option(True, help="Show a progress bar."),
+) -> None:
+    """Size the flap for a port: height from the depth, width from the BEM sweep."""
+    from ..design import DesignError, design_for_site, write_design
+
+    console = Console()
+    try:
+        site_cfg = load_sites(sites).site(site)
+        width_list = [float(w) for w in widths.split(",") if w.strip()]
+        result = design_for_site(site_cfg.name, assessment, widths=width_list, panel_size=panel_size,
+                                 progress=progress)
+    except (DesignError, ConfigError, ValueError) as e:
+        _fail(console, str(e))
+    path = write_design(result, out)
+    console.print(result.table())
+    console.print(f"wrote {path}")
+
+
+def register(app: typer.Typer) -> None:
+    site_app = typer.Typer(help="Site assessment: read hindcasts, port statistics, wave energy flux.",
+                           no_args_is_help=True)
+    site_app.command("assess")(assess_command)
+    app.add_typer(site_app, name="site")
+    app.command("design")(design_command)

@@ -1,0 +1,78 @@
+"""Port selection and quality control of hindcast records.
+
+Each record inside a port's box gets one QC code: 0 (kept) or the first
+failing reason of :data:`REASONS`, in that order, so every dropped record is
+counted once under one reason:
+
+missing        no height, or neither Tp nor Te
+non_physical   negative height, height above :data:`HEIGHT_MAX`, period <= 0 or
+               above :data:`PERIOD_MAX`, depth <= 0
+too_steep      H / L > 1/7 (Miche's deep-water breaking limit), L the linear
+               wavelength at Tp in the record's depth
+depth_limited  H > 0.78 d (McCowan's depth-limited breaking index)
+outlier        ln H more than ``outlier_sigma`` standard deviations above the
+               point's mean of ln H (upper tail only: calm is not an error);
+               the point statistics come from a first pass over the file
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config import SitesConfig
+from ..waves import wave_number
+
+REASONS = ("missing", "non_physical", "too_steep", "depth_limited", "outlier")
+HEIGHT_MAX = 25.0   # [m] above the largest Hs ever measured (~20 m, North Atlantic)
+PERIOD_MAX = 40.0   # [s] longer than any wind-sea or swell peak period
+BREAKING_STEEPNESS = 1.0 / 7.0
+DEPTH_LIMIT = 0.78
+LOG_FLOOR = 0.01    # [m] heights below are taken as 1 cm in ln H (calm records)
+
+
+def port_index(lon, lat, sites: SitesConfig) -> np.ndarray:
+    """Index of the first site whose box holds each record, -1 outside every box."""
+    lon, lat = np.asarray(lon, float), np.asarray(lat, float)
+    port = np.full(lon.shape, -1, dtype=np.int16)
+    for i, site in reversed(list(enumerate(sites.sites))):
+        port[site.box.contains(lon, lat)] = i
+    return port
+
+
+def record_height(hs, h):
+    """The record's height [m]: Hm0 when given, else the individual height."""
+    return np.where(np.isnan(hs), h, hs)
+
+
+def qc_codes(height, tp, te, depth, g: float) -> np.ndarray:
+    """QC code per record (0 = kept, i + 1 = REASONS[i]) for all tests but the outlier test.
+
+    height [m], tp and te [s] (NaN where absent; at least one is needed),
+    depth [m] (NaN = unknown: deep-water wavelength, no depth-limit test).
+    """
+    height, tp, te, depth = (np.asarray(v, float) for v in (height, tp, te, depth))
+    code = np.zeros(height.shape, dtype=np.uint8)
+    with np.errstate(invalid="ignore"):
+        missing = np.isnan(height) | (np.isnan(tp) & np.isnan(te))
+        bad = ((height < 0) | (height > HEIGHT_MAX) | (tp <= 0) | (te <= 0) | (tp > PERIOD_MAX)
+               | (te > PERIOD_MAX) | (depth <= 0))
+        ok = ~(missing | bad)
+        # Tp where known, else Te (a longer Tp only lowers the steepness: conservative)
+        period = np.where(np.isnan(tp), te, tp)
+        d = np.where(np.isnan(depth) | ~ok, np.inf, depth)
+        wavelength = 2.0 * np.pi / wave_number(2.0 * np.pi / np.where(ok, period, 1.0), d, g)
+        steep = ok & (height > BREAKING_STEEPNESS * wavelength)
+        shallow = ok & (height > DEPTH_LIMIT * depth)
+    for i, mask in enumerate((missing, bad, steep, shallow)):
+        code[(code == 0) & mask] = i + 1
+    return code
+
+
+def log_height(height):
+    """ln of the height with calm records floored at :data:`LOG_FLOOR` [ln m]."""
+    return np.log(np.maximum(height, LOG_FLOOR))
+
+
+def outlier_mask(height, mean_log, std_log, sigma: float) -> np.ndarray:
+    """Records whose ln H exceeds the point's mean + sigma std (per-record mean and std)."""
+    return log_height(height) > mean_log + sigma * std_log
