@@ -38,10 +38,9 @@ from typing import Callable
 
 import numpy as np
 from numba import njit
-from scipy.optimize import brentq
 
 from .hydro.coefficients import HingeHydro
-from .hydro.irf import radiation_irf
+from .hydro.irf import excitation_irf, radiation_irf
 from .pto import PtoCommand, PtoModel, fixed_command
 from .waves import WaveField, ramp
 
@@ -313,18 +312,6 @@ def frequency_response(hydro: HingeHydro, omega, *, damping: float = 0.0, stiffn
     return hydro.excitation_at(omega, direction) / (1j * omega * z + stiffness)
 
 
-def natural_period(hydro: HingeHydro, stiffness: float = 0.0) -> float:
-    """Undamped natural period [s]: the root of ``w^2 (I_h + A(w)) = C_h + k`` in the hydro band."""
-    c = hydro.hydrostatic_stiffness + stiffness
-    if c <= 0:
-        raise HydroError(f"no natural period: net restoring stiffness {c} N m/rad is not positive")
-    f = lambda w: w**2 * (hydro.inertia_hinge + _interp(hydro, "added_mass", w)) - c  # noqa: E731
-    w0, w1 = hydro.omega[0], hydro.omega[-1]
-    if f(w0) * f(w1) > 0:
-        raise HydroError(f"natural frequency outside the hydro band [{w0}, {w1}] rad/s")
-    return 2.0 * math.pi / brentq(f, w0, w1, xtol=1e-12)
-
-
 # ---------------------------------------------------- radiation kernel
 @dataclass(frozen=True)
 class RadiationKernel:
@@ -427,25 +414,14 @@ class ExcitationSeries:
             raise ValueError("ExcitationSeries arrays must be 1-D and of equal length")
 
 
-def excitation_irf(hydro: HingeHydro, t, direction: float = 0.0, surge: bool = False, n_fine: int = 4000):
-    """Excitation impulse response ``K_e(t) = (1/pi) Re int_0^inf X(w) exp(i w t) dw``.
-
-    t [s] (negative times too: K_e is not causal); [N m/m/s] or [N/m/s] for surge.
-    X is interpolated on a fine grid from 0 to the last hydro frequency.
-    """
-    w = np.linspace(0.0, hydro.omega[-1], n_fine)
-    x = hydro.excitation_at(w, direction, surge=surge)
-    integrand = (x[None, :] * np.exp(1j * np.outer(np.asarray(t, float), w))).real
-    return np.trapezoid(integrand, w, axis=1) / np.pi
-
-
 def excitation_from_elevation(hydro: HingeHydro, eta, dt: float, *, direction: float = 0.0,
                               ramp_time: float = 0.0, irf_duration: float = 40.0) -> ExcitationSeries:
     """Excitation from a measured elevation series at the flap, ``eta`` [m] at t_k = k dt [s].
 
-    ``M(t_k) = ramp(t_k) dt sum_m K_e(m dt) eta(t_k - m dt)`` over |m dt| <= irf_duration
-    [s]; the elevation is taken as 0 outside the record, so the first and last
-    ``irf_duration`` seconds are affected by the record's ends.
+    ``M(t_k) = ramp(t_k) dt sum_m f(m dt) eta(t_k - m dt)`` over |m dt| <= irf_duration
+    [s], with the non-causal excitation kernel ``f(t) = (1/pi) int Re{X(w) e^{i w t}} dw``
+    (:func:`oswec_ros.hydro.irf.excitation_irf`). The elevation is taken as 0
+    outside the record, so the first and last ``irf_duration`` seconds feel its ends.
     """
     eta = np.asarray(eta, float)
     if eta.ndim != 1 or eta.size < 2 or not np.all(np.isfinite(eta)):
@@ -455,7 +431,8 @@ def excitation_from_elevation(hydro: HingeHydro, eta, dt: float, *, direction: f
     r = ramp(dt * np.arange(eta.size), ramp_time)
     out = []
     for surge in (False, True):
-        ke = excitation_irf(hydro, tau, direction, surge=surge) * dt
+        x = hydro.excitation_at(hydro.omega, direction, surge=surge)  # the database's own column
+        ke = excitation_irf(hydro.omega, x, tau) * dt
         out.append(r * np.convolve(eta, ke, mode="full")[m:m + eta.size])
     return ExcitationSeries(dt=dt, pitch=out[0], surge=out[1], elevation=r * eta)
 

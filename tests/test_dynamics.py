@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from oswec_ros.dynamics import (OUTPUT_FIELDS, FlapSimulator, analytic_hydro, analytic_kernel,
-                                excitation_from_elevation, frequency_response, natural_period,
+                                excitation_from_elevation, frequency_response,
                                 radiation_kernel)
 from oswec_ros.pto import LinearDamper, PtoCommand, SpringDamper, StrokeLimit, TorqueLimit
 from oswec_ros.waves import regular_wave, wave_from_elevation, wave_from_spectrum, pierson_moskowitz
@@ -125,7 +125,7 @@ def test_free_decay_period_and_damping_match_the_characteristic_roots():
     assert peaks[2] / peaks[0] == pytest.approx(math.exp(flap.real * period), rel=0.03)
     # the undamped natural period w^2 (I + A(w)) = C is 18.3 s: damping (zeta = 0.17) and the
     # frequency dependence of A(w) lengthen the free period to 19.9 s
-    assert natural_period(HYDRO) < period < 1.1 * natural_period(HYDRO)
+    assert HYDRO.natural_period < period < 1.1 * HYDRO.natural_period
 
 
 class PtoCommandLaw:

@@ -1,0 +1,121 @@
+"""PTO laws: the impedance command, linear laws, the optimal passive damping, limits, factory."""
+
+import math
+
+import numpy as np
+import pytest
+
+from oswec_ros.chain import simulate
+from oswec_ros.config import PtoConfig
+from oswec_ros.dynamics import FlapState, analytic_hydro, intrinsic_impedance
+from oswec_ros.pto import (LinearDamper, OptimalPassiveDamper, PtoCommand, PtoModel, SpringDamper,
+                           StrokeLimit, TorqueLimit, fixed_command, optimal_passive_damping,
+                           pto_from_config)
+from oswec_ros.waves import irregular_wave, regular_wave
+
+HYDRO = analytic_hydro()
+STATE = FlapState(t=1.0, step=10, pitch=0.1, pitch_rate=-0.2, pitch_acc=0.0)
+
+
+def test_command_torque_is_the_clipped_impedance_law():
+    cmd = PtoCommand(damping=1e6, stiffness=2e6, torque_offset=5e4, torque_limit=1e5)
+    assert cmd.torque(0.01, 0.02) == pytest.approx(-(1e6 * 0.02 + 2e6 * 0.01) + 5e4)
+    assert cmd.torque(0.1, 0.2) == -1e5
+    assert cmd.torque(-0.1, -0.2) == 1e5
+    assert PtoCommand().torque(1.0, 1.0) == 0.0
+
+
+@pytest.mark.parametrize("kwargs", [dict(damping=math.nan), dict(stiffness=math.inf),
+                                    dict(torque_offset=math.nan), dict(torque_limit=0.0),
+                                    dict(torque_limit=math.nan)])
+def test_command_rejects_garbage(kwargs):
+    with pytest.raises(ValueError, match="PtoCommand"):
+        PtoCommand(**kwargs)
+
+
+def test_linear_laws():
+    assert LinearDamper().command(STATE) == PtoCommand(damping=12000.0)  # the study's damper
+    assert SpringDamper(3e6, -1e6).command(STATE) == PtoCommand(damping=3e6, stiffness=-1e6)
+    for law in (LinearDamper(), SpringDamper(1.0, 2.0), OptimalPassiveDamper(HYDRO)):
+        assert isinstance(law, PtoModel)
+    with pytest.raises(ValueError, match="damping must be >= 0"):
+        LinearDamper(-1.0)
+    # a damper absorbs c theta'^2: power -M theta' > 0
+    cmd = LinearDamper(5e5).command(STATE)
+    assert -cmd.torque(STATE.pitch, STATE.pitch_rate) * STATE.pitch_rate == pytest.approx(5e5 * 0.04)
+
+
+def test_optimal_damping_of_a_regular_wave_is_the_impedance_modulus():
+    """Closed form: for one frequency the best passive damping is |Z_i(w)|."""
+    wave = regular_wave(2.0, 8.0, water_depth=10.9)
+    w = 2 * math.pi / 8.0
+    p = dict(inertia=5.0e6, added_mass_inf=17.0e6, stiffness=6.44e6)
+    s = 1j * w
+    z = s * (p["inertia"] + p["added_mass_inf"]) + 40e6 * s / (s**2 + 1.6 * s + 1.0) + p["stiffness"] / s
+    assert optimal_passive_damping(HYDRO, wave) == pytest.approx(abs(z), rel=2e-3)
+    assert OptimalPassiveDamper(HYDRO).command(STATE, wave).damping == pytest.approx(abs(z), rel=2e-3)
+
+
+def test_spectral_optimum_beats_the_shortcuts_in_the_time_domain():
+    """In an irregular sea the spectral optimum absorbs at least as much as |Z_i(w_p)| and
+    |Z_i(w_e)|, and more than 0.7x / 1.4x of itself (time-domain runs, same seed)."""
+    wave = irregular_wave(2.0, 8.0, seed=4, water_depth=10.9, ramp_time=50.0, n_components=200)
+    best = optimal_passive_damping(HYDRO, wave)
+    power = {}
+    for label, c in {"best": best, "low": 0.7 * best, "high": 1.4 * best,
+                     "peak": optimal_passive_damping(HYDRO, wave, "peak"),
+                     "energy": optimal_passive_damping(HYDRO, wave, "energy")}.items():
+        power[label] = simulate(HYDRO, wave, LinearDamper(c), 300.0).summary.power.mean_power
+    assert power["best"] >= max(power["low"], power["high"])
+    assert power["best"] >= 0.999 * max(power["peak"], power["energy"])
+
+
+def test_optimal_damper_needs_a_sea_state():
+    with pytest.raises(ValueError, match="needs the sea state"):
+        OptimalPassiveDamper(HYDRO).command(STATE)
+    with pytest.raises(ValueError, match="unknown optimal-damping method"):
+        OptimalPassiveDamper(HYDRO, "best")
+
+
+def test_torque_limit_wraps_the_command():
+    law = TorqueLimit(LinearDamper(1e6), 5e4)
+    assert law.command(STATE) == PtoCommand(damping=1e6, torque_limit=5e4)
+    assert fixed_command(law) == PtoCommand(damping=1e6, torque_limit=5e4)
+    assert law.gains == {"damping": 1e6, "torque_limit": 5e4}
+    with pytest.raises(ValueError):
+        TorqueLimit(LinearDamper(), 0.0)
+
+
+def test_stroke_limit_adds_an_end_stop_beyond_the_stroke():
+    law = StrokeLimit(LinearDamper(1e6), stroke=0.05, stop_stiffness=1e9, stop_damping=1e8)
+    assert fixed_command(law) is None  # depends on the state: the batch asks every step
+    inside = FlapState(0.0, 0, 0.04, 0.3, 0.0)
+    assert law.command(inside) == PtoCommand(damping=1e6)
+    beyond = FlapState(0.0, 0, -0.06, -0.3, 0.0)
+    cmd = law.command(beyond)
+    # stop torque: -k_s (theta + stroke) - c_s theta', restoring towards the stroke
+    assert cmd.torque(-0.06, -0.3) == pytest.approx(-1e9 * (-0.06 + 0.05) - (1e6 + 1e8) * (-0.3))
+
+
+def test_factory_from_config():
+    assert pto_from_config(PtoConfig()) == LinearDamper(12000.0)
+    law = pto_from_config(PtoConfig(kind="spring_damper", damping=1e6, stiffness=-2e5, torque_limit=1e5,
+                                    stroke_limit=0.3), HYDRO)
+    assert isinstance(law, TorqueLimit) and isinstance(law.inner, StrokeLimit)
+    inertia = HYDRO.inertia_hinge + HYDRO.added_mass_inf
+    assert law.inner.stop_stiffness == pytest.approx((2 * math.pi) ** 2 * inertia)  # 1 s stop period
+    with pytest.raises(ValueError, match="needs the hydro data"):
+        pto_from_config(PtoConfig(kind="optimal_passive"))
+
+
+def test_custom_law_without_fixed_command_is_asked_every_step():
+    class Bang:
+        name, gains = "bang", {}
+
+        def command(self, flap_state, sea_state=None):
+            return PtoCommand(torque_offset=-2e5 * np.sign(flap_state.pitch_rate))
+
+    assert fixed_command(Bang()) is None
+    result = simulate(HYDRO, regular_wave(2.0, 8.0, ramp_time=20.0, water_depth=10.9), Bang(), 100.0)
+    assert result.summary.power.mean_power > 0
+    assert np.max(np.abs(result.dataset.torque_pto)) == pytest.approx(2e5)
