@@ -379,7 +379,7 @@ def check_time_step(hydro: HingeHydro, kernel: RadiationKernel, wave: WaveField 
     if err > tolerance:
         raise ValueError(f"dt = {dt} s is too coarse for the radiation kernel: on the step grid it "
                          f"reproduces B(omega) only to {100 * err:.1f} % (tolerance {100 * tolerance:g} %); "
-                         f"the hydro data reach {hydro.omega[-1]:g} rad/s, use dt <= {math.pi / (2 * hydro.omega[-1]):.3g} s")
+                         f"{_finer_step_hint(hydro, kernel, tolerance)}")
     if wave is None or not np.any(wave.amplitude):
         return
     order = np.argsort(wave.omega)
@@ -388,6 +388,15 @@ def check_time_step(hydro: HingeHydro, kernel: RadiationKernel, wave: WaveField 
     if w99 * dt > 2 * math.pi / 10:
         raise ValueError(f"dt = {dt} s is too coarse for the waves: components up to {w99:.3g} rad/s "
                          f"carry 99 % of the variance; use dt <= {2 * math.pi / (10 * w99):.3g} s")
+
+
+def _finer_step_hint(hydro: HingeHydro, kernel: RadiationKernel, tolerance: float) -> str:
+    dt = kernel.dt
+    for _ in range(6):
+        dt /= 2
+        if radiation_kernel(hydro, dt, kernel.duration).resolution_error(hydro) <= tolerance:
+            return f"dt = {dt:.4g} s passes"
+    return f"even dt = {dt:.3g} s does not: check the hydro data's B(omega)"
 
 
 def _check_wave_band(hydro: HingeHydro, wave: WaveField) -> None:

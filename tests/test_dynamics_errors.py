@@ -59,7 +59,7 @@ def test_running_past_an_excitation_series():
 
 
 def test_dt_too_coarse_for_the_kernel():
-    with pytest.raises(ValueError, match=r"dt = 0.5 s is too coarse for the radiation kernel.*use dt <="):
+    with pytest.raises(ValueError, match=r"dt = 0.5 s is too coarse for the radiation kernel.*dt = 0.125 s passes"):
         FlapSimulator(HYDRO, regular_wave(1.0, 20.0, water_depth=10.9), 0.5)
 
 
