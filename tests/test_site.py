@@ -112,7 +112,7 @@ def test_hs_from_rayleigh_individual_heights():
     hrms = 1.2
     h = rng.rayleigh(hrms / np.sqrt(2), 200_000)  # Rayleigh: E[H^2] = Hrms^2
     chunk = _frame(h.size, h=h, tp=6.0, depth=50.0)
-    res = assess(lambda: [chunk], SITES, outlier_sigma=None)
+    res = assess(lambda _: [chunk], SITES, outlier_sigma=None)
     p = res.points.iloc[0]
     h13 = np.sort(h)[-h.size // 3:].mean()  # H1/3, the classical significant height
     assert p["Hrms"] == pytest.approx(hrms, rel=0.005)
@@ -127,7 +127,7 @@ def test_point_statistics_annual_means_and_best_point():
     year2 = time >= np.datetime64("2002-01-01")
     a = _frame(n, point="A", time=time, hs=np.where(year2, 2.0, 1.0), tp=5.0, depth=12.0)
     b = _frame(n, point="B", time=time, hs=0.5, te=4.0, depth=12.0)
-    res = assess(lambda: [a, b], SITES, outlier_sigma=None)
+    res = assess(lambda _: [a, b], SITES, outlier_sigma=None)
     pts = res.points.set_index("point_id")
     assert pts.loc["A", "Hm0"] == pytest.approx(np.where(year2, 2.0, 1.0).mean(), rel=1e-12)
     assert pts.loc["A", "Te"] == pytest.approx(energy_period_factor("pm") * 5.0, rel=1e-12)
@@ -145,14 +145,14 @@ def test_point_statistics_annual_means_and_best_point():
 def test_bad_records_are_counted_not_used():
     hs = np.array([1.0, np.nan, -1.0, 1.0, 1.0])
     tp = np.array([5.0, 5.0, 5.0, 0.0, -3.0])
-    res = assess(lambda: [_frame(5, hs=hs, tp=tp, depth=10.0)], SITES, outlier_sigma=None)
+    res = assess(lambda _: [_frame(5, hs=hs, tp=tp, depth=10.0)], SITES, outlier_sigma=None)
     p = res.points.iloc[0]
     assert p["n_used"] == 1 and p["drop_missing"] == 1 and p["drop_non_physical"] == 3
     assert p["Hm0"] == 1.0 and np.isfinite(p["J"])
 
 
 def test_all_dropped_port_is_reported():
-    res = assess(lambda: [_frame(3, hs=np.full(3, np.nan), tp=5.0)], SITES, outlier_sigma=None)
+    res = assess(lambda _: [_frame(3, hs=np.full(3, np.nan), tp=5.0)], SITES, outlier_sigma=None)
     row = res.summary.set_index("port").loc["Anzali"]
     assert row["note"] == "every record dropped by QC" and np.isnan(row["J"]) and row["drop_missing"] == 3
 
@@ -162,7 +162,7 @@ def test_outliers_flagged_from_point_statistics():
     hs = np.exp(rng.normal(0.0, 0.4, 5000))
     hs[[100, 2000]] = 14.0  # ln 14 = 2.6 = 6.6 sigma: spikes, still below every physical limit
     tp = np.full(hs.size, 14.0)
-    res = assess(lambda: [_frame(hs.size, hs=hs, tp=tp, depth=100.0)], SITES, outlier_sigma=5.0)
+    res = assess(lambda _: [_frame(hs.size, hs=hs, tp=tp, depth=100.0)], SITES, outlier_sigma=5.0)
     p = res.points.iloc[0]
     assert p["drop_outlier"] == 2 and p["n_dropped"] == 2
     assert p["Hm0"] == pytest.approx(np.delete(hs, [100, 2000]).mean(), rel=1e-12)
@@ -170,9 +170,9 @@ def test_outliers_flagged_from_point_statistics():
 
 def test_no_record_in_any_box_is_an_error():
     with pytest.raises(AssessmentError, match="none of its 4 records lies in a port box"):
-        assess(lambda: [_frame(4, lon=10.0, lat=10.0, hs=1.0, tp=5.0)], SITES, outlier_sigma=None)
+        assess(lambda _: [_frame(4, lon=10.0, lat=10.0, hs=1.0, tp=5.0)], SITES, outlier_sigma=None)
     with pytest.raises(AssessmentError, match="no geographic coordinates"):
-        assess(lambda: [_frame(4, lon=np.nan, lat=np.nan, hs=1.0, tp=5.0)], SITES, outlier_sigma=None)
+        assess(lambda _: [_frame(4, lon=np.nan, lat=np.nan, hs=1.0, tp=5.0)], SITES, outlier_sigma=None)
 
 
 # ------------------------------------------------------------------- demo data

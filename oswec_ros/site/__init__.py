@@ -21,4 +21,5 @@ def assess_file(path, fmt: str | None = None, sites=None, *, reader_options: dic
     sites = sites or load_sites()
     opts = reader_options or {}
     iter_hindcast(path, fmt, **opts)  # validate the format name before reading
-    return assess(lambda: iter_hindcast(path, fmt, **opts), sites, source=str(path), **kwargs)
+    return assess(lambda columns: iter_hindcast(path, fmt, columns=columns, **opts), sites,
+                  source=str(path), **kwargs)

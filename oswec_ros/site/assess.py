@@ -27,11 +27,12 @@ import pandas as pd
 from ..config import SitesConfig
 from ..waves import energy_period_factor
 from .energy import energy_flux, energy_flux_deep, periods
-from .qc import REASONS, log_height, outlier_mask, port_index, qc_codes, record_height
+from .qc import HEIGHT_MAX, REASONS, log_height, outlier_mask, port_index, qc_codes, record_height
 from .readers import HindcastError
 
-MIN_RECORDS_FOR_OUTLIERS = 30  # fewer kept records at a point: no outlier test there
-POINT_SUMS = ("n_box", "n_used", *(f"drop_{r}" for r in REASONS), "n_hs", "hs", "n_h", "h2",
+MIN_RECORDS_FOR_OUTLIERS = 30  # fewer valid heights at a point: no outlier test there
+HEIGHT_COLUMNS = ("hs", "h")
+POINT_SUMS = ("n_box", "n_used", *(f"drop_{r}" for r in REASONS), "n_hs", "hs", "h2",
               "te", "tp", "j", "j_deep", "depth", "n_depth", "n_log", "log", "log2")
 YEAR_SUMS = ("n", "hs", "te", "tp", "j")
 UNITS = {"lon": "degrees_east", "lat": "degrees_north", "depth": "m", "Hm0": "m", "Hrms": "m",
@@ -53,10 +54,11 @@ class _Points:
 
     def global_index(self, labels, codes, port, lon, lat) -> np.ndarray:
         """Global point index of each record (codes into the chunk's ``labels``)."""
-        present, first = np.unique(codes, return_index=True)
+        first = np.full(len(labels), -1, dtype=np.int64)
+        first[codes[::-1]] = np.arange(codes.size - 1, -1, -1)  # first record of each code
         lookup = np.full(len(labels), -1, dtype=np.int64)
-        for c, i in zip(present, first):
-            label = str(labels[c])
+        for c in np.flatnonzero(first >= 0):
+            label, i = str(labels[c]), first[c]
             if label not in self.index:
                 self.index[label] = len(self.info)
                 self.info.append((label, int(port[i]), float(lon[i]), float(lat[i])))
@@ -71,14 +73,17 @@ class _Points:
         self.sums[name] += np.bincount(idx, weights, minlength=self.sums[name].size)
 
     def add_years(self, idx, year, values: dict[str, np.ndarray]) -> None:
-        key = idx * 10000 + year
-        uniq, inv = np.unique(key, return_inverse=True)
-        cols = [np.bincount(inv, minlength=uniq.size)]
-        cols += [np.bincount(inv, values[k], minlength=uniq.size) for k in YEAR_SUMS[1:]]
-        for j, k in enumerate(uniq):
-            pk = (int(k // 10000), int(k % 10000))
-            row = np.array([c[j] for c in cols])
-            self.years[pk] = self.years.get(pk, 0.0) + row
+        if idx.size == 0:
+            return
+        y0 = int(year.min())
+        n_years = int(year.max()) - y0 + 1
+        key = idx * n_years + (year - y0)
+        size = len(self.info) * n_years
+        cols = [np.bincount(key, minlength=size)] + [np.bincount(key, values[k], minlength=size)
+                                                     for k in YEAR_SUMS[1:]]
+        for k in np.flatnonzero(cols[0]):
+            pk = (int(k // n_years), int(k % n_years) + y0)
+            self.years[pk] = self.years.get(pk, 0.0) + np.array([c[k] for c in cols])
 
 
 @dataclass
@@ -95,20 +100,31 @@ class _Records:
     code: np.ndarray
 
 
-def _in_box(chunk: pd.DataFrame, sites: SitesConfig, points: _Points, g: float) -> tuple[_Records, int]:
-    """Records of ``chunk`` inside a port box with their QC codes; and the count outside."""
+def _select(chunk: pd.DataFrame, sites: SitesConfig, points: _Points, columns):
+    """In-box records of ``chunk``: their global point index and ``columns`` as arrays."""
     lon, lat = chunk["lon"].to_numpy(), chunk["lat"].to_numpy()
     port = port_index(lon, lat, sites)
     inside = port >= 0
     pid = chunk["point_id"].array
-    codes = np.asarray(pid.codes)[inside]
-    idx = points.global_index(pid.categories, codes, port[inside], lon[inside], lat[inside])
-    col = {k: chunk[k].to_numpy()[inside] for k in ("hs", "h", "tp", "te", "depth", "time")}
+    codes, port, lon, lat, *cols = _kept(inside, np.asarray(pid.codes), port, lon, lat,
+                                         *(chunk[c].to_numpy() for c in columns))
+    idx = points.global_index(pid.categories, codes, port, lon, lat)
+    return idx, dict(zip(columns, cols)), int(inside.size - np.count_nonzero(inside))
+
+
+def _heights_in_box(chunk: pd.DataFrame, sites: SitesConfig, points: _Points):
+    idx, col, _ = _select(chunk, sites, points, HEIGHT_COLUMNS)
+    return idx, record_height(col["hs"], col["h"])
+
+
+def _in_box(chunk: pd.DataFrame, sites: SitesConfig, points: _Points, g: float) -> tuple[_Records, int]:
+    """Records of ``chunk`` inside a port box with their QC codes; and the count outside."""
+    idx, col, outside = _select(chunk, sites, points, ("hs", "h", "tp", "te", "depth", "time"))
     height = record_height(col["hs"], col["h"])
     code = qc_codes(height, col["tp"], col["te"], col["depth"], g)
     rec = _Records(idx, height, ~np.isnan(col["hs"]), col["tp"], col["te"], col["depth"],
                    col["time"], code)
-    return rec, int((~inside).sum())
+    return rec, outside
 
 
 def _outlier_statistics(points: _Points) -> tuple[np.ndarray, np.ndarray]:
@@ -121,34 +137,44 @@ def _outlier_statistics(points: _Points) -> tuple[np.ndarray, np.ndarray]:
     return np.nan_to_num(mean), std
 
 
+def _kept(mask: np.ndarray, *arrays):
+    """The arrays at ``mask`` (no copies when every record is kept)."""
+    return arrays if mask.all() else tuple(a[mask] for a in arrays)
+
+
 def _accumulate(rec: _Records, points: _Points, *, rho, g, spectrum, gamma, outliers) -> None:
     if outliers is not None:
         mean, std, sigma = outliers
         out = (rec.code == 0) & outlier_mask(rec.height, mean[rec.idx], std[rec.idx], sigma)
         rec.code[out] = len(REASONS)
-    points.add("n_box", rec.idx)
+    # one bincount for the used and dropped counts: key = point * (1 + reasons) + code
+    n_codes = 1 + len(REASONS)
+    counts = np.bincount(rec.idx * n_codes + rec.code, minlength=len(points.info) * n_codes)
+    counts = counts.reshape(-1, n_codes)
+    points.sums["n_used"] += counts[:, 0]
+    points.sums["n_box"] += counts.sum(axis=1)
     for i, reason in enumerate(REASONS):
-        points.add(f"drop_{reason}", rec.idx, rec.code == i + 1)
-    keep = rec.code == 0
-    idx, height, is_hs = rec.idx[keep], rec.height[keep], rec.is_hs[keep]
-    tp, te = periods(rec.tp[keep], rec.te[keep], spectrum, gamma)
-    depth = rec.depth[keep]
-    j = np.where(is_hs, energy_flux(height, tp, depth, rho=rho, g=g, spectrum=spectrum, gamma=gamma), 0.0)
-    j_deep = np.where(is_hs, energy_flux_deep(height, te, rho=rho, g=g), 0.0)
-    points.add("n_used", idx)
-    points.add("n_hs", idx, is_hs)
-    points.add("hs", idx, np.where(is_hs, height, 0.0))
-    points.add("n_h", idx, ~is_hs)
-    points.add("h2", idx, np.where(is_hs, 0.0, height**2))
+        points.sums[f"drop_{reason}"] += counts[:, i + 1]
+    idx, height, is_hs, tp, te, depth, time = _kept(rec.code == 0, rec.idx, rec.height, rec.is_hs,
+                                                    rec.tp, rec.te, rec.depth, rec.time)
+    tp, te = periods(tp, te, spectrum, gamma)
+    all_hs = bool(is_hs.all())
+    j = energy_flux(height, tp, depth, rho=rho, g=g, spectrum=spectrum, gamma=gamma)
+    j_deep = energy_flux_deep(height, te, rho=rho, g=g)
+    if not all_hs:  # individual heights: their J comes from the point's Hs at the end
+        j, j_deep = np.where(is_hs, j, 0.0), np.where(is_hs, j_deep, 0.0)
+        points.add("h2", idx, np.where(is_hs, 0.0, height**2))
+    points.add("n_hs", idx, None if all_hs else is_hs)
+    points.add("hs", idx, height if all_hs else np.where(is_hs, height, 0.0))
     for name, v in (("te", te), ("tp", tp), ("j", j), ("j_deep", j_deep)):
         points.add(name, idx, v)
     has_depth = np.isfinite(depth)
     points.add("depth", idx, np.where(has_depth, depth, 0.0))
     points.add("n_depth", idx, has_depth)
-    timed = ~np.isnat(rec.time[keep]) & is_hs
-    year = rec.time[keep][timed].astype("datetime64[Y]").astype(np.int64) + 1970
-    points.add_years(idx[timed], year, {"hs": height[timed], "te": te[timed], "tp": tp[timed],
-                                        "j": j[timed]})
+    timed = ~np.isnat(time) & is_hs
+    idx, time, height, te, tp, j = _kept(timed, idx, time, height, te, tp, j)
+    year = time.astype("datetime64[Y]").astype(np.int64) + 1970
+    points.add_years(idx, year, {"hs": height, "te": te, "tp": tp, "j": j})
 
 
 def _point_table(points: _Points, sites: SitesConfig, *, rho, g, spectrum, gamma) -> pd.DataFrame:
@@ -156,7 +182,8 @@ def _point_table(points: _Points, sites: SitesConfig, *, rho, g, spectrum, gamma
     info = pd.DataFrame(points.info, columns=["point_id", "port", "lon", "lat"])
     info["port"] = [sites.sites[p].name for p in info["port"]]
     with np.errstate(invalid="ignore", divide="ignore"):
-        hrms = np.sqrt(s["h2"] / s["n_h"])
+        n_h = s["n_used"] - s["n_hs"]
+        hrms = np.sqrt(s["h2"] / n_h)
         hm0 = np.where(s["n_hs"] > 0, s["hs"] / s["n_hs"], np.sqrt(2.0) * hrms)
         te, tp = s["te"] / s["n_used"], s["tp"] / s["n_used"]
         depth = np.where(s["n_depth"] > 0, s["depth"] / s["n_depth"], np.nan)
@@ -251,25 +278,30 @@ def assess(open_chunks: Callable[[], Iterable[pd.DataFrame]], sites: SitesConfig
            progress: bool = False, source: str = "") -> Assessment:
     """Assess a hindcast for the ports of ``sites`` (rho, g from the sites file).
 
-    ``open_chunks()`` returns a fresh iterator of tidy chunks (it is called twice
-    when ``outlier_sigma`` is set). ``spectrum``/``gamma``: the shape used for J
+    ``open_chunks(columns)`` returns a fresh iterator of tidy chunks; ``columns``
+    None means all, else the tidy columns needed (others may be left NaN). It is
+    called twice when ``outlier_sigma`` is set: pass 1 gathers each point's mean
+    and spread of ln H over its valid heights (0 <= H <= HEIGHT_MAX), pass 2
+    does the rest. ``spectrum``/``gamma``: the shape used for J
     and Te/Tp. Raises :class:`AssessmentError` when no record lies in any box.
     """
     rho, g = sites.rho, sites.g
     points = _Points()
     outliers = None
     if outlier_sigma is not None:
-        for chunk in _progress(open_chunks(), "QC pass 1 (outlier statistics)", progress):
-            rec, _ = _in_box(chunk, sites, points, g)
-            ok = rec.code == 0
-            lh = log_height(rec.height[ok])
-            points.add("n_log", rec.idx[ok])
-            points.add("log", rec.idx[ok], lh)
-            points.add("log2", rec.idx[ok], lh * lh)
+        # pass 1 needs the heights only (readers that can, load nothing else)
+        for chunk in _progress(open_chunks(HEIGHT_COLUMNS), "QC pass 1 (outlier statistics)", progress):
+            idx, height = _heights_in_box(chunk, sites, points)
+            ok = (height >= 0) & (height <= HEIGHT_MAX)
+            lh = log_height(height[ok])
+            idx = idx[ok]
+            points.add("n_log", idx)
+            points.add("log", idx, lh)
+            points.add("log2", idx, lh * lh)
         outliers = (*_outlier_statistics(points), outlier_sigma)
     n_read = n_out = 0
     geo = False
-    for chunk in _progress(open_chunks(), "assessing records", progress):
+    for chunk in _progress(open_chunks(None), "assessing records", progress):
         n_read += len(chunk)
         geo = geo or bool(chunk["lon"].notna().any())
         rec, outside = _in_box(chunk, sites, points, g)

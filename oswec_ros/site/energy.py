@@ -56,11 +56,15 @@ def energy_flux(hm0, tp, depth, *, rho: float, g: float, spectrum: str = "pm",
     """
     hm0, tp, depth = (np.asarray(v, float) for v in (hm0, tp, depth))
     table, deep = _similarity_table(spectrum, float(gamma))
-    wp = 2.0 * np.pi / tp
     with np.errstate(divide="ignore", invalid="ignore"):
-        ln_mu = np.log(wp * wp * depth / g)
-    shallow_ok = np.isfinite(ln_mu) & (ln_mu <= _LN_MU[-1])
-    big = np.where(shallow_ok, np.interp(np.where(shallow_ok, ln_mu, 0.0), _LN_MU, table), deep)
+        mu = (2.0 * np.pi) ** 2 * depth / (g * tp * tp)
+        # linear interpolation on the uniform ln(mu) grid by direct indexing (no search)
+        pos = (np.log(mu) - _LN_MU[0]) * ((_LN_MU.size - 1) / (_LN_MU[-1] - _LN_MU[0]))
+        finite = pos < _LN_MU.size - 1  # False for NaN, inf and deep water
+        pos = np.clip(np.where(finite, pos, 0.0), 0.0, _LN_MU.size - 1 - 1e-9)
+    i = pos.astype(np.intp)
+    frac = pos - i
+    big = np.where(finite, table[i] + frac * (table[i + 1] - table[i]), deep)
     return rho * g * g * hm0 * hm0 * tp / (2.0 * np.pi) * big
 
 

@@ -12,7 +12,8 @@ too_steep      H / L > 1/7 (Miche's deep-water breaking limit), L the linear
 depth_limited  H > 0.78 d (McCowan's depth-limited breaking index)
 outlier        ln H more than ``outlier_sigma`` standard deviations above the
                point's mean of ln H (upper tail only: calm is not an error);
-               the point statistics come from a first pass over the file
+               the point statistics come from a first pass over the file, over
+               the point's valid heights (0 <= H <= HEIGHT_MAX)
 """
 
 from __future__ import annotations
@@ -59,13 +60,26 @@ def qc_codes(height, tp, te, depth, g: float) -> np.ndarray:
         ok = ~(missing | bad)
         # Tp where known, else Te (a longer Tp only lowers the steepness: conservative)
         period = np.where(np.isnan(tp), te, tp)
-        d = np.where(np.isnan(depth) | ~ok, np.inf, depth)
-        wavelength = 2.0 * np.pi / wave_number(2.0 * np.pi / np.where(ok, period, 1.0), d, g)
-        steep = ok & (height > BREAKING_STEEPNESS * wavelength)
+        steep = ok & _too_steep(np.where(ok, height, 0.0), np.where(ok, period, 1.0),
+                                np.where(np.isnan(depth) | ~ok, np.inf, depth), g)
         shallow = ok & (height > DEPTH_LIMIT * depth)
     for i, mask in enumerate((missing, bad, steep, shallow)):
         code[(code == 0) & mask] = i + 1
     return code
+
+
+def _too_steep(height, period, depth, g: float) -> np.ndarray:
+    """H > L / 7 with the linear wavelength L at ``period`` in ``depth``.
+
+    L = L0 tanh(k d) >= L0 tanh(k0 d) (k >= k0 = w^2 / g), so only the records
+    above that cheap bound need the dispersion relation solved.
+    """
+    l0 = g * period**2 / (2.0 * np.pi)
+    candidate = np.flatnonzero(height > BREAKING_STEEPNESS * l0 * np.tanh(2.0 * np.pi / l0 * depth))
+    steep = np.zeros(height.shape, dtype=bool)
+    k = wave_number(2.0 * np.pi / period[candidate], depth[candidate], g)
+    steep[candidate] = height[candidate] > BREAKING_STEEPNESS * 2.0 * np.pi / k
+    return steep
 
 
 def log_height(height):

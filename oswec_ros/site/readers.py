@@ -30,9 +30,8 @@ from typing import Callable, Iterator
 import numpy as np
 import pandas as pd
 
-COLUMNS = ["time", "lon", "lat", "x", "y", "depth", "hs", "h", "tp", "te", "tm",
-           "direction", "source", "point_id"]
 NUMERIC = ["lon", "lat", "x", "y", "depth", "hs", "h", "tp", "te", "tm", "direction"]
+COLUMNS = ["time", *NUMERIC, "source", "point_id"]
 DEFAULT_CHUNK = 500_000
 
 
@@ -62,23 +61,26 @@ def tidy(n: int, source: str, point_id=None, **cols) -> pd.DataFrame:
     unknown = set(cols) - set(NUMERIC) - {"time"}
     if unknown:
         raise ValueError(f"unknown tidy columns {sorted(unknown)}")
-    nan = np.full(n, np.nan)
-    data = {"time": cols.get("time", pd.Series(pd.NaT, index=range(n), dtype="datetime64[ns]"))}
-    for c in NUMERIC:
+    # one float block, filled in place: pandas keeps it without consolidation copies
+    block = np.empty((len(NUMERIC), n))
+    for j, c in enumerate(NUMERIC):
         v = cols.get(c)
-        data[c] = nan if v is None else np.broadcast_to(np.asarray(v, dtype=float), (n,))
+        block[j] = np.nan if v is None else np.asarray(v, dtype=float)
+    frame = pd.DataFrame(block.T, columns=NUMERIC, copy=False)
     if point_id is None:
-        point_id = _point_labels(data["lon"], data["lat"], data["x"], data["y"])
+        point_id = _point_labels(block[0], block[1], block[2], block[3])
     if isinstance(point_id, tuple):
         codes, labels = point_id
         pid = pd.Categorical.from_codes(np.broadcast_to(codes, (n,)), categories=labels)
     else:
         pid = pd.Categorical(np.broadcast_to(np.asarray(point_id, dtype=object), (n,)))
-    data["source"] = pd.Categorical.from_codes(np.zeros(n, dtype=np.int8), categories=[source])
-    data["point_id"] = pid
-    frame = pd.DataFrame(data)
-    frame["time"] = pd.to_datetime(frame["time"])
-    return frame[COLUMNS]
+    time = cols.get("time")
+    time = (np.full(n, np.datetime64("NaT"), dtype="datetime64[ns]") if time is None
+            else np.asarray(time).astype("datetime64[ns]", copy=False))
+    frame.insert(0, "time", time)
+    frame["source"] = pd.Categorical.from_codes(np.zeros(n, dtype=np.int8), categories=[source])
+    frame["point_id"] = pid
+    return frame
 
 
 def _check_file(path: Path) -> Path:
@@ -358,10 +360,11 @@ def _point_dimension(path: Path, ds, found: dict[str, str]) -> str | None:
     return dims[0] if dims else None
 
 
-def read_netcdf(path, *, chunk_size: int = DEFAULT_CHUNK, **_) -> Iterator[pd.DataFrame]:
+def read_netcdf(path, *, chunk_size: int = DEFAULT_CHUNK, columns=None, **_) -> Iterator[pd.DataFrame]:
     """NetCDF with CF standard names: time series at one point (time) or many
     (point, time) / (time, point); lon, lat, depth per point or scalar. Point
-    labels from a ``cf_role = timeseries_id`` variable, else the point index."""
+    labels from a ``cf_role = timeseries_id`` variable, else the point index.
+    ``columns``: load only these tidy columns (and the position); others are NaN."""
     import xarray as xr
 
     path = _check_file(path)
@@ -379,6 +382,9 @@ def read_netcdf(path, *, chunk_size: int = DEFAULT_CHUNK, **_) -> Iterator[pd.Da
         static = {k: ds[found[k]].values for k in ("lon", "lat", "depth")
                   if k in found and tdim not in ds[found[k]].dims}
         step = max(1, chunk_size // n_points)
+        time_chunk = (ds[found["hs"]].encoding.get("chunksizes") or [None])[-1]
+        if time_chunk and step > time_chunk:  # whole file chunks: each is decompressed once
+            step -= step % time_chunk
         for start in range(0, ds.sizes[tdim], step):
             part = ds.isel({tdim: slice(start, start + step)})
             nt = part.sizes[tdim]
@@ -389,9 +395,12 @@ def read_netcdf(path, *, chunk_size: int = DEFAULT_CHUNK, **_) -> Iterator[pd.Da
                 v = np.asarray(arr.values, dtype=float)
                 return np.broadcast_to(v.reshape(nt, -1), (nt, n_points)).ravel()
 
-            cols = {k: values(k) for k in found if k not in ("time", *static)}
-            cols.update({k: np.tile(np.broadcast_to(v, (n_points,)), nt) for k, v in static.items()})
-            cols["time"] = np.repeat(part[found["time"]].values, n_points)
+            wanted = [k for k in found if columns is None or k in (*columns, "lon", "lat")]
+            cols = {k: values(k) for k in wanted if k not in ("time", *static)}
+            cols.update({k: np.tile(np.broadcast_to(v, (n_points,)), nt) for k, v in static.items()
+                         if k in wanted})
+            if "time" in wanted:
+                cols["time"] = np.repeat(part[found["time"]].values, n_points)
             codes = np.tile(np.arange(n_points), nt)
             yield tidy(nt * n_points, "netcdf", point_id=(codes, labels), **cols)
 
