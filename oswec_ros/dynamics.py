@@ -33,14 +33,14 @@ measured elevation series through the excitation impulse response
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from typing import Callable
 
 import numpy as np
 from numba import njit
 
 from .hydro.coefficients import HingeHydro
-from .hydro.irf import excitation_irf, radiation_irf
+from .hydro.irf import excitation_irf, fine_damping, radiation_irf
 from .pto import PtoCommand, PtoModel, fixed_command
 from .waves import WaveField, ramp
 
@@ -330,19 +330,6 @@ class RadiationKernel:
         """Length of the kernel [s]."""
         return self.dt * (self.pitch.size - 1)
 
-    def resolution_error(self, hydro: HingeHydro) -> float:
-        """How well the sampled kernel reproduces B(w): max |B_dt(w) - B(w)| / max B [-].
-
-        ``B_dt(w) = Re[dt sum_m' K_m exp(-i w m dt)]`` (trapezoid weights) is what the
-        stepping scheme actually applies; checked on the hydro frequencies below
-        0.8 w_max (the band edge is smeared by the kernel's finite length).
-        """
-        w = hydro.omega[hydro.omega <= 0.8 * hydro.omega[-1]]
-        weights = np.full(self.pitch.size, self.dt)
-        weights[0] *= 0.5
-        b_dt = np.cos(np.outer(w, self.dt * np.arange(self.pitch.size))) @ (weights * self.pitch)
-        b = np.interp(w, hydro.omega, hydro.radiation_damping)
-        return float(np.max(np.abs(b_dt - b)) / np.max(np.abs(hydro.radiation_damping)))
 
 
 def radiation_kernel(hydro: HingeHydro, dt: float, duration: float = 60.0, rel_tol: float = 1e-4) -> RadiationKernel:
@@ -367,19 +354,36 @@ def _significant_length(k, rel_tol):
     return int(np.flatnonzero(np.abs(k) >= rel_tol * peak)[-1]) + 2
 
 
-def check_time_step(hydro: HingeHydro, kernel: RadiationKernel, wave: WaveField | None,
-                    tolerance: float = 0.02) -> None:
-    """Raise ValueError if dt is too coarse for the radiation kernel or for the waves.
+def kernel_aliasing_error(hydro: HingeHydro, dt: float) -> float:
+    """Radiation damping folded back by sampling the kernel at ``dt``, max over the band / max B [-].
 
-    Kernel: :meth:`RadiationKernel.resolution_error` must stay below ``tolerance``.
+    The trapezoid-sampled kernel applies ``B(w) + sum_{n != 0} B(|w + 2 pi n / dt|)``
+    (Poisson summation), B being the damping the kernel is built from
+    (:func:`oswec_ros.hydro.irf.fine_damping`, tail included).
+    """
+    w_fine, b_fine = fine_damping(hydro.omega, hydro.radiation_damping)
+    w, w_s = hydro.omega, 2.0 * math.pi / dt
+    folded = np.zeros_like(w)
+    for n in range(1, int(math.ceil((w_fine[-1] + w[-1]) / w_s)) + 1):
+        for image in (n * w_s - w, n * w_s + w):
+            folded += np.interp(image, w_fine, b_fine, right=0.0)
+    return float(np.max(folded) / np.max(np.abs(hydro.radiation_damping)))
+
+
+def check_time_step(hydro: HingeHydro, dt: float, wave: WaveField | None, tolerance: float = 0.02) -> None:
+    """Raise ValueError if ``dt`` [s] is too coarse for the radiation kernel or for the waves.
+
+    Kernel: :func:`kernel_aliasing_error` must stay below ``tolerance``.
     Waves: the components carrying 99 % of the variance need >= 10 steps per period.
     """
-    dt = kernel.dt
-    err = kernel.resolution_error(hydro)
+    err = kernel_aliasing_error(hydro, dt)
     if err > tolerance:
-        raise ValueError(f"dt = {dt} s is too coarse for the radiation kernel: on the step grid it "
-                         f"reproduces B(omega) only to {100 * err:.1f} % (tolerance {100 * tolerance:g} %); "
-                         f"{_finer_step_hint(hydro, kernel, tolerance)}")
+        finer = dt
+        while kernel_aliasing_error(hydro, finer) > tolerance and finer > 1e-3:
+            finer /= 2
+        raise ValueError(f"dt = {dt} s is too coarse for the radiation kernel: sampled at this step it folds "
+                         f"back {100 * err:.1f} % of the peak radiation damping into the band "
+                         f"(tolerance {100 * tolerance:g} %); dt = {finer:.4g} s passes")
     if wave is None or not np.any(wave.amplitude):
         return
     order = np.argsort(wave.omega)
@@ -388,15 +392,6 @@ def check_time_step(hydro: HingeHydro, kernel: RadiationKernel, wave: WaveField 
     if w99 * dt > 2 * math.pi / 10:
         raise ValueError(f"dt = {dt} s is too coarse for the waves: components up to {w99:.3g} rad/s "
                          f"carry 99 % of the variance; use dt <= {2 * math.pi / (10 * w99):.3g} s")
-
-
-def _finer_step_hint(hydro: HingeHydro, kernel: RadiationKernel, tolerance: float) -> str:
-    dt = kernel.dt
-    for _ in range(6):
-        dt /= 2
-        if radiation_kernel(hydro, dt, kernel.duration).resolution_error(hydro) <= tolerance:
-            return f"dt = {dt:.4g} s passes"
-    return f"even dt = {dt:.3g} s does not: check the hydro data's B(omega)"
 
 
 def _check_wave_band(hydro: HingeHydro, wave: WaveField) -> None:
@@ -557,7 +552,7 @@ class FlapSimulator:
             raise ValueError(f"radiation kernel was sampled at dt = {kernel.dt} s, the simulation uses {dt} s")
         if isinstance(wave, WaveField):
             _check_wave_band(hydro, wave)
-        check_time_step(hydro, kernel, wave if isinstance(wave, WaveField) else None)
+        check_time_step(hydro, dt, wave if isinstance(wave, WaveField) else None)
         self.hydro, self.wave, self.dt, self.kernel = hydro, wave, float(dt), kernel
         lever = pto_lever_arm(hydro)
         self._par = np.array([dt, hydro.inertia_hinge + hydro.added_mass_inf, hydro.inertia_hinge,

@@ -53,7 +53,12 @@ def test_kernel_matches_closed_form():
     late = t >= 1.0
     assert np.max(np.abs(kernel.pitch - exact)[late]) < 3e-3 * exact[0]
     assert np.max(np.abs(kernel.surge * 5.0 - exact)[late]) < 3e-3 * exact[0]  # surge = pitch / lever
-    assert kernel.resolution_error(HYDRO) < 1e-3
+    # the radiation damping the sampled kernel applies (trapezoid weights) vs B(w)
+    w = HYDRO.omega[HYDRO.omega < 25.0]
+    weights = np.full(t.size, 0.1)
+    weights[0] = 0.05
+    b_sampled = np.cos(np.outer(w, t)) @ (weights * kernel.pitch)
+    assert np.max(np.abs(b_sampled - HYDRO.radiation_damping[: w.size])) < 1e-3 * np.max(HYDRO.radiation_damping)
 
 
 @pytest.mark.parametrize("period", [4.0, 8.0, 12.0])

@@ -7,7 +7,7 @@ import pytest
 
 from oswec_ros.chain import simulate
 from oswec_ros.config import PtoConfig
-from oswec_ros.dynamics import FlapState, analytic_hydro, intrinsic_impedance
+from oswec_ros.dynamics import FlapState, analytic_hydro
 from oswec_ros.pto import (LinearDamper, OptimalPassiveDamper, PtoCommand, PtoModel, SpringDamper,
                            StrokeLimit, TorqueLimit, fixed_command, optimal_passive_damping,
                            pto_from_config)
