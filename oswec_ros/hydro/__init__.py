@@ -1,8 +1,14 @@
 """Hydrodynamics of the hinged flap: geometry -> Capytaine BEM -> hinge coefficients.
 
-This sub-package is the only place that imports capytaine (it configures
-logging at import, so nodes never import it on their hot path).
+Entry point: :func:`get_hydro` (device config -> :class:`HingeHydro`, cached).
+This sub-package is the only place that imports capytaine, and only inside
+the functions that build meshes or run the BEM (capytaine configures logging
+at import), so ``import oswec_ros.hydro`` stays cheap and a cache hit never
+imports it.
 """
-from .coefficients import HingeHydro
+from .coefficients import HingeHydro, HingeIrf
+from .database import HydroFileError, cache_key, default_cache_dir, get_hydro, natural_period
+from .geometry import GeometryError, StlError
 
-__all__ = ["HingeHydro"]
+__all__ = ["HingeHydro", "HingeIrf", "get_hydro", "cache_key", "default_cache_dir", "natural_period",
+           "HydroFileError", "GeometryError", "StlError"]

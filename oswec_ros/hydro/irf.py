@@ -1,4 +1,4 @@
-"""Impulse response functions from frequency-domain coefficients (pure numpy/scipy).
+"""Impulse response functions from frequency-domain coefficients (numpy; scipy for the spline).
 
 - :func:`radiation_irf`: the radiation memory kernel
   ``K(t) = (2/pi) int_0^inf B(w) cos(w t) dw``. ``B`` is interpolated on a
@@ -22,43 +22,71 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import trapezoid
+from numpy import trapezoid
 
 #: default frequency the damping tail is extended to [rad/s]
 OMEGA_TAIL = 20.0
 
 
-def damping_tail(omega, damping, *, fit_fraction: float = 0.2):
+def damping_tail(omega, damping, *, fit_fraction: float = 0.1):
     """Fit ``B ~ c w^-p`` to the top ``fit_fraction`` of the band.
 
     Returns ``(c, p)``; ``p`` is clipped to [1, 8] (radiation damping decays
-    at least like 1/w at high frequency). A non-positive tail gives c = 0.
+    at least like 1/w at high frequency). The fit is on |B| when the top of
+    the band has one sign (c then carries it, for coupling terms); a tail
+    that changes sign gives c = 0.
     """
     omega = np.asarray(omega, float)
     damping = np.asarray(damping, float)
-    n = max(3, int(round(fit_fraction * len(omega))))
+    n = min(len(omega), max(3, int(round(fit_fraction * len(omega)))))
     w, b = omega[-n:], damping[-n:]
-    if np.any(b <= 0) or len(w) < 2:
+    sign = np.sign(b[-1])
+    if len(w) < 2 or sign == 0 or np.any(np.sign(b) != sign):
         return 0.0, 1.0
-    p, logc = np.polyfit(np.log(w), np.log(b), 1)
-    p = float(np.clip(-p, 1.0, 8.0))
+    slope, _ = np.polyfit(np.log(w), np.log(np.abs(b)), 1)
+    p = float(np.clip(-slope, 1.0, 8.0))
     c = float(b[-1] * w[-1] ** p)  # anchored on the last BEM value: continuous tail
     return c, p
 
 
 def fine_damping(omega, damping, *, n_fine: int = 4000, tail: bool = True,
                  omega_tail: float = OMEGA_TAIL):
-    """``(w, B)`` on a fine grid from 0, with ``B(0) = 0`` and the optional tail."""
+    """``(w, B)`` on a fine grid from 0, with ``B(0) = 0`` and the optional tail.
+
+    Inside the band B is interpolated with an Akima spline (clipped at 0):
+    linear interpolation between BEM points cuts the damping peak and costs
+    ~1 % in the Ogilvie round trip at 60 frequencies.
+    """
+    from scipy.interpolate import Akima1DInterpolator
+
     omega = np.asarray(omega, float)
     damping = np.asarray(damping, float)
     w_end = max(omega_tail, omega[-1]) if tail else omega[-1]
     w = np.linspace(0.0, w_end, n_fine)
-    b = np.interp(w, np.concatenate([[0.0], omega]), np.concatenate([[0.0], damping]))
+    wk = np.concatenate([[0.0], omega]) if omega[0] > 0 else omega
+    bk = np.concatenate([[0.0], damping]) if omega[0] > 0 else damping
+    inside = w <= omega[-1]
+    b = np.zeros_like(w)
+    if len(wk) >= 3:
+        b[inside] = Akima1DInterpolator(wk, bk)(w[inside])
+        if np.all(bk >= 0):  # a diagonal damping: keep it non-negative
+            b[inside] = np.clip(b[inside], 0.0, None)
+    else:
+        b[inside] = np.interp(w[inside], wk, bk)
     if tail and w_end > omega[-1]:
         c, p = damping_tail(omega, damping)
         hi = w > omega[-1]
         b[hi] = c * w[hi] ** (-p)
     return w, b
+
+
+def _trapezoid_weights(x):
+    """Weights q such that ``q @ f(x)`` is the trapezoid rule on the grid x."""
+    dx = np.diff(x)
+    q = np.zeros_like(x)
+    q[:-1] += dx / 2
+    q[1:] += dx / 2
+    return q
 
 
 def radiation_irf(omega, damping, t, *, n_fine: int = 4000, tail: bool = True,
@@ -69,15 +97,21 @@ def radiation_irf(omega, damping, t, *, n_fine: int = 4000, tail: bool = True,
     t [s] -> K [N m/rad/s] (the units of B per second). ``B`` is interpolated on
     a fine grid from 0 (B(0) = 0) and, with ``tail=True``, extended with a
     fitted power law from the last frequency to ``omega_tail`` [rad/s].
+    ``damping`` may be (nw, m) for m kernels at once -> K (nt, m).
     """
-    w, b = fine_damping(omega, damping, n_fine=n_fine, tail=tail, omega_tail=omega_tail)
+    damping = np.asarray(damping, float)
+    cols = damping.reshape(len(damping), -1)
+    fine = [fine_damping(omega, cols[:, j], n_fine=n_fine, tail=tail, omega_tail=omega_tail) for j in range(cols.shape[1])]
+    w = fine[0][0]
+    bq = np.stack([b for _, b in fine], axis=1) * _trapezoid_weights(w)[:, None] * (2.0 / np.pi)
     t = np.asarray(t, float)
-    out = np.empty(t.shape)
     flat = t.ravel()
-    for i in range(0, flat.size, 256):  # chunks bound the (nt, nw) temporary
-        tt = flat[i:i + 256]
-        out.flat[i:i + 256] = (2.0 / np.pi) * trapezoid(b[None, :] * np.cos(np.outer(tt, w)), w, axis=1)
-    return out
+    out = np.empty((flat.size, cols.shape[1]))
+    for i in range(0, flat.size, 512):  # chunks bound the (nt, nw) temporary
+        out[i:i + 512] = np.cos(np.outer(flat[i:i + 512], w)) @ bq
+    if damping.ndim == 1:
+        return out[:, 0].reshape(t.shape)
+    return out.reshape(t.shape + (cols.shape[1],))
 
 
 def _sin_cos_transform(t, k, omega, kind):
@@ -149,14 +183,12 @@ def excitation_irf(omega, excitation, t, *, n_fine: int = 2000):
     squeeze = x.ndim == 1
     x = x.reshape(len(omega), -1)
     w = np.linspace(omega[0], omega[-1], n_fine)
+    q = _trapezoid_weights(w)[:, None] / np.pi
+    re = np.stack([np.interp(w, omega, x[:, j].real) for j in range(x.shape[1])], axis=1) * q
+    im = np.stack([np.interp(w, omega, x[:, j].imag) for j in range(x.shape[1])], axis=1) * q
     t = np.asarray(t, float)
-    out = np.empty((len(t), x.shape[1]))
     wt = np.outer(t, w)
-    c, s = np.cos(wt), np.sin(wt)
-    for j in range(x.shape[1]):
-        re = np.interp(w, omega, x[:, j].real)
-        im = np.interp(w, omega, x[:, j].imag)
-        out[:, j] = trapezoid(re[None, :] * c - im[None, :] * s, w, axis=1) / np.pi
+    out = np.cos(wt) @ re - np.sin(wt) @ im
     return out[:, 0] if squeeze else out
 
 
@@ -179,25 +211,25 @@ class StateSpace:
     stable: bool
 
     def impulse_response(self, t):
-        from scipy.linalg import expm
-
+        """``C exp(A t) B`` at times t [s] (by the eigen-decomposition of A)."""
         t = np.asarray(t, float)
         if self.order == 0:
             return np.zeros_like(t)
-        return np.array([(self.C @ expm(self.A * ti) @ self.B).item() for ti in t])
+        lam, v = np.linalg.eig(self.A)
+        left = (self.C @ v).ravel()
+        right = np.linalg.solve(v, self.B).ravel()
+        return np.real(np.exp(np.outer(t, lam)) @ (left * right))
 
 
 def fit_state_space(t, k, *, max_order: int = 12, r2_target: float = 0.999,
                     dt: float | None = None) -> StateSpace:
     """Realise a sampled kernel as a continuous state-space model (ERA / Kung).
 
-    The kernel is resampled at ``dt`` (default: ~200 samples over the record),
+    The kernel is resampled at ``dt`` (default: 120 samples over the record),
     a Hankel matrix of the samples is factored by SVD, and the order is raised
     from 2 until the fit's R^2 reaches ``r2_target`` or ``max_order``.
     Unstable or complex realisations are skipped. A zero kernel gives order 0.
     """
-    from scipy.linalg import logm
-
     t = np.asarray(t, float)
     k = np.asarray(k, float)
     scale = np.max(np.abs(k))
@@ -205,13 +237,13 @@ def fit_state_space(t, k, *, max_order: int = 12, r2_target: float = 0.999,
         z = np.zeros((0, 0))
         return StateSpace(z, np.zeros((0, 1)), np.zeros((1, 0)), 0.0, 0, 1.0, True)
     if dt is None:
-        dt = (t[-1] - t[0]) / 200
+        dt = (t[-1] - t[0]) / 120
     ts = np.arange(t[0], t[-1] + 1e-12, dt)
     ks = np.interp(ts, t, k) / scale
     m = (len(ks) - 1) // 2
     h0 = np.array([ks[i:i + m] for i in range(m)])
     h1 = np.array([ks[i + 1:i + 1 + m] for i in range(m)])
-    u, s, vt = np.linalg.svd(h0)
+    u, s, vt = np.linalg.svd(h0, full_matrices=False)
     denom = np.sum((ks - ks.mean()) ** 2)
     best = None
     for n in range(2, max_order + 1):
@@ -224,11 +256,16 @@ def fit_state_space(t, k, *, max_order: int = 12, r2_target: float = 0.999,
         ev = np.linalg.eigvals(ad)
         if np.any(np.abs(ev) >= 1.0) or np.any((np.abs(ev.imag) < 1e-12) & (ev.real <= 0)):
             continue
-        a = logm(ad) / dt
+        vec = np.linalg.eig(ad)[1]
+        a = (vec * (np.log(ev.astype(complex)) / dt)) @ np.linalg.inv(vec)  # principal matrix log / dt
         if np.max(np.abs(np.imag(a))) > 1e-8 * max(1.0, np.max(np.abs(a))):
             continue
         a = np.real(a)
-        fit = np.array([(cd @ np.linalg.matrix_power(ad, i) @ bd).item() for i in range(len(ks))])
+        fit = np.empty(len(ks))
+        x = bd[:, 0]
+        for i in range(len(ks)):  # Markov parameters cd ad^i bd
+            fit[i] = cd[0] @ x
+            x = ad @ x
         r2 = 1.0 - np.sum((ks - fit) ** 2) / denom
         cand = StateSpace(a, bd, cd * scale, 0.0, n, float(r2), bool(np.all(np.linalg.eigvals(a).real < 0)))
         if best is None or cand.r2 > best.r2:

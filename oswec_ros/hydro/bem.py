@@ -1,0 +1,202 @@
+"""Capytaine BEM sweep of the hinged flap with the fixed base present.
+
+One capytaine body holds the joined hull (flap + base) and the interior lid.
+Its degrees of freedom move only the flap faces (``DofOnSubmesh``), so the
+base is present and fixed:
+
+- ``Surge`` ... ``Yaw``: the six rigid-body modes of the flap about its centre
+  of gravity (WEC-Sim's convention, written to the BEMIO file);
+- ``Hinge_pitch``: the flap's rotation about the hinge axis (y through
+  ``(0, 0, hinge_z)``), the one degree of freedom of the time-domain model.
+
+Every dof is radiated (the LU decomposition of a frequency is shared, so the
+extra right-hand sides are cheap) and every dof is an influenced force; the
+pitch moment about the hinge and the surge force on the flap are the
+``Hinge_pitch`` and ``Surge`` rows. Diffraction is solved for each configured
+wave direction; excitation = Froude-Krylov + diffraction. ``omega = inf``
+gives the infinite-frequency added mass.
+
+Green function (capytaine 3.0 traps, see ``shared/notes/capytaine.md``):
+the default Delhommeau finite-depth evaluation fails at low kh (kh < ~0.1, the
+lowest frequencies in 10.9 m of water); those frequencies fall back to
+``Delhommeau(finite_depth_prony_decomposition_method="fortran")``, which
+agrees with the default to ~1e-5 where both work but cannot do omega = inf.
+After a failed evaluation the engine's one-entry matrix cache is reset (it
+otherwise returns ``None`` for the next problem at that frequency).
+
+Memory: ``NestedBlockCirculantMatrix.to_BlockCirculantMatrix`` is an
+``lru_cache`` on the class, which keeps every frequency's matrices alive
+(~85 MB per frequency at 1920 panels). It is cleared after every frequency.
+
+Results keep capytaine's ``e^{-i w t}`` convention; the conversion to
+WEC-Sim's ``e^{+i w t}`` happens once, in :mod:`oswec_ros.hydro.database`.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+
+from .geometry import HingeGeometry, build_geometry
+
+LOG = logging.getLogger(__name__)
+
+#: Green function settings (part of the cache key). Single precision halves the
+#: cost of a sweep on these machines and changes A, B, X by ~1e-6 (relative).
+GF_SETTINGS = {"floating_point_precision": "float32"}
+
+RIGID_DOFS = ("Surge", "Sway", "Heave", "Roll", "Pitch", "Yaw")
+HINGE_DOF = "Hinge_pitch"
+ALL_DOFS = RIGID_DOFS + (HINGE_DOF,)
+
+
+def omegas(hydro_settings) -> np.ndarray:
+    """The sweep's frequencies [rad/s]: ``n_omega`` evenly spaced from
+    ``omega_min`` to ``omega_max`` (even spacing suits the IRF quadrature)."""
+    return np.linspace(hydro_settings.omega_min, hydro_settings.omega_max, hydro_settings.n_omega)
+
+
+def clear_capytaine_caches() -> None:
+    """Drop matrices that capytaine's class-level caches keep alive."""
+    from capytaine.tools.block_circulant_matrices import NestedBlockCirculantMatrix
+
+    NestedBlockCirculantMatrix.to_BlockCirculantMatrix.cache_clear()
+
+
+def make_body(device, geometry: HingeGeometry):
+    """The capytaine body: joined hull + lid, dofs on the flap faces only."""
+    import capytaine as cpt
+    from capytaine.bodies.dofs import DofOnSubmesh, RotationDof
+
+    hull, flap_mask = geometry.hull()
+    cog = np.array([0.0, 0.0, device.mass.cog_z])
+    dofs = {name: DofOnSubmesh(dof, flap_mask)
+            for name, dof in cpt.rigid_body_dofs(rotation_center=cog).items()}
+    dofs[HINGE_DOF] = DofOnSubmesh(RotationDof(rotation_center=geometry.hinge_point, direction=(0, 1, 0)),
+                                   flap_mask)
+    return cpt.FloatingBody(mesh=hull, lid_mesh=geometry.lid, dofs=dofs, name=device.name)
+
+
+def hydrostatics(device, geometry: HingeGeometry) -> dict:
+    """Hydrostatic + gravity restoring of the flap, with its real mass and
+    centre of gravity (never ``mass=None``: capytaine would then assume the
+    displaced mass). Gauss-Legendre 2 quadrature, exact for a box.
+
+    Returns the 6x6 matrix about the centre of gravity [N/m, N, N m/rad]
+    (gravity gives no moment about the centre of gravity), the net pitch
+    stiffness about the hinge [N m/rad] and its buoyancy and gravity parts,
+    displaced volume [m^3] and centre of buoyancy [m].
+    """
+    import capytaine as cpt
+    from capytaine.bodies.dofs import RotationDof
+
+    rho, g = device.hydro.rho, device.hydro.g
+    m, zg, zh = device.mass.mass, device.mass.cog_z, geometry.hinge_z
+    cog = np.array([0.0, 0.0, zg])
+    mesh = geometry.flap_full.with_quadrature("Gauss-Legendre 2")
+    body6 = cpt.FloatingBody(mesh=mesh, dofs=cpt.rigid_body_dofs(rotation_center=cog),
+                             mass=m, center_of_mass=cog, name="flap")
+    c6 = body6.compute_hydrostatic_stiffness(rho=rho, g=g).values
+    bodyh = cpt.FloatingBody(mesh=mesh, dofs={HINGE_DOF: RotationDof(rotation_center=(0, 0, zh), direction=(0, 1, 0))},
+                             mass=m, center_of_mass=cog, name="flap_hinge")
+    ch = float(bodyh.compute_hydrostatic_stiffness(rho=rho, g=g).values[0, 0])
+    gravity = m * g * (zg - zh)
+    immersed = body6.immersed_part()
+    vol = float(immersed.volume)
+    cb = np.asarray(immersed.center_of_buoyancy, float)
+    return {"C6": c6, "C_hinge": ch, "C_hinge_buoyancy": ch + gravity, "C_hinge_gravity": gravity,
+            "disp_vol": vol, "cb": cb, "waterplane_area": float(immersed.waterplane_area)}
+
+
+def _solve_frequency(solvers, problems):
+    """Solve the problems of one frequency; returns (results, name of the Green function used)."""
+    from capytaine.green_functions.abstract_green_function import GreenFunctionEvaluationError
+
+    last_error = None
+    for name, solver in solvers:
+        try:
+            return [solver.solve(p, keep_details=False, _check_wavelength=False) for p in problems], name
+        except (GreenFunctionEvaluationError, NotImplementedError) as e:
+            last_error = e
+            # capytaine keeps the inputs of the failed evaluation as a cache key with
+            # no matrices behind it: forget both before the next attempt.
+            solver.engine.last_computed_inputs = None
+            solver.engine.last_computed_matrices = None
+    raise RuntimeError(f"BEM failed at omega = {problems[0].omega} rad/s with every Green function: {last_error}")
+
+
+def run_bem(device, geometry: HingeGeometry | None = None, *, progress: bool = True,
+            omega: np.ndarray | None = None, wave_directions=None, radiating=ALL_DOFS):
+    """Radiation (``radiating`` dofs, plus ``omega = inf``) and diffraction sweep.
+
+    Returns ``(dataset, hydrostatics, info)``: the capytaine dataset
+    (``e^{-i w t}``), the dict of :func:`hydrostatics`, and a dict of timings,
+    panel counts and the Green function used at each frequency.
+    """
+    import capytaine as cpt
+
+    t0 = time.perf_counter()
+    geometry = geometry or build_geometry(device)
+    body = make_body(device, geometry)
+    hs = device.hydro
+    w = omegas(hs) if omega is None else np.asarray(omega, float)
+    dirs = list(hs.wave_directions if wave_directions is None else wave_directions)
+    common = dict(water_depth=device.water_depth, rho=hs.rho, g=hs.g)
+
+    solvers = [("default", cpt.BEMSolver(green_function=cpt.Delhommeau(**GF_SETTINGS))),
+               ("fortran_prony", cpt.BEMSolver(green_function=cpt.Delhommeau(
+                   finite_depth_prony_decomposition_method="fortran", **GF_SETTINGS)))]
+    t_setup = time.perf_counter() - t0
+
+    freqs = [np.inf] + list(w)
+    results, gf_used = [], []
+    t1 = time.perf_counter()
+    prog = None
+    if progress:
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+        prog = Progress(TextColumn("[bold]BEM[/] {task.description}"), BarColumn(), MofNCompleteColumn(),
+                        TimeRemainingColumn(), console=Console(stderr=True), transient=False)
+        task = prog.add_task(f"{geometry.nb_panels} panels", total=len(freqs))
+        prog.start()
+    try:
+        for om in freqs:
+            pbs = [cpt.RadiationProblem(body=body, radiating_dof=d, omega=om, **common) for d in radiating]
+            if np.isfinite(om):
+                pbs += [cpt.DiffractionProblem(body=body, wave_direction=float(b), omega=om, **common) for b in dirs]
+            order = solvers if np.isfinite(om) else solvers[:1]  # the fortran Prony cannot do omega = inf
+            res, name = _solve_frequency(order, pbs)
+            results.extend(res)
+            gf_used.append(name)
+            clear_capytaine_caches()
+            if prog is not None:
+                prog.advance(task)
+    finally:
+        if prog is not None:
+            prog.stop()
+        clear_capytaine_caches()
+    t_solve = time.perf_counter() - t1
+
+    cpt_log = logging.getLogger("capytaine")
+    level = cpt_log.level
+    cpt_log.setLevel(logging.ERROR)  # "no uniquely defined rotation center": two on purpose (cog, hinge)
+    try:
+        ds = cpt.assemble_dataset(results, hydrostatics=False)
+    finally:
+        cpt_log.setLevel(level)
+    hst = hydrostatics(device, geometry)
+    info = {
+        "nb_panels": geometry.nb_panels, "nb_flap_panels": geometry.flap.nb_faces,
+        "nb_base_panels": geometry.base.nb_faces if geometry.base is not None else 0,
+        "nb_lid_panels": geometry.nb_lid_panels, "symmetric": geometry.symmetric,
+        "n_omega": len(w), "wave_directions": dirs,
+        "green_function": {"inf": gf_used[0],
+                           "fortran_prony_omegas": [float(o) for o, n in zip(w, gf_used[1:]) if n != "default"]},
+        "time_setup_s": t_setup, "time_solve_s": t_solve, "time_per_frequency_s": t_solve / len(freqs),
+        "capytaine_version": cpt.__version__, "geometry_source": geometry.source,
+        "green_function_settings": dict(GF_SETTINGS),
+    }
+    return ds, hst, info

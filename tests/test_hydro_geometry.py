@@ -1,0 +1,203 @@
+"""Geometry, STL I/O, bad input and hydrostatics of the flap (no BEM sweep: fast)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from oswec_ros.config import REPO_ROOT, ConfigError, load_device
+from oswec_ros.hydro.geometry import (GeometryError, StlError, build_geometry, check_device_geometry,
+                                      mesh_triangles, read_stl, refine_triangles, write_stl)
+
+DEVICE = REPO_ROOT / "config" / "devices" / "wecsim_oswec.yaml"
+DATA = REPO_ROOT.parent / "shared" / "data" / "wecsim_oswec"
+needs_data = pytest.mark.skipif(not (DATA / "flap.stl").is_file(),
+                                reason=f"reference data folder {DATA} absent (shared/data/wecsim_oswec)")
+
+
+@pytest.fixture(scope="module")
+def device():
+    return load_device(DEVICE)
+
+
+def with_(dev, part=None, **kw):
+    if part is None:
+        return dev.model_copy(update=kw)
+    return dev.model_copy(update={part: getattr(dev, part).model_copy(update=kw)})
+
+
+def closed_surface_volume(tris):
+    """Divergence theorem: V = 1/6 sum (v0 . (v1 x v2)) for an outward-oriented closed surface."""
+    return float(np.sum(np.einsum("ij,ij->i", tris[:, 0], np.cross(tris[:, 1], tris[:, 2]))) / 6)
+
+
+def tri_area(tris):
+    return float(0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1).sum())
+
+
+# ---------------------------------------------------------------- meshing
+def test_box_panels_symmetry_and_lid(device):
+    dev = with_(device, "hydro", panel_size=1.0)
+    g = build_geometry(dev)
+    assert g.symmetric
+    # flap: x 2, y 18, z 9 panels of ~1 m; front/back 2*18*9, ends 2*2*9, bottom 2*18 -> 396
+    assert g.flap.nb_faces == 2 * 18 * 9 + 2 * 2 * 9 + 2 * 18
+    # base 1.8 x 18.04 x 1.5 without its bottom (on the seabed): x 2, y 20 (19 rounded up to even), z 2
+    assert g.base.nb_faces == 2 * 20 * 2 + 2 * 2 * 2 + 2 * 20
+    hull, mask = g.hull()
+    assert type(hull).__name__ == "ReflectionSymmetricMesh"  # both symmetries survive the join
+    assert type(hull.half).__name__ == "ReflectionSymmetricMesh"
+    assert mask.sum() == g.flap.nb_faces and hull.nb_faces == g.nb_panels
+    # wetted flap: from the hinge to still water, no face above z = 0
+    fv = g.flap.merged().vertices
+    assert fv[:, 2].min() == pytest.approx(dev.hinge_z) and fv[:, 2].max() == pytest.approx(0.0)
+    # the lid covers the whole waterplane 1.8 x 18 m at z = 0, normals down
+    lid = g.lid.merged()
+    assert np.allclose(lid.vertices[:, 2], 0.0)
+    assert lid.faces_areas.sum() == pytest.approx(dev.flap.thickness * dev.flap.width)
+    assert np.all(lid.faces_normals[:, 2] < -0.99)
+
+
+def test_flap_resting_on_base_has_no_coincident_faces(device):
+    dev = with_(device, "base", height=device.flap.hinge_height)  # base top at the hinge: no gap
+    g = build_geometry(dev)
+    c = g.flap.merged().faces_centers
+    assert not np.any(np.isclose(c[:, 2], dev.hinge_z))  # flap bottom dropped, base top kept
+    assert np.any(np.isclose(g.base.merged().faces_centers[:, 2], dev.hinge_z))
+
+
+def test_panel_size_sets_resolution(device):
+    n = [build_geometry(with_(device, "hydro", panel_size=ps)).nb_panels for ps in (1.0, 0.5)]
+    assert 3.5 < n[1] / n[0] < 4.5  # half the panel edge -> ~4x the panels
+
+
+# ------------------------------------------------------------------- STL
+def test_stl_export_is_triangulated_and_closed(device, tmp_path):
+    g = build_geometry(with_(device, "hydro", panel_size=1.0))
+    paths = g.export_stl(tmp_path)
+    flap = read_stl(paths["flap"])
+    base = read_stl(paths["base"])
+    t, w, h = device.flap.thickness, device.flap.width, device.flap.freeboard - device.hinge_z
+    # closed forms of the boxes (independent of the mesh)
+    assert closed_surface_volume(flap) == pytest.approx(t * w * h, rel=1e-9)
+    assert tri_area(flap) == pytest.approx(2 * (t * w + t * h + w * h), rel=1e-9)
+    b = device.base
+    assert closed_surface_volume(base) == pytest.approx(b.length * b.width * b.height, rel=1e-9)
+    assert "facet normal" in paths["flap"].read_text()[:200]
+
+
+def test_write_read_binary_and_ascii_roundtrip(tmp_path):
+    tris = np.array([[[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 0, 0], [0, 1, 0], [0, 0, 1]],
+                     [[0, 0, 0], [0, 0, 1], [1, 0, 0]], [[1, 0, 0], [0, 0, 1], [0, 1, 0]]], float)
+    p = write_stl(tmp_path / "t.stl", tris)
+    assert np.allclose(read_stl(p), tris)
+    # binary: 80-byte header, count, 50 bytes per triangle
+    import struct
+
+    raw = b"x" * 80 + struct.pack("<I", len(tris)) + b"".join(
+        struct.pack("<12fH", *([0.0] * 3), *t.ravel().tolist(), 0) for t in tris)
+    (tmp_path / "b.stl").write_bytes(raw)
+    assert np.allclose(read_stl(tmp_path / "b.stl"), tris)
+
+
+def test_refine_keeps_area_and_bounds_edges():
+    tris = np.array([[[0, 0, 0], [18, 0, 0], [0, 1.5, 0]]], float)
+    fine = refine_triangles(tris, 0.6)
+    edges = np.linalg.norm(np.roll(fine, -1, axis=1) - fine, axis=2)
+    assert edges.max() <= 0.6 + 1e-9
+    assert tri_area(fine) == pytest.approx(tri_area(tris))
+
+
+def test_missing_and_broken_stl_named(device, tmp_path):
+    with pytest.raises(StlError, match=r"flap\.stl: STL file .* does not exist"):
+        build_geometry(with_(device, "flap", stl=tmp_path / "nope.stl"))
+    (tmp_path / "empty.stl").write_bytes(b"")
+    with pytest.raises(StlError, match="flap.stl: .* is empty"):
+        build_geometry(with_(device, "flap", stl=tmp_path / "empty.stl"))
+    (tmp_path / "trunc.stl").write_text("solid x\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 0\n   vertex 1 0 0\n")
+    with pytest.raises(StlError, match="not a whole number of triangles"):
+        build_geometry(with_(device, "flap", stl=tmp_path / "trunc.stl"))
+    (tmp_path / "junk.stl").write_bytes(bytes(range(256)) * 3)
+    with pytest.raises(StlError, match="base.stl: .*neither a valid binary STL"):
+        build_geometry(with_(device, "base", stl=tmp_path / "junk.stl"))
+    (tmp_path / "text.stl").write_text("hello\n")
+    with pytest.raises(StlError, match="no 'solid' header"):
+        read_stl(tmp_path / "text.stl")
+
+
+def test_stl_wrongly_placed_is_rejected(device, tmp_path):
+    # a unit cube far below the surface cannot be the flap
+    cube = build_geometry(with_(device, "hydro", panel_size=1.0)).export_stl(tmp_path)["base"]
+    with pytest.raises(StlError, match="flap.stl"):
+        build_geometry(with_(device, "flap", stl=cube))
+
+
+@needs_data
+def test_wecsim_stl_import_matches_wamit_volume(device):
+    """WEC-Sim's flap.stl/base.stl placed with its body origins; the wetted volume
+    and waterplane against WAMIT's oswec.mmx / oswec.hst (independent reference)."""
+    from oswec_ros.hydro.bem import hydrostatics
+
+    dev = with_(with_(device, "flap", stl=DATA / "flap.stl"), "base", stl=DATA / "base.stl")
+    dev = with_(dev, "hydro", panel_size=1.5)
+    g = build_geometry(dev)
+    assert not g.symmetric
+    fv = g.flap_full.vertices
+    assert fv[:, 2].min() == pytest.approx(-9.4, abs=1e-6) and fv[:, 2].max() == pytest.approx(2.1, abs=1e-6)
+    bv = g.base.vertices
+    assert bv[:, 2].min() == pytest.approx(-10.9, abs=1e-6) and bv[:, 2].max() == pytest.approx(-9.4, abs=1e-6)
+    # no base face left on the seabed, no flap face left on the base top under the flap
+    assert not np.any(np.isclose(g.base.faces_centers[:, 2], -10.9))
+    assert not np.any(np.isclose(g.flap.faces_centers[:, 2], -9.4) & (g.flap.faces_normals[:, 2] < -0.9))
+    hst = hydrostatics(dev, g)
+    # oswec.mmx VOLX 297.38 m^3, Zb -0.691 m: WAMIT meshed the rounded bottom finer than the
+    # STL's facets (which lose ~2 % of volume near the bottom, raising the centre of buoyancy
+    # by 0.1 m), hence 3 % and 0.15 m; a misplaced STL is off by metres
+    assert hst["disp_vol"] == pytest.approx(297.38, rel=0.03)
+    assert hst["cb"][2] - dev.mass.cog_z == pytest.approx(-0.691477, abs=0.15)  # STL: -0.59 m
+    c33_wamit = 32.40002 * dev.hydro.rho * dev.hydro.g  # oswec.hst C(3,3)/(rho g)
+    assert hst["C6"][2, 2] == pytest.approx(c33_wamit, rel=2e-3)
+
+
+# -------------------------------------------------------------- bad input
+def test_bad_geometry_names_the_field(device):
+    cases = [
+        (with_(device, "flap", freeboard=-0.5), "flap.freeboard"),          # top below the surface
+        (with_(device, "flap", hinge_height=12.0), "flap.hinge_height"),    # hinge above the surface
+        (with_(device, "base", height=2.5), "base.height"),                 # base taller than the hinge
+        (with_(device, "flap", width=0.0), "flap.width"),
+        (with_(device, "flap", thickness=-1.8), "flap.thickness"),
+        (with_(device, "hydro", panel_size=5.0), "hydro.panel_size"),
+        (with_(device, "mass", cog_z=3.0), "mass.cog_z"),
+    ]
+    for dev, name in cases:
+        with pytest.raises(GeometryError, match=name.replace(".", r"\.")):
+            check_device_geometry(dev)
+
+
+def test_bad_device_yaml_names_the_key(tmp_path):
+    text = DEVICE.read_text()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace("thickness: 1.8", "thickness: -1.8"))
+    with pytest.raises(ConfigError, match=r"flap\.thickness"):
+        load_device(bad)
+    bad.write_text(text.replace("hinge_height: 2.0", "hinge_height: 11.0"))
+    with pytest.raises(ConfigError, match=r"hinge_height"):
+        load_device(bad)
+
+
+# ----------------------------------------------------------- hydrostatics
+def test_box_restoring_closed_form(device):
+    """Net pitch restoring about the hinge vs rho g (w t^3/12 + t w h^2/2) - m g (z_G - z_h)."""
+    from oswec_ros.hydro.validate import box_restoring
+
+    r = box_restoring(device)
+    assert r["C_h"] == pytest.approx(r["C_h_closed_form"], rel=1e-9)
+    assert r["C33"] == pytest.approx(r["C33_closed_form"], rel=1e-9)
+    # the figures of the capytaine notes for this flap: 12.67e6 - 6.23e6 = 6.44e6 N m/rad
+    assert r["C_h"] == pytest.approx(6.44e6, rel=2e-3)
+
+
+def test_triangulation_preserves_area(device):
+    g = build_geometry(with_(device, "hydro", panel_size=1.0))
+    assert tri_area(mesh_triangles(g.flap)) == pytest.approx(g.flap.merged().faces_areas.sum())
