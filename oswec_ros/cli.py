@@ -30,6 +30,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "twin": ("twin", "Run the ROS 2 digital twin (sea state, flap dynamics, PTO controller)."),
     "replay": ("replay", "Replay a recorded MCAP run, or recompute its summary."),
     "study": ("study", "The three-port Caspian study end to end, with a report."),
+    "aep": ("aep", "Power matrices and annual energy per port (IEC TS 62600-100) on Dask."),
 }
 
 

@@ -12,11 +12,13 @@ float64 torque_excitation       # wave excitation torque [N m]
 float64 torque_radiation        # radiation memory (convolution) torque [N m]
 float64 torque_added_mass       # infinite-frequency added-mass torque -A_inf theta'' [N m]
 float64 torque_hydrostatic      # hydrostatic + gravity restoring torque -C_h theta [N m]
+float64 torque_drag             # quadratic viscous drag torque [N m] (0 unless enabled)
 float64 torque_pto              # PTO torque on the flap [N m]
 float64 torque_total            # sum of the torques above [N m]
 float64 force_excitation        # wave excitation surge force [N]
 float64 force_radiation         # radiation memory surge force [N]
 float64 force_added_mass        # infinite-frequency added-mass surge force [N]
 float64 force_hydrostatic       # hydrostatic surge force [N] (zero in linear theory)
+float64 force_drag              # quadratic viscous drag surge force [N] (0 unless enabled)
 float64 force_pto               # surge force of the PTO torque at the flap's centre of pressure [N]
 float64 force_total             # sum of the forces above [N]

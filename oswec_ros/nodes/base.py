@@ -17,6 +17,7 @@ from typing import Any, Callable
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 import rclpy  # noqa: E402
+from rcl_interfaces.msg import ParameterDescriptor  # noqa: E402
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
@@ -47,7 +48,12 @@ class Param:
     def validate(self, node_name: str, value: Any) -> Any:
         if isinstance(self.default, float) and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
-        if type(value) is not type(self.default):
+        if isinstance(self.default, list):
+            value = list(value)
+            if not all(isinstance(v, str) for v in value):
+                raise ParameterError(f"{node_name}: parameter '{self.name}' must be a list of strings, "
+                                     f"got {value!r}")
+        elif type(value) is not type(self.default):
             raise ParameterError(f"{node_name}: parameter '{self.name}' must be "
                                  f"{type(self.default).__name__}, got {value!r}")
         if isinstance(value, float) and math.isnan(value):
@@ -79,16 +85,24 @@ class TwinNode(Node):
         super().__init__(name, automatically_declare_parameters_from_overrides=False, **kwargs)
         self.p = {}
         for spec in self.PARAMS:
-            from rclpy.exceptions import InvalidParameterTypeException
-            try:
-                value = self.declare_parameter(spec.name, spec.default).value
-            except InvalidParameterTypeException as e:
-                raise ParameterError(f"{name}: parameter '{spec.name}' must be "
-                                     f"{type(spec.default).__name__}: {e}") from None
+            # dynamic typing: `duration: 400` in a params file is fine for a float parameter;
+            # Param.validate converts it, and rejects real type errors with the parameter's name.
+            descriptor = ParameterDescriptor(description=spec.help, dynamic_typing=True)
+            value = self.declare_parameter(spec.name, spec.default, descriptor).value
             self.p[spec.name] = spec.validate(name, value)
 
     def finish(self) -> None:
         """Called once on the way out (end of run, Ctrl-C, shutdown): print summaries here."""
+
+
+def make_executor():
+    """rclpy's EventsExecutor (Jazzy, experimental): several times less overhead per callback
+    than the SingleThreadedExecutor, which is what lets the lockstep loop reach 1000s of steps/s."""
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:
+        return SingleThreadedExecutor()
+    return EventsExecutor()
 
 
 def print_help(node_name: str, cls: type[TwinNode], doc: str) -> None:
@@ -109,7 +123,7 @@ def run(node_name: str, cls: type[TwinNode], args: list[str] | None = None) -> i
     node = None
     try:
         node = cls()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         while rclpy.ok() and not getattr(node, "done", False):
             executor.spin_once(timeout_sec=0.1)

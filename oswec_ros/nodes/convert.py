@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from builtin_interfaces.msg import Time
 
-from oswec_interfaces.msg import SeaState, WaveSpectrum
+from oswec_interfaces.msg import FlapState, SeaState, WaveSpectrum
+from oswec_interfaces.msg import PtoCommand as PtoCommand_msg
 
+from ..dynamics import StepOutput
+from ..pto import PtoCommand
 from ..waves import WaveField
+
+TERMS = ("excitation", "radiation", "added_mass", "hydrostatic", "drag", "pto", "total")
 
 
 def to_time(t: float) -> Time:
@@ -39,3 +46,42 @@ def wave_from_msg(msg: WaveSpectrum) -> WaveField:
 def sea_state_msg(wave: WaveField, step: int, t: float) -> SeaState:
     return SeaState(stamp=to_time(t), step=step, elevation=float(wave.elevation(t)[0]),
                     ramp=float(wave.ramp(t)), hs=float(wave.hs), tp=float(wave.tp))
+
+
+# StepOutput field -> FlapState field (the message drops the "surge_" of the force names).
+_FLAP_FIELDS = {
+    "pitch": "pitch", "pitch_rate": "pitch_rate", "pitch_acc": "pitch_acceleration",
+    "surge_top": "surge_top",
+    **{f"torque_{n}": f"torque_{n}" for n in TERMS},
+    **{f"force_surge_{n}": f"force_{n}" for n in TERMS},
+}
+
+
+def flap_state_msg(out: StepOutput) -> FlapState:
+    msg = FlapState(stamp=to_time(out.t), step=out.step)
+    for src, dst in _FLAP_FIELDS.items():
+        setattr(msg, dst, getattr(out, src))
+    return msg
+
+
+def pto_command_msg(cmd: PtoCommand, law, state: FlapState) -> PtoCommand_msg:
+    gains = law.gains
+    return PtoCommand_msg(
+        stamp=state.stamp, step=state.step, torque=cmd.torque(state.pitch, state.pitch_rate),
+        control_law=law.name, damping=cmd.damping, stiffness=cmd.stiffness,
+        torque_offset=cmd.torque_offset, torque_limit=cmd.torque_limit,
+        gain_names=list(gains), gain_values=[float(v) for v in gains.values()])
+
+
+def command_from_msg(msg: PtoCommand_msg) -> PtoCommand:
+    """The core command of a message; ValueError (NaN, infinite gains, limit <= 0) when invalid."""
+    return PtoCommand(damping=msg.damping, stiffness=msg.stiffness,
+                      torque_offset=msg.torque_offset, torque_limit=msg.torque_limit)
+
+
+def invalid_flap_state(msg: FlapState) -> str | None:
+    """Why a FlapState cannot be used (a non-finite field), or None."""
+    for name in _FLAP_FIELDS.values():
+        if not math.isfinite(getattr(msg, name)):
+            return f"FlapState.{name} = {getattr(msg, name)} at step {msg.step}"
+    return None

@@ -11,13 +11,11 @@ from rosgraph_msgs.msg import Clock
 
 from oswec_interfaces.msg import SeaState, WaveSpectrum
 
-from ..config import WaveSpec, load_device
-import numpy as np
-
-from ..waves import group_velocity
+from ..config import WaveSpec
+from ..power import energy_flux
 from .base import LATCHED_QOS, STEP_QOS, Param, TwinNode, non_negative, one_of, positive, run
 from .convert import from_time, sea_state_msg, wave_to_msg
-from .params import DEVICE_PARAM, DT_PARAM
+from .params import DEVICE_PARAM, DT_PARAM, load_device_param
 
 NAME = "sea_state"
 
@@ -43,15 +41,14 @@ class SeaStateNode(TwinNode):
 
     def __init__(self):
         super().__init__(NAME)
-        device = load_device(self.p["device"])
+        device = load_device_param(self.p["device"])
         spec = WaveSpec(**{k.split(".", 1)[1]: v for k, v in self.p.items() if k.startswith("wave.")})
         self.wave = spec.build(water_depth=device.water_depth)
         self.dt = self.p["dt"]
         self.spectrum_pub = self.create_publisher(WaveSpectrum, "/wave_spectrum", LATCHED_QOS)
         self.sea_pub = self.create_publisher(SeaState, "/sea_state", STEP_QOS)
-        g = device.hydro.g
-        cg = group_velocity(self.wave.omega, self.wave.water_depth, g)
-        flux = float(0.5 * device.hydro.rho * g * np.sum(self.wave.amplitude**2 * cg))
+        flux = energy_flux(self.wave, water_depth=device.water_depth, rho=device.hydro.rho,
+                           g=device.hydro.g)
         self.spectrum_pub.publish(wave_to_msg(self.wave, flux))
         self.create_subscription(Clock, "/clock", self.on_clock, STEP_QOS)
         self.get_logger().info(f"{self.wave.kind} sea: Hs {self.wave.hs} m, Tp {self.wave.tp} s, "
@@ -61,6 +58,9 @@ class SeaStateNode(TwinNode):
         t = from_time(msg.clock)
         step = int(round(t / self.dt))
         self.sea_pub.publish(sea_state_msg(self.wave, step, t))
+
+
+NODE_CLASS = SeaStateNode
 
 
 def main(args=None) -> int:

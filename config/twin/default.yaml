@@ -1,0 +1,34 @@
+# ROS 2 parameters of the twin's nodes (the format of `--ros-args --params-file`).
+# `oswec twin` passes this file to every node; `ros2 run oswec_ros <node> --ros-args
+# --params-file config/twin/default.yaml` does the same by hand. Units: SI.
+# Relative paths are relative to the repository root.
+/**:
+  ros__parameters:
+    device: config/devices/wecsim_oswec.yaml   # device YAML, shared by every node
+    dt: 0.1                                    # simulation time step [s]
+
+sea_state:
+  ros__parameters:
+    wave:
+      kind: irregular      # regular | irregular
+      hs: 2.5              # significant wave height [m] (WEC-Sim's OSWEC example)
+      tp: 8.0              # peak period [s]
+      spectrum: pm         # pm | jonswap
+      seed: 1              # seed of the random phases
+      n_components: 300
+      ramp_time: 100.0     # [s]
+
+flap_dynamics:
+  ros__parameters:
+    duration: 400.0        # simulated time [s]
+    mode: lockstep         # lockstep | realtime
+    command_timeout: 2.0   # wall time to wait for a PTO command before the fallback [s]
+    fallback: zero         # zero | hold: torque applied when no command came in time
+    startup_timeout: 60.0  # wall time to wait for the other nodes [s]
+
+pto_controller:
+  ros__parameters:
+    law: damper            # damper | spring_damper | optimal_passive
+    damping: 12000.0       # [N m s/rad] (the study's value)
+    stiffness: 0.0         # [N m/rad]
+    torque_limit: 0.0      # [N m]; 0 = none

@@ -1,0 +1,123 @@
+"""The record of one twin run: the step outputs, the fault counters, the summary (no ROS).
+
+The flap-dynamics node appends each :class:`oswec_ros.dynamics.StepOutput` and
+counts what went wrong (fallback, late, stale or rejected commands); the
+summary uses the same power figures as a headless run
+(:func:`oswec_ros.chain.result_from_rows`), so a lockstep twin run and
+:func:`oswec_ros.chain.simulate` report the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .chain import RunSummary, result_from_rows
+from .dynamics import StepOutput
+from .hydro.coefficients import HingeHydro
+from .waves import WaveField
+
+FAULTS = ("fallback", "late", "stale", "rejected")
+_KEEP_DETAILS = 5  # first few details of each fault kind, for the summary
+
+
+@dataclass(frozen=True)
+class TwinSummary:
+    """A twin run: the physics summary plus how the run went."""
+
+    run: RunSummary
+    mode: str                        # 'lockstep' | 'realtime'
+    complete: bool                   # all steps done (False after Ctrl-C or a failure)
+    steps: int                       # steps done [-]
+    wall_time: float                 # [s]
+    steps_per_second: float          # [1/s]
+    faults: dict                     # kind -> count
+    fault_examples: dict             # kind -> first few details
+    jitter_p50: float = math.nan     # realtime step jitter, median |actual - dt| [s]
+    jitter_p99: float = math.nan     # [s]
+    jitter_max: float = math.nan     # [s]
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["run"] = self.run.to_dict()
+        return d
+
+    def text(self) -> str:
+        return summary_text(self.as_dict())
+
+
+def summary_text(s: dict) -> str:
+    """A person-readable summary of a twin run (:meth:`TwinSummary.as_dict` form)."""
+    r = s["run"]
+    lines = [
+        f"twin run ({s['mode']}, {'complete' if s['complete'] else 'INCOMPLETE'}): {s['steps']} steps "
+        f"of {r['dt']} s in {s['wall_time']:.2f} s wall ({s['steps_per_second']:.0f} steps/s)",
+        f"  sea: {r['wave_kind']} Hs/H {r['hs']} m, Tp/T {r['tp']} s, seed {r['seed']}",
+        f"  PTO: {r['pto']} {r['pto_gains']}",
+        f"  mean absorbed power {r['mean_power'] / 1e3:.4g} kW over {r['window_start']:.0f}-"
+        f"{r['window_end']:.0f} s, incident {r['incident_power'] / 1e3:.4g} kW "
+        f"(J {r['energy_flux'] / 1e3:.4g} kW/m x {r['flap_width']} m)",
+        f"  capture width {r['capture_width']:.4g} m, capture factor {100 * r['capture_factor']:.4g} %",
+        f"  max |pitch| {r['max_abs_pitch']:.4g} rad, max |PTO torque| "
+        f"{r['max_abs_torque_pto'] / 1e3:.4g} kN m",
+        "  faults: " + ", ".join(f"{k} {v}" for k, v in s["faults"].items()),
+    ]
+    if not math.isnan(s["jitter_p99"]):
+        lines.append(f"  step jitter p50 {1e3 * s['jitter_p50']:.2f} ms, p99 "
+                     f"{1e3 * s['jitter_p99']:.2f} ms, max {1e3 * s['jitter_max']:.2f} ms")
+    return "\n".join(lines)
+
+
+@dataclass
+class RunRecord:
+    """Accumulates one run's step outputs and faults."""
+
+    hydro: HingeHydro
+    wave: WaveField
+    dt: float
+    pto_name: str = "unknown"
+    pto_gains: dict = field(default_factory=dict)
+    mode: str = "lockstep"
+    wall_start: float = field(default_factory=time.monotonic)
+    outputs: list = field(default_factory=list)
+    faults: dict = field(default_factory=lambda: dict.fromkeys(FAULTS, 0))
+    fault_examples: dict = field(default_factory=lambda: {k: [] for k in FAULTS})
+    jitter: np.ndarray | None = None
+
+    def append(self, out: StepOutput) -> None:
+        self.outputs.append(out)
+
+    def count(self, kind: str, detail: str) -> None:
+        self.faults[kind] += 1
+        if len(self.fault_examples[kind]) < _KEEP_DETAILS:
+            self.fault_examples[kind].append(detail)
+
+    def rows(self) -> np.ndarray:
+        """(n_steps + 1, len(OUTPUT_FIELDS)) rows, as in a headless run."""
+        return np.array([(o.t, *_values(o)) for o in self.outputs])
+
+    def result(self):
+        return result_from_rows(self.rows(), self.hydro, self.wave, self.dt,
+                                pto_name=self.pto_name, pto_gains=self.pto_gains)
+
+    def summary(self, complete: bool, result=None) -> TwinSummary:
+        """The run's summary; ``result`` (from :meth:`result`) is reused when given."""
+        wall = time.monotonic() - self.wall_start
+        steps = len(self.outputs) - 1
+        jitter = np.abs(self.jitter) if self.jitter is not None and self.jitter.size else None
+        pct = (lambda q: float(np.percentile(jitter, q))) if jitter is not None else (lambda q: math.nan)
+        return TwinSummary(
+            run=(result or self.result()).summary, mode=self.mode, complete=complete, steps=steps,
+            wall_time=wall, steps_per_second=steps / wall if wall > 0 else math.nan,
+            faults=dict(self.faults), fault_examples={k: list(v) for k, v in self.fault_examples.items()},
+            jitter_p50=pct(50), jitter_p99=pct(99),
+            jitter_max=float(jitter.max()) if jitter is not None else math.nan)
+
+
+def _values(out: StepOutput):
+    d = asdict(out)
+    d.pop("t"), d.pop("step")
+    return d.values()

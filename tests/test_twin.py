@@ -1,0 +1,126 @@
+"""The ROS 2 twin: nodes as separate processes give the headless core's numbers; faults are
+counted; bad parameters are named."""
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from oswec_ros.chain import simulate
+from oswec_ros.config import WaveSpec, load_device
+from oswec_ros.nodes import launch
+from oswec_ros.pto import LinearDamper
+
+pytestmark = pytest.mark.ros
+REPO = Path(__file__).resolve().parents[1]
+DEVICE = REPO / "tests" / "data" / "coarse_device.yaml"
+TWIN_CONFIG = REPO / "config" / "twin" / "default.yaml"
+
+
+@pytest.fixture(scope="module")
+def hydro_cache(tmp_path_factory):
+    """The coarse device's hydro database, built once for this module."""
+    cache = tmp_path_factory.mktemp("hydro")
+    from oswec_ros.hydro import get_hydro
+    hydro = get_hydro(load_device(DEVICE), cache_dir=cache, progress=False)
+    return cache, hydro
+
+
+def twin_config(hydro_cache, *overrides):
+    cache, _ = hydro_cache
+    return launch.TwinConfig(TWIN_CONFIG, [f"/**.device={DEVICE}", f"/**.hydro_cache={cache}",
+                                           "sea_state.wave.n_components=100", *overrides])
+
+
+def run_twin(tmp_path, cfg, on_start=None):
+    env = launch.ros_environment(log_dir=str(tmp_path))
+    result = launch.run_processes(cfg, work_dir=tmp_path, env=env, on_start=on_start)
+    assert result.summary is not None, {n: result.log_tail(n) for n in result.log_files}
+    return result
+
+
+def test_lockstep_through_three_processes_equals_the_headless_core(tmp_path, hydro_cache):
+    out = tmp_path / "twin.nc"
+    cfg = twin_config(hydro_cache, "flap_dynamics.duration=60", f"flap_dynamics.output_path={out}")
+    result = run_twin(tmp_path, cfg)
+    assert result.summary["complete"] and result.summary["steps"] == 600
+    assert result.summary["faults"] == {"fallback": 0, "late": 0, "stale": 0, "rejected": 0}
+
+    _, hydro = hydro_cache
+    wave = WaveSpec(hs=2.5, tp=8.0, seed=1, n_components=100).build(water_depth=hydro.water_depth)
+    ref = simulate(hydro, wave, LinearDamper(12000.0), duration=60.0, dt=0.1).dataset
+    twin = xr.open_dataset(out)
+    for name in ("pitch", "pitch_rate", "power", "torque_pto", "torque_excitation"):
+        scale = np.max(np.abs(ref[name].values))
+        assert np.max(np.abs(twin[name].values - ref[name].values)) <= 1e-9 * scale, name
+    assert result.summary["run"]["mean_power"] == pytest.approx(
+        float(ref.attrs["mean_power"]), rel=1e-9)
+
+
+def test_killed_controller_falls_back_and_the_run_completes(tmp_path, hydro_cache):
+    cfg = twin_config(hydro_cache, "flap_dynamics.duration=400", "flap_dynamics.command_timeout=0.3")
+
+    def kill_controller_soon(nodes):
+        deadline = time.monotonic() + 60
+        while "lockstep run" not in nodes.log("flap_dynamics"):
+            assert time.monotonic() < deadline, nodes.log("flap_dynamics")
+            time.sleep(0.01)
+        time.sleep(0.5)
+        nodes.procs["pto_controller"].send_signal(signal.SIGKILL)
+
+    result = run_twin(tmp_path, cfg, on_start=kill_controller_soon)
+    s = result.summary
+    assert s["complete"] and s["steps"] == 4000
+    assert 0 < s["faults"]["fallback"] < 4000
+    assert s["fault_examples"]["fallback"]
+
+
+def test_restarted_controller_rejoins_in_realtime(tmp_path, hydro_cache):
+    cfg = twin_config(hydro_cache, "flap_dynamics.mode=realtime", "flap_dynamics.duration=8",
+                      "flap_dynamics.command_timeout=0.3")
+
+    def kill_and_restart(nodes):
+        deadline = time.monotonic() + 60
+        while "realtime run" not in nodes.log("flap_dynamics"):
+            assert time.monotonic() < deadline, nodes.log("flap_dynamics")
+            time.sleep(0.05)
+        time.sleep(2.0)
+        nodes.procs["pto_controller"].kill()
+        nodes.procs["pto_controller"].wait()
+        time.sleep(1.5)
+        nodes.start("pto_controller")
+
+    s = run_twin(tmp_path, cfg, on_start=kill_and_restart).summary
+    assert s["complete"] and s["steps"] == 80
+    lost = s["faults"]["fallback"] + s["faults"]["late"]
+    # ~1.5 s without a controller plus its start-up (~1 s), then it answers again
+    assert 10 <= lost <= 60, s["faults"]
+    assert s["faults"]["fallback"] > 0
+
+
+def test_realtime_keeps_the_step(tmp_path, hydro_cache):
+    cfg = twin_config(hydro_cache, "flap_dynamics.mode=realtime", "flap_dynamics.duration=3")
+    s = run_twin(tmp_path, cfg).summary
+    assert s["complete"] and s["steps"] == 30
+    assert s["wall_time"] == pytest.approx(3.0, abs=0.3)
+    # the median tick is on time; a shared CI machine can stall single ticks (benchmark: p99)
+    assert s["jitter_p50"] < 0.005 and s["jitter_max"] < 0.25
+
+
+@pytest.mark.parametrize("node,param,value,expect", [
+    ("sea_state", "wave.hs", "-1.0", "parameter 'wave.hs' must be > 0 [m] (got -1.0)"),
+    ("flap_dynamics", "mode", "fast", "parameter 'mode' must be 'lockstep' or 'realtime'"),
+    ("pto_controller", "damping", "lots", "parameter 'damping' must be float, got 'lots'"),
+    ("sea_state", "device", "/nonexistent.yaml", "parameter 'device': /nonexistent.yaml: no such"),
+])
+def test_invalid_parameter_is_named(tmp_path, node, param, value, expect):
+    env = launch.ros_environment(log_dir=str(tmp_path))
+    out = subprocess.run([sys.executable, "-m", f"oswec_ros.nodes.{node}", "--ros-args", "-p",
+                          f"{param}:={value}"], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2, out.stderr
+    assert expect in out.stderr
