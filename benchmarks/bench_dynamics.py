@@ -42,12 +42,12 @@ def timed(fn, repeat):
     return statistics.median(times), out
 
 
-def cummins_run(hydro, wave, kernel):
+def cummins_run(hydro, wave, kernel, radiation="convolution"):
     """Setup outside the timing: the excitation's first chunk and the kernel are ready."""
     sims = []
 
     def make():
-        sims.append(FlapSimulator(hydro, wave, DT, kernel=kernel))
+        sims.append(FlapSimulator(hydro, wave, DT, kernel=kernel, radiation=radiation))
 
     def run():
         return sims.pop().run(LinearDamper(DAMPING), N_STEPS)
@@ -101,6 +101,10 @@ def main(repeat: int) -> None:
         for _ in range(repeat):
             make()
         results[label] = (*timed(run, repeat), kernel.pitch.size)
+    make, run = cummins_run(hydro, wave, kernels["trimmed"], "state_space")
+    for _ in range(repeat):
+        make()
+    t_ss, rows_ss = timed(run, repeat)
     t_setup, _ = timed(lambda: FlapSimulator(hydro, wave, DT), repeat)
     t_simulate, _ = timed(lambda: simulate(hydro, wave, LinearDamper(DAMPING), N_STEPS * DT, DT), repeat)
     t_ivp, ivp = timed(solve_ivp_run(hydro, wave, 1e-8), max(1, repeat // 3))
@@ -119,11 +123,14 @@ def main(repeat: int) -> None:
     for label, (t, _, n) in results.items():
         table.add_row(f"Cummins batch run, kernel {label} ({n} samples)",
                       f"{1e3 * t:.2f} ms ({1e6 * t / N_STEPS:.2f} us/step)", "<= 10 ms")
+    table.add_row("batch run, state-space radiation (order 2 + 2)", f"{1e3 * t_ss:.2f} ms", "")
     table.add_row("solve_ivp RK45 rtol 1e-8, same equations", f"{1e3 * t_ivp:.0f} ms", "")
     table.add_row("solve_ivp RK45 rtol 1e-4", f"{1e3 * t_ivp_loose:.0f} ms", "")
     table.add_row("speed-up vs solve_ivp (rtol 1e-8 / 1e-4)",
                   f"{t_ivp / t_run:.0f}x / {t_ivp_loose / t_run:.0f}x", ">= 50x")
     table.add_row("max |pitch - solve_ivp| / max |pitch|", f"{100 * accuracy:.3f} %", "")
+    accuracy_ss = np.max(np.abs(rows_ss[:, 1] - ivp.y[0])) / np.max(np.abs(ivp.y[0]))
+    table.add_row("same, state-space radiation", f"{100 * accuracy_ss:.3f} %", "")
     table.add_row("step API, fixed PtoCommand", f"{us_step:.1f} us/step ({1e6 / us_step:.0f} steps/s)",
                   ">= 2000 steps/s")
     table.add_row("step API + law.command() per step", f"{us_step_law:.1f} us/step", "")

@@ -100,27 +100,30 @@ def simulate(hydro: HingeHydro, wave: WaveField | ExcitationSeries | None, pto_m
              duration: float = 400.0, dt: float = 0.1, *, window_start: float | None = None,
              drag: float = 0.0, pitch0: float = 0.0, pitch_rate0: float = 0.0,
              kernel: RadiationKernel | None = None, water_depth: float | None = None,
-             rho: float | None = None, g: float | None = None, progress: bool = False) -> SimulationResult:
+             rho: float | None = None, g: float | None = None, radiation: str = "convolution",
+             progress: bool = False) -> SimulationResult:
     """Run ``duration`` [s] at step ``dt`` [s] under ``pto_model``; see :class:`FlapSimulator`.
 
     ``window_start`` [s]: start of the window for the mean power (default: the
     wave's ramp time, i.e. the steady part). ``rho``/``g`` for the incident energy
     flux default to the hydro data's (the capture factor is then consistent with
-    the loads). ``progress`` shows a rich progress bar.
+    the loads). ``radiation``: 'convolution' or 'state_space'. ``progress`` shows a
+    rich progress bar.
     """
     n_steps = int(round(duration / dt))
     if n_steps < 1 or abs(n_steps * dt - duration) > 1e-6 * dt:
         raise ValueError(f"duration ({duration} s) must be a positive multiple of dt ({dt} s)")
     sim = FlapSimulator(hydro, wave, dt, pitch0=pitch0, pitch_rate0=pitch_rate0, drag=drag,
-                        kernel=kernel, water_depth=water_depth)
+                        kernel=kernel, water_depth=water_depth, radiation=radiation)
     rows = np.vstack([sim.initial_row, _run(sim, pto_model, n_steps, progress)])
     return result_from_rows(rows, hydro, wave, dt, pto_name=pto_model.name, pto_gains=pto_model.gains,
-                            window_start=window_start, rho=rho, g=g)
+                            window_start=window_start, rho=rho, g=g, radiation=radiation)
 
 
 def result_from_rows(rows: np.ndarray, hydro: HingeHydro, wave: WaveField | ExcitationSeries | None,
                      dt: float, *, pto_name: str, pto_gains: dict, window_start: float | None = None,
-                     rho: float | None = None, g: float | None = None) -> SimulationResult:
+                     rho: float | None = None, g: float | None = None,
+                     radiation: str = "convolution") -> SimulationResult:
     """The result of a run from its output rows (columns ``OUTPUT_FIELDS``, first row t = 0).
 
     Shared by :func:`simulate` and the ROS twin's run record, so both report the
@@ -144,7 +147,7 @@ def result_from_rows(rows: np.ndarray, hydro: HingeHydro, wave: WaveField | Exci
         max_abs_torque_pto=float(np.max(np.abs(rows[:, _col("torque_pto")]))),
         flap_width=hydro.flap_width, rho=rho, g=g,
     )
-    return SimulationResult(_dataset(rows, _elevation(wave, t), summary, hydro), summary)
+    return SimulationResult(_dataset(rows, _elevation(wave, t), summary, hydro, radiation), summary)
 
 
 def _col(name: str) -> int:
@@ -161,7 +164,7 @@ def _run(sim: FlapSimulator, pto_model, n_steps: int, progress: bool) -> np.ndar
         return sim.run(pto_model, n_steps, progress=lambda done: bar.update(task, completed=done))
 
 
-def _dataset(rows, elevation, summary: RunSummary, hydro: HingeHydro) -> xr.Dataset:
+def _dataset(rows, elevation, summary: RunSummary, hydro: HingeHydro, radiation: str) -> xr.Dataset:
     t = rows[:, 0]
     data = {name: rows[:, i] for i, name in enumerate(OUTPUT_FIELDS) if name != "t"}
     data["power_mean"] = running_mean(t, data["power"])
@@ -180,6 +183,7 @@ def _dataset(rows, elevation, summary: RunSummary, hydro: HingeHydro) -> xr.Data
     attrs.update({f"pto_gain_{k}": v for k, v in summary.pto_gains.items()})
     attrs["hydro_source"] = str(hydro.meta.get("source", ""))
     attrs["water_depth"] = hydro.water_depth
+    attrs["radiation"] = radiation
     attrs["sign_convention"] = "absorbed power = -torque_pto * pitch_rate > 0; loads act on the flap"
     ds.attrs = {k: (float(v) if isinstance(v, float) else v) for k, v in attrs.items()}
     return ds

@@ -40,7 +40,7 @@ import numpy as np
 from numba import njit
 
 from .hydro.coefficients import HingeHydro
-from .hydro.irf import excitation_irf, fine_damping, radiation_irf
+from .hydro.irf import excitation_irf, fine_damping, fit_state_space, radiation_irf
 from .pto import PtoCommand, PtoModel, fixed_command
 from .waves import WaveField, ramp
 
@@ -132,7 +132,7 @@ def _solve_speed(alpha, beta, drag):
 
 @njit(cache=True)
 def _advance(par, kp, ks, hist, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
-    """Advance one step t_k -> t_{k+1}; write the end-of-step row into ``out``.
+    """Advance one step t_k -> t_{k+1} (convolution radiation); write the end-of-step row.
 
     st = [theta, theta', theta'', torque_pto] at t_k (the acceleration includes
     that torque); ist = [k, ring-buffer head]; hist = past theta' (trapezoid
@@ -140,13 +140,6 @@ def _advance(par, kp, ks, hist, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
     f_exc_s = excitation at t_{k+1}; (c, kk, u0, lim) = the PTO command.
     Returns a status code (0 = ok); the state is left untouched on failure.
     """
-    dt, m, cst, drag = par[_P_DT], par[_P_M], par[_P_C], par[_P_DRAG]
-    if not (math.isfinite(f_exc) and math.isfinite(f_exc_s)):
-        return _BAD_EXCITATION
-    th, v = st[0], st[1]
-    # the new command acts from t_k on: theta and theta' are continuous, theta'' jumps
-    p0 = min(max(-(c * v + kk * th) + u0, -lim), lim)
-    a = st[2] + (p0 - st[3]) / m
     # radiation memory of the past steps, m = 1 .. N-1 (the m = 0 term is implicit)
     n, head = kp.shape[0], ist[1]
     hp = 0.0
@@ -156,7 +149,54 @@ def _advance(par, kp, ks, hist, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
         hp += kp[i] * hist[j]
         hs += ks[i] * hist[j]
         j = j - 1 if j > 0 else n - 1
-    r0 = 0.5 * kp[0]
+    status = _solve_step(par, st, ist, f_exc, f_exc_s, c, kk, u0, lim, hp, hs, 0.5 * kp[0], 0.5 * ks[0], out)
+    if status == _OK:
+        head = head + 1 if head + 1 < n else 0
+        hist[head] = st[1]
+        ist[1] = head
+    return status
+
+
+@njit(cache=True)
+def _advance_ss(par, m1, m2, cp, cs, x, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
+    """Advance one step with a state-space radiation model x' = A x + B theta', memory C x.
+
+    Trapezoidal (Tustin) in x like the rest of the step:
+    x_{k+1} = m1 x_k + m2 (theta'_k + theta'_{k+1}); cp, cs are C for pitch and surge.
+    """
+    v = st[1]
+    n = x.shape[0]
+    y = np.empty(n)  # x_{k+1} without the theta'_{k+1} term
+    hp = 0.0
+    hs = 0.0
+    r0 = 0.0
+    r0s = 0.0
+    for i in range(n):
+        y[i] = m2[i] * v
+        for j in range(n):
+            y[i] += m1[i, j] * x[j]
+        hp += cp[i] * y[i]
+        hs += cs[i] * y[i]
+        r0 += cp[i] * m2[i]
+        r0s += cs[i] * m2[i]
+    status = _solve_step(par, st, ist, f_exc, f_exc_s, c, kk, u0, lim, hp, hs, r0, r0s, out)
+    if status == _OK:
+        for i in range(n):
+            x[i] = y[i] + m2[i] * st[1]
+    return status
+
+
+@njit(cache=True)
+def _solve_step(par, st, ist, f_exc, f_exc_s, c, kk, u0, lim, hp, hs, r0, r0s, out):
+    """The step's scalar equation, with the radiation memory at t_{k+1} = hp + r0 theta'_{k+1}
+    (pitch) and hs + r0s theta'_{k+1} (surge); updates st, ist[0] and out on success."""
+    dt, m, cst, drag = par[_P_DT], par[_P_M], par[_P_C], par[_P_DRAG]
+    if not (math.isfinite(f_exc) and math.isfinite(f_exc_s)):
+        return _BAD_EXCITATION
+    th, v = st[0], st[1]
+    # the new command acts from t_k on: theta and theta' are continuous, theta'' jumps
+    p0 = min(max(-(c * v + kk * th) + u0, -lim), lim)
+    a = st[2] + (p0 - st[3]) / m
     v_pred = v + 0.5 * dt * a       # theta'_{k+1} = v_pred + dt/2 theta''_{k+1}
     th_half = th + 0.5 * dt * v     # theta_{k+1} = th_half + dt/2 theta'_{k+1}
     inertia = 2.0 * m / dt
@@ -182,13 +222,9 @@ def _advance(par, kp, ks, hist, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
         return _NON_FINITE
     if abs(th1) > par[_P_MAX_PITCH]:
         return _BLOW_UP
-    head = head + 1 if head + 1 < n else 0
-    hist[head] = v1
     ist[0] += 1
-    ist[1] = head
     st[0], st[1], st[2], st[3] = th1, v1, a1, p1
-    _write_row(par, ist[0] * dt, th1, v1, a1, f_exc, r0 * v1 + hp, f_exc_s,
-               0.5 * ks[0] * v1 + hs, p1, out)
+    _write_row(par, ist[0] * dt, th1, v1, a1, f_exc, r0 * v1 + hp, f_exc_s, r0s * v1 + hs, p1, out)
     return _OK
 
 
@@ -227,6 +263,17 @@ def _run(par, kp, ks, hist, st, ist, f_exc, f_exc_s, offset, count, c, kk, u0, l
     for i in range(count):
         status = _advance(par, kp, ks, hist, st, ist, f_exc[offset + i], f_exc_s[offset + i],
                           c, kk, u0, lim, out[i])
+        if status != _OK:
+            return i, status
+    return count, _OK
+
+
+@njit(cache=True)
+def _run_ss(par, m1, m2, cp, cs, x, st, ist, f_exc, f_exc_s, offset, count, c, kk, u0, lim, out):
+    """:func:`_run` with the state-space radiation model."""
+    for i in range(count):
+        status = _advance_ss(par, m1, m2, cp, cs, x, st, ist, f_exc[offset + i], f_exc_s[offset + i],
+                             c, kk, u0, lim, out[i])
         if status != _OK:
             return i, status
     return count, _OK
@@ -499,6 +546,54 @@ def pto_lever_arm(hydro: HingeHydro) -> float:
     return float(abs(np.sum(hydro.excitation * np.conj(xs))) / den) if den > 0 else math.nan
 
 
+# ------------------------------------------------------ radiation models
+class _ConvolutionRadiation:
+    """The memory integral on the step grid, past velocities in a ring buffer."""
+
+    def __init__(self, kernel: RadiationKernel, pitch_rate0: float):
+        self.kp = np.ascontiguousarray(kernel.pitch * kernel.dt)
+        self.ks = np.ascontiguousarray(kernel.surge * kernel.dt)
+        self.hist = np.zeros(self.kp.size)
+        self.hist[0] = 0.5 * pitch_rate0  # trapezoid end weight of the first sample
+
+    def advance(self, par, st, ist, f, fs, c, kk, u0, lim, out):
+        return _advance(par, self.kp, self.ks, self.hist, st, ist, f, fs, c, kk, u0, lim, out)
+
+    def run(self, par, st, ist, f, fs, offset, count, c, kk, u0, lim, out):
+        return _run(par, self.kp, self.ks, self.hist, st, ist, f, fs, offset, count, c, kk, u0, lim, out)
+
+
+class _StateSpaceRadiation:
+    """K(t) ~ C exp(A t) B fitted to the kernels (:func:`oswec_ros.hydro.irf.fit_state_space`),
+    pitch and surge block-diagonal, discretised with the trapezoidal (Tustin) rule."""
+
+    def __init__(self, kernel: RadiationKernel, pitch_rate0: float):
+        from scipy.linalg import block_diag
+
+        t = kernel.dt * np.arange(kernel.pitch.size)
+        self.fits = (fit_state_space(t, kernel.pitch), fit_state_space(t, kernel.surge))
+        a = block_diag(*(f.A for f in self.fits))
+        b = np.concatenate([f.B.ravel() for f in self.fits])
+        n_p = self.fits[0].order
+        self.cp = np.concatenate([self.fits[0].C.ravel(), np.zeros(b.size - n_p)])
+        self.cs = np.concatenate([np.zeros(n_p), self.fits[1].C.ravel()])
+        half = 0.5 * kernel.dt * a
+        lhs = np.eye(b.size) - half
+        self.m1 = np.ascontiguousarray(np.linalg.solve(lhs, np.eye(b.size) + half))
+        self.m2 = np.linalg.solve(lhs, 0.5 * kernel.dt * b)
+        self.x = np.zeros(b.size)
+
+    def advance(self, par, st, ist, f, fs, c, kk, u0, lim, out):
+        return _advance_ss(par, self.m1, self.m2, self.cp, self.cs, self.x, st, ist, f, fs, c, kk, u0, lim, out)
+
+    def run(self, par, st, ist, f, fs, offset, count, c, kk, u0, lim, out):
+        return _run_ss(par, self.m1, self.m2, self.cp, self.cs, self.x, st, ist, f, fs, offset, count,
+                       c, kk, u0, lim, out)
+
+
+RADIATION_MODELS = {"convolution": _ConvolutionRadiation, "state_space": _StateSpaceRadiation}
+
+
 # ------------------------------------------------------------ simulator
 _CAUSES = {
     _BAD_EXCITATION: "the excitation is not finite (NaN/inf in the wave data, or past the end of an "
@@ -524,6 +619,8 @@ class FlapSimulator:
     drag : float [N m s^2/rad^2]  quadratic viscous drag coefficient d (0 = off, as in the study)
     kernel : RadiationKernel      precomputed kernel to reuse across runs (must match dt)
     kernel_duration : float [s]   cap of the kernel length when it is computed here
+    radiation : str               'convolution' (default: the kernel on the step grid) or
+                                  'state_space' (a Hankel-SVD fit of the kernel, trapezoidal in time)
     max_pitch : float [rad]       blow-up threshold (pi/2: the flap lies flat)
     water_depth : float [m]       checked against the hydro's depth (default: the wave's)
 
@@ -536,7 +633,10 @@ class FlapSimulator:
     def __init__(self, hydro: HingeHydro, wave: WaveField | ExcitationSeries | None = None, dt: float = 0.1,
                  *, pitch0: float = 0.0, pitch_rate0: float = 0.0, drag: float = 0.0,
                  kernel: RadiationKernel | None = None, kernel_duration: float = 60.0,
-                 max_pitch: float = math.pi / 2, water_depth: float | None = None):
+                 max_pitch: float = math.pi / 2, water_depth: float | None = None,
+                 radiation: str = "convolution"):
+        if radiation not in RADIATION_MODELS:
+            raise ValueError(f"unknown radiation model {radiation!r}; known: {', '.join(RADIATION_MODELS)}")
         if not (dt > 0 and math.isfinite(dt)):
             raise ValueError(f"time step dt must be > 0 [s], got {dt!r}")
         if not (drag >= 0 and math.isfinite(drag)):
@@ -559,16 +659,14 @@ class FlapSimulator:
                               hydro.hydrostatic_stiffness, hydro.added_mass_surge_inf, drag,
                               1.0 / lever if lever > 0 else 0.0, hydro.flap_top_z - hydro.hinge_z,
                               max_pitch])
-        self._kp = np.ascontiguousarray(kernel.pitch * dt)
-        self._ks = np.ascontiguousarray(kernel.surge * dt)
+        self._radiation_model = RADIATION_MODELS[radiation]
         self._excitation = _excitation_source(hydro, wave, dt)
         self._chunk_index, self._chunk = -1, None
         self._reset(pitch0, pitch_rate0)
 
     # -- state
     def _reset(self, pitch0, pitch_rate0):
-        self._hist = np.zeros(self._kp.size)
-        self._hist[0] = 0.5 * pitch_rate0  # trapezoid end weight of the first sample
+        self.radiation = self._radiation_model(self.kernel, pitch_rate0)
         self._ist = np.zeros(2, dtype=np.int64)
         f0, f0s = self._forcing(0)
         m = self._par[_P_M]
@@ -612,8 +710,8 @@ class FlapSimulator:
             raise TypeError(f"step() needs a PtoCommand, got {type(cmd).__name__}")
         k = int(self._ist[0])
         f, fs = self._forcing(k + 1)
-        status = _advance(self._par, self._kp, self._ks, self._hist, self._st, self._ist, f, fs,
-                          cmd.damping, cmd.stiffness, cmd.torque_offset, cmd.torque_limit, self._row)
+        status = self.radiation.advance(self._par, self._st, self._ist, f, fs, cmd.damping, cmd.stiffness,
+                                        cmd.torque_offset, cmd.torque_limit, self._row)
         if status != _OK:
             self._fail(k + 1, status, cmd)
         self._output = self._as_output(self._row, k + 1)
@@ -643,9 +741,9 @@ class FlapSimulator:
             else:
                 self._forcing(k)  # load chunk c
                 f, fs = self._chunk
-                n_ok, status = _run(self._par, self._kp, self._ks, self._hist, self._st, self._ist, f, fs,
-                                    offset, count, cmd.damping, cmd.stiffness, cmd.torque_offset,
-                                    cmd.torque_limit, rows[done:done + count])
+                n_ok, status = self.radiation.run(self._par, self._st, self._ist, f, fs, offset, count,
+                                                  cmd.damping, cmd.stiffness, cmd.torque_offset,
+                                                  cmd.torque_limit, rows[done:done + count])
                 if status != _OK:
                     self._fail(k + n_ok, status, cmd)
             done += count

@@ -102,7 +102,8 @@ def test_cli_irregular_with_optimal_damping(cli, tmp_path):
     js = tmp_path / "s.json"
     res = CliRunner().invoke(app, ["simulate", "-d", str(DEVICE), "--wave", "irregular", "--hs", "1.5", "--tp",
                                    "6", "--spectrum", "jonswap", "--seed", "3", "--duration", "150", "--ramp",
-                                   "30", "--pto", "optimal_passive", "--json", str(js), "--no-progress"])
+                                   "30", "--pto", "optimal_passive", "--radiation", "state_space", "--json", str(js),
+                                   "--no-progress"])
     assert res.exit_code == 0, res.output
     summary = json.loads(js.read_text())
     assert summary["wave_kind"] == "jonswap" and summary["seed"] == 3 and summary["pto"] == "optimal_passive"

@@ -43,6 +43,23 @@ def run(wave, model, n_steps, dt=0.1, **kwargs):
     return np.vstack([sim.initial_row, sim.run(model, n_steps)])
 
 
+def test_state_space_fit_recovers_the_second_order_model():
+    """The fit sees the kernel without the B tail beyond 30 rad/s, so the poles are ~2 % off."""
+    fit = FlapSimulator(HYDRO, None, 0.1, radiation="state_space").radiation.fits[0]
+    assert fit.order == 2 and fit.stable
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(fit.A)),
+                               np.sort_complex(np.array(HYDRO.meta["radiation_poles"])), rtol=0.03)
+
+
+@pytest.mark.parametrize("period", [4.0, 8.0, 12.0])
+def test_state_space_radiation_matches_the_convolution(period):
+    omega, wave = 2 * math.pi / period, regular_wave(2.5, period, ramp_time=60.0, water_depth=10.9)
+    conv = run(wave, LinearDamper(1e7), 3000)
+    ss = run(wave, LinearDamper(1e7), 3000, radiation="state_space")
+    amplitudes = [steady_amplitude(r[:, 0], r[:, COL["pitch"]], omega, 150.0) for r in (conv, ss)]
+    assert amplitudes[1] == pytest.approx(amplitudes[0], rel=0.015)
+
+
 def test_kernel_matches_closed_form():
     """K(t) from B(w) vs the closed form. Near t = 0 the kernel misses the B tail beyond the
     database's 30 rad/s ((2/pi) int_30^inf B dw = 3.4 % of K(0)), a spike too fast to matter:
@@ -81,12 +98,13 @@ def test_frequency_response_matches_closed_form():
                                exact_pitch_rao(omega, damping=3e6, stiffness=1e6), rtol=2e-3)
 
 
-def test_step_and_batch_agree():
+@pytest.mark.parametrize("radiation", ["convolution", "state_space"])
+def test_step_and_batch_agree(radiation):
     wave = regular_wave(2.0, 7.0, ramp_time=20.0, water_depth=10.9)
-    sim = FlapSimulator(HYDRO, wave, 0.1)
+    sim = FlapSimulator(HYDRO, wave, 0.1, radiation=radiation)
     outputs = [sim.step(PtoCommand(damping=2e6)) for _ in range(2500)]  # crosses a chunk boundary
     stepped = np.array([[getattr(out, f) for f in OUTPUT_FIELDS] for out in outputs])
-    batch = FlapSimulator(HYDRO, wave, 0.1).run(LinearDamper(2e6), 2500)
+    batch = FlapSimulator(HYDRO, wave, 0.1, radiation=radiation).run(LinearDamper(2e6), 2500)
     scale = np.max(np.abs(batch), axis=0) + 1e-300
     assert np.max(np.abs(stepped - batch) / scale) < 1e-12
 

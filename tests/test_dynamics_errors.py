@@ -113,5 +113,7 @@ def test_bad_arguments():
         FlapSimulator(HYDRO, WAVE, 0.1, kernel=radiation_kernel(HYDRO, 0.05))
     with pytest.raises(TypeError, match="PtoCommand"):
         FlapSimulator(HYDRO, WAVE, 0.1).step(12000.0)
+    with pytest.raises(ValueError, match="unknown radiation model"):
+        FlapSimulator(HYDRO, WAVE, 0.1, radiation="prony")
     with pytest.raises(TypeError, match="WaveField"):
         FlapSimulator(HYDRO, [1.0, 2.0], 0.1)

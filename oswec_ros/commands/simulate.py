@@ -3,7 +3,8 @@
     oswec simulate --device config/devices/wecsim_oswec.yaml \\
         (--wave regular --height H --period T | --wave irregular --hs HS --tp TP
          --spectrum pm|jonswap --seed N) [--duration 400] [--dt 0.1] [--ramp 100]
-        [--pto damper --damping 12000] [--out run.nc] [--json summary.json]
+        [--pto damper --damping 12000] [--radiation convolution|state_space]
+        [--out run.nc] [--json summary.json]
 
 Coefficients come from :func:`oswec_ros.hydro.get_hydro` (cached BEM). Writes
 the time series (NetCDF, units on every variable) and a JSON summary when
@@ -33,6 +34,11 @@ class WaveKind(str, Enum):
 class SpectrumKind(str, Enum):
     pm = "pm"
     jonswap = "jonswap"
+
+
+class RadiationKind(str, Enum):
+    convolution = "convolution"
+    state_space = "state_space"
 
 
 class PtoKind(str, Enum):
@@ -95,7 +101,7 @@ def summary_rows(device_name: str, result, wall_time: float) -> list[tuple[str, 
 def run(device: Path, *, wave: WaveKind = WaveKind.regular, height=None, period=None, hs=None, tp=None,
         spectrum: SpectrumKind = SpectrumKind.pm, seed: int = 0, duration: float = 400.0, dt: float = 0.1,
         ramp: float = 100.0, pto: Optional[PtoKind] = None, damping=None, stiffness=None,
-        drag: float = 0.0, out: Optional[Path] = None, json_path: Optional[Path] = None,
+        drag: float = 0.0, radiation: RadiationKind = RadiationKind.convolution, out: Optional[Path] = None, json_path: Optional[Path] = None,
         cache_dir: Optional[Path] = None, progress: bool = True) -> int:
     """Do the work of the command; returns the exit code."""
     from rich.console import Console
@@ -114,7 +120,8 @@ def run(device: Path, *, wave: WaveKind = WaveKind.regular, height=None, period=
                         ramp=ramp, water_depth=dev.water_depth)
         h = hydro_pkg.get_hydro(dev, cache_dir=cache_dir, progress=progress)
         law = make_pto(dev, h, pto, damping, stiffness)
-        result = simulate(h, sea, law, duration, dt, drag=drag, water_depth=dev.water_depth, progress=progress)
+        result = simulate(h, sea, law, duration, dt, drag=drag, water_depth=dev.water_depth,
+                          radiation=radiation.value, progress=progress)
     except (ConfigError, ValueError, DivergenceError) as e:  # HydroError is a ValueError
         err.print(f"[red]error:[/] {e}")
         return 2
@@ -153,6 +160,8 @@ def command(
     damping: Optional[float] = typer.Option(None, "--damping", help="PTO damping [N m s/rad]"),
     stiffness: Optional[float] = typer.Option(None, "--stiffness", help="PTO stiffness [N m/rad] (spring_damper)"),
     drag: float = typer.Option(0.0, "--drag", help="quadratic drag coefficient [N m s^2/rad^2] (0 = off)"),
+    radiation: RadiationKind = typer.Option(RadiationKind.convolution, "--radiation",
+                                            help="radiation memory: kernel convolution or a state-space fit"),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="write the time series to this NetCDF file"),
     json_path: Optional[Path] = typer.Option(None, "--json", help="write the summary to this JSON file"),
     cache_dir: Optional[Path] = typer.Option(None, "--cache-dir", help="hydro cache folder"),
@@ -161,7 +170,7 @@ def command(
     """Headless Cummins time-domain run of a device in regular or irregular waves."""
     code = run(device, wave=wave, height=height, period=period, hs=hs, tp=tp, spectrum=spectrum, seed=seed,
                duration=duration, dt=dt, ramp=ramp, pto=pto, damping=damping, stiffness=stiffness, drag=drag,
-               out=out, json_path=json_path, cache_dir=cache_dir, progress=not no_progress)
+               radiation=radiation, out=out, json_path=json_path, cache_dir=cache_dir, progress=not no_progress)
     if code:
         raise typer.Exit(code)
 
