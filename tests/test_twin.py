@@ -44,6 +44,14 @@ def run_twin(tmp_path, cfg, on_start=None):
     return result
 
 
+def wait_for_log(nodes, text, timeout=60.0):
+    """Block until flap_dynamics has logged ``text`` (the run has started)."""
+    deadline = time.monotonic() + timeout
+    while text not in nodes.log("flap_dynamics"):
+        assert time.monotonic() < deadline, nodes.log("flap_dynamics")
+        time.sleep(0.01)
+
+
 def test_lockstep_through_three_processes_equals_the_headless_core(tmp_path, hydro_cache):
     out = tmp_path / "twin.nc"
     cfg = twin_config(hydro_cache, "flap_dynamics.duration=60", f"flap_dynamics.output_path={out}")
@@ -66,10 +74,7 @@ def test_killed_controller_falls_back_and_the_run_completes(tmp_path, hydro_cach
     cfg = twin_config(hydro_cache, "flap_dynamics.duration=400", "flap_dynamics.command_timeout=0.3")
 
     def kill_controller_soon(nodes):
-        deadline = time.monotonic() + 60
-        while "lockstep run" not in nodes.log("flap_dynamics"):
-            assert time.monotonic() < deadline, nodes.log("flap_dynamics")
-            time.sleep(0.01)
+        wait_for_log(nodes, "lockstep run")
         time.sleep(0.5)
         nodes.procs["pto_controller"].send_signal(signal.SIGKILL)
 
@@ -85,10 +90,7 @@ def test_restarted_controller_rejoins_in_realtime(tmp_path, hydro_cache):
                       "flap_dynamics.command_timeout=0.3")
 
     def kill_and_restart(nodes):
-        deadline = time.monotonic() + 60
-        while "realtime run" not in nodes.log("flap_dynamics"):
-            assert time.monotonic() < deadline, nodes.log("flap_dynamics")
-            time.sleep(0.05)
+        wait_for_log(nodes, "realtime run")
         time.sleep(2.0)
         nodes.procs["pto_controller"].kill()
         nodes.procs["pto_controller"].wait()
@@ -124,3 +126,62 @@ def test_invalid_parameter_is_named(tmp_path, node, param, value, expect):
                           f"{param}:={value}"], env=env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 2, out.stderr
     assert expect in out.stderr
+
+
+def test_nan_commands_are_rejected_and_counted(tmp_path, hydro_cache):
+    """A controller that sends a NaN command before each good one: every NaN is rejected."""
+    import json
+    import math
+
+    import rclpy
+    from oswec_interfaces.msg import FlapState, PtoCommand
+
+    from oswec_ros.nodes.base import STEP_QOS, make_executor
+    from oswec_ros.nodes.flap_dynamics import FlapDynamicsNode
+    from oswec_ros.nodes.sea_state import SeaStateNode
+
+    cfg = twin_config(hydro_cache, "flap_dynamics.duration=5")
+    params, summary_path = launch._write_params(cfg, tmp_path, ())
+    rclpy.init(args=["test", "--ros-args", "--params-file", str(params)])
+    try:
+        sea, flap = SeaStateNode(), FlapDynamicsNode()
+        bad = rclpy.create_node("pto_controller")
+        pub = bad.create_publisher(PtoCommand, "/pto_command", STEP_QOS)
+
+        def answer(msg):
+            pub.publish(PtoCommand(stamp=msg.stamp, step=msg.step, damping=math.nan, torque_limit=math.inf))
+            pub.publish(PtoCommand(stamp=msg.stamp, step=msg.step, damping=12000.0, torque_limit=math.inf))
+
+        bad.create_subscription(FlapState, "/flap_state", answer, STEP_QOS)
+        executor = make_executor()
+        for node in (sea, flap, bad):
+            executor.add_node(node)
+        deadline = time.monotonic() + 60
+        while not flap.done and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+        flap.finish()
+    finally:
+        rclpy.try_shutdown()
+    s = json.loads(summary_path.read_text())
+    assert s["complete"] and s["steps"] == 50
+    assert s["faults"]["rejected"] == 50 and s["faults"]["fallback"] == 0
+    assert "damping must be a finite number" in s["fault_examples"]["rejected"][0]
+
+
+def test_ctrl_c_in_the_launcher_stops_cleanly_with_a_summary(tmp_path, hydro_cache):
+    cache, _ = hydro_cache
+    env = launch.ros_environment(log_dir=str(tmp_path))
+    env["OSWEC_HYDRO_CACHE"] = str(cache)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "oswec_ros.cli", "twin", "--mode", "realtime", "--duration", "120",
+         "--set", f"/**.device={DEVICE}", "--set", f"/**.hydro_cache={cache}",
+         "--json", str(tmp_path / "s.json")], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        text=True)
+    time.sleep(12.0)  # start-up (~3-5 s), then some realtime steps
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 1, out
+    assert "INCOMPLETE" in out
+    import json
+    s = json.loads((tmp_path / "s.json").read_text())
+    assert not s["complete"] and 0 < s["steps"] < 1200
