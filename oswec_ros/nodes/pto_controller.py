@@ -16,7 +16,7 @@ from oswec_interfaces.msg import FlapState, PowerReport, PtoCommand, WaveSpectru
 
 from ..config import PtoConfig
 from ..power import PowerMeter, absorbed_power, capture_factor, capture_width
-from ..pto import pto_from_config
+from ..pto import fixed_command, pto_from_config
 from .base import LATCHED_QOS, STEP_QOS, Param, TwinNode, non_negative, one_of, run
 from .convert import from_time, invalid_flap_state, pto_command_msg, wave_from_msg
 from .params import DEVICE_PARAM, DT_PARAM, load_device_param
@@ -70,7 +70,7 @@ class PtoControllerNode(TwinNode):
         self.flux = msg.energy_flux
         self.meter = PowerMeter()
         if self.cmd_pub is None:
-            self.law.command(None, self.wave)  # tune now, not on the first step
+            fixed_command(self.law, self.wave)  # tune to the sea now, not on the first step
             self.get_logger().info(f"tuned to the sea state: {self.law.gains}")
             self.cmd_pub = self.create_publisher(PtoCommand, "/pto_command", STEP_QOS)
 
