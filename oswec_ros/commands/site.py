@@ -29,6 +29,11 @@ class Shape(str, Enum):
     jonswap = "jonswap"
 
 
+class Criterion(str, Enum):
+    natural_period = "natural_period"
+    capture_factor = "capture_factor"
+
+
 def _fail(console: Console, message: str) -> None:
     console.print(f"[bold red]error:[/] {message}", soft_wrap=True)
     raise typer.Exit(code=1)
@@ -119,25 +124,36 @@ def design_command(
     sites: Path = typer.Option(CONFIG_DIR / "sites.yaml", "--sites"),
     assessment: Path = typer.Option(DEFAULT_OUT / "summary.json", "--assessment",
                                     help="summary.json of `oswec site assess` (depth, sea state)."),
-    widths: str = typer.Option("10,14,18,22,26", help="Flap widths to sweep with the BEM [m]."),
+    widths: str = typer.Option("10,14,18,22,26,30", help="Flap widths to sweep with the BEM [m]."),
+    criterion: Criterion = typer.Option(Criterion.natural_period, help="How the width is chosen."),
+    target_period: float = typer.Option(15.0, help="Natural pitch period for --criterion natural_period [s]."),
     panel_size: float = typer.Option(1.0, help="BEM panel size for the sweep [m] (coarse)."),
     out: Path = typer.Option(None, help="Device file to write (default config/devices/<port>.yaml)."),
     progress: bool = typer.Option(True, help="Show a progress bar."),
 ) -> None:
-    """Size the flap for a port: height from the depth, width from the BEM sweep."""
+    """Size the flap for a port: height from the depth, width from a BEM sweep (natural period)."""
     from ..design import DesignError, design_for_site, write_design
+
+    from ..site import assess_file
 
     console = Console()
     try:
-        site_cfg = load_sites(sites).site(site)
+        site_cfg = load_sites(sites)
+        name = site_cfg.site(site).name
         width_list = [float(w) for w in widths.split(",") if w.strip()]
-        result = design_for_site(site_cfg.name, assessment, widths=width_list, panel_size=panel_size,
-                                 progress=progress)
+        if not assessment.is_file():
+            console.print(f"no assessment at {assessment}: assessing the default (SYNTHETIC demo) "
+                          "hindcast first", soft_wrap=True)
+            result = assess_file(DEMO_HINDCAST, sites=site_cfg, progress=progress)
+            result.meta["synthetic"] = True
+            assessment = result.write(assessment.parent)[-1]
+        design = design_for_site(name, assessment, widths=width_list, criterion=criterion.value,
+                                 target_period=target_period, panel_size=panel_size, progress=progress)
     except (DesignError, ConfigError, ValueError) as e:
         _fail(console, str(e))
-    path = write_design(result, out)
-    console.print(result.table())
-    console.print(f"wrote {path}")
+    path = write_design(design, out)
+    console.print(design.table())
+    console.print(f"wrote {path}", soft_wrap=True)
 
 
 def register(app: typer.Typer) -> None:

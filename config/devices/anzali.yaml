@@ -1,0 +1,39 @@
+# Flap designed by `oswec design --site Anzali` for its most energetic point Anzali-1
+# (depth 9.70 m; Hm0 1.00 m, Tp 4.66 s, J 3.42 kW/m; from data/demo/caspian_demo_hindcast.nc (SYNTHETIC demonstration data)).
+# Height: 1 m above still water, hinge 2 m above the bed, thickness 1.8 m (the study's rule).
+# Width 16 m by the natural_period criterion (T_n = 15 s) from the BEM sweep 10, 14, 18, 22, 26, 30 m (coarse mesh):
+# natural pitch period 15.05 s, capture factor 0.639 in that sea state.
+# Mass and inertia scaled from the WEC-Sim flap (mean density 356.3 kg/m^3, centre of gravity
+# 5/11 of the height above the hinge, inertia about it scaled with m (H^2 + t^2)).
+# PTO damping: the optimal constant damping in that sea state (frequency domain).
+name: anzali
+water_depth: 9.7
+flap:
+  width: 16.0
+  thickness: 1.8
+  freeboard: 1.0
+  hinge_height: 2.0
+base:
+  width: 16.04
+  length: 1.8
+  height: 1.5
+  present: true
+mass:
+  mass: 89284.84848484848
+  cog_z: -3.745454545454545
+  pitch_inertia_cog: 826278.4639700284
+pto:
+  kind: optimal_passive
+  damping: 34916176.2367854
+  stiffness: 0.0
+hydro:
+  rho: 1025.0
+  g: 9.81
+  omega_min: 0.05
+  omega_max: 5.0
+  n_omega: 60
+  wave_directions:
+  - 0.0
+  panel_size: 0.5
+  lid: true
+  symmetry: true
