@@ -242,7 +242,11 @@ def design_for_site(port: str, assessment, *, widths=(10.0, 14.0, 18.0, 22.0, 26
                           panel_size=panel_size, n_omega=n_omega)
         return evaluate_width(hydro_fn(dev), sea)
 
-    sweep = [evaluate(w) for w in sorted(widths)]
+    sweep = []
+    for i, w in enumerate(sorted(widths), start=1):
+        if progress:
+            print(f"width sweep {i}/{len(widths)}: {w:g} m (BEM, cached after the first run)", flush=True)
+        sweep.append(evaluate(w))
     notes = []
     if criterion == "natural_period":
         width = WIDTH_STEP * round(_width_for_period(sweep, target_period) / WIDTH_STEP)

@@ -441,4 +441,7 @@ def iter_hindcast(path, fmt: str | None = None, **kwargs) -> Iterator[pd.DataFra
 def read_hindcast(path, fmt: str | None = None, **kwargs) -> pd.DataFrame:
     """The whole hindcast as one tidy table (small files; big ones: iterate)."""
     chunks = list(iter_hindcast(path, fmt, **kwargs))
-    return pd.concat(chunks, ignore_index=True) if len(chunks) > 1 else chunks[0]
+    if len(chunks) == 1:
+        return chunks[0]
+    frame = pd.concat(chunks, ignore_index=True)
+    return frame.astype({"source": "category", "point_id": "category"})
