@@ -86,9 +86,11 @@ class RunRecord:
     faults: dict = field(default_factory=lambda: dict.fromkeys(FAULTS, 0))
     fault_examples: dict = field(default_factory=lambda: {k: [] for k in FAULTS})
     jitter: np.ndarray | None = None
+    wall_end: float | None = None  # set when the last step is done (post-processing excluded)
 
     def append(self, out: StepOutput) -> None:
         self.outputs.append(out)
+        self.wall_end = time.monotonic()
 
     def count(self, kind: str, detail: str) -> None:
         self.faults[kind] += 1
@@ -105,7 +107,7 @@ class RunRecord:
 
     def summary(self, complete: bool, result=None) -> TwinSummary:
         """The run's summary; ``result`` (from :meth:`result`) is reused when given."""
-        wall = time.monotonic() - self.wall_start
+        wall = (self.wall_end or time.monotonic()) - self.wall_start
         steps = len(self.outputs) - 1
         jitter = np.abs(self.jitter) if self.jitter is not None and self.jitter.size else None
         pct = (lambda q: float(np.percentile(jitter, q))) if jitter is not None else (lambda q: math.nan)
