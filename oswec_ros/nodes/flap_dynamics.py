@@ -184,9 +184,12 @@ class FlapDynamicsNode(TwinNode):
 
     def realtime_tick(self) -> None:
         """One step per tick: a missing command is late (the last one held), or, once none came
-        for ``command_timeout``, replaced by the fallback."""
-        self.tick_times.append(time.perf_counter())
+        for ``command_timeout``, replaced by the fallback. The clock starts with the first
+        command, so the loop's one-off start-up latency is not counted as lateness."""
         k = self.sim.step_index
+        if k == 0 and 0 not in self.pending and time.monotonic() - self.last_heard < self.p["command_timeout"]:
+            return
+        self.tick_times.append(time.perf_counter())
         cmd = self.pending.pop(k, None)
         self.pending.clear()
         if cmd is not None:
