@@ -23,9 +23,10 @@ install(FILES "${CMAKE_CURRENT_BINARY_DIR}/oswec_ros_marker"
         DESTINATION share/ament_index/resource_index/packages RENAME oswec_ros)
 install(FILES oswec_ros/package.xml DESTINATION share/oswec_ros)
 foreach(node IN LISTS NODES)
-  # A /bin/sh stub works without an activated venv: <prefix>/lib/oswec_ros/x -> <prefix>/bin/python.
+  # A /bin/sh stub works without an activated venv: <prefix>/lib/oswec_ros/x -> <prefix>/bin/python
+  # (symlinks resolved). PYTHONPATH is dropped so a sourced system ROS cannot shadow the venv's rclpy.
   file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/stubs/${node}"
-    "#!/bin/sh\nhere=\$(CDPATH= cd -- \"\$(dirname -- \"\$0\")\" && pwd)\nexec \"\$here/../../bin/python\" -m oswec_ros.nodes.${node} \"\$@\"\n")
+    "#!/bin/sh\nhere=\$(dirname -- \"\$(readlink -f -- \"\$0\")\")\nexec env -u PYTHONPATH \"\$here/../../bin/python\" -m oswec_ros.nodes.${node} \"\$@\"\n")
   install(PROGRAMS "${CMAKE_CURRENT_BINARY_DIR}/stubs/${node}" DESTINATION lib/oswec_ros)
 endforeach()
 # ament_index_python has no default prefix: point it at the environment unless the user set one.

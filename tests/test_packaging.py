@@ -35,12 +35,27 @@ def test_messages_import_with_nothing_exported(tmp_path):
     assert int(size) > 0 and Path(prefix) == Path(sys.prefix)
 
 
+def test_venv_comes_first_when_a_ros_setup_file_set_the_prefix_path(tmp_path):
+    """A sourced system ROS sets AMENT_PREFIX_PATH; the venv's packages must still be found."""
+    code = "from ament_index_python.packages import get_package_prefix; print(get_package_prefix('oswec_ros'))"
+    env = {"PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "AMENT_PREFIX_PATH": "/opt/ros/jazzy"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert Path(out.stdout.strip()) == Path(sys.prefix)
+
+
 def test_ros2_run_stub_starts_without_an_activated_venv(tmp_path):
     """The lib/oswec_ros/<node> stub runs the venv's python even with a bare PATH."""
     from ament_index_python.packages import get_package_prefix
     stub = Path(get_package_prefix("oswec_ros")) / "lib" / "oswec_ros" / "sea_state"
-    env = {"PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "ROS_LOG_DIR": str(tmp_path)}
-    out = subprocess.run([str(stub), "--help"], env=env, capture_output=True, text=True, timeout=60)
+    # a sourced system ROS's PYTHONPATH must not shadow the venv's rclpy
+    env = {"PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "ROS_LOG_DIR": str(tmp_path),
+           "PYTHONPATH": str(tmp_path)}
+    (tmp_path / "rclpy").mkdir()
+    (tmp_path / "rclpy" / "__init__.py").write_text("raise ImportError('shadowing rclpy')")
+    link = tmp_path / "sea_state_link"
+    link.symlink_to(stub)
+    out = subprocess.run([str(link), "--help"], env=env, capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert "sea_state" in out.stdout
 
