@@ -21,6 +21,7 @@ another step, are rejected and counted.
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 
@@ -55,6 +56,8 @@ class FlapDynamicsNode(TwinNode):
         Param("summary_path", "", "write the run summary here (JSON); empty = don't"),
         Param("output_path", "", "write the time series here (NetCDF); empty = don't"),
         Param("hydro_cache", "", "hydro database cache folder; empty = the default"),
+        Param("realtime_priority", 50, "realtime mode: SCHED_FIFO priority 1-99 for the stepping "
+              "threads (0 = normal scheduling)", lambda v: 0 <= v <= 99, "0-99"),
         Param("wait_for", ["sea_state", "pto_controller"],
               "nodes that must be subscribed to /clock or /flap_state before the run starts"),
     )
@@ -79,7 +82,20 @@ class FlapDynamicsNode(TwinNode):
         self.waiting_since = self.started
         self.last_wait_log = 0.0
         self.tick_times: list[float] = []
+        if self.mode == "realtime":
+            self._request_realtime_priority()
         self.create_timer(0.005 if self.mode == "lockstep" else self.dt, self.on_timer)
+
+    def _request_realtime_priority(self) -> None:
+        """Ask the OS for real-time scheduling, so that other load on the machine does not delay
+        the ticks; threads started afterwards (the executor's timer thread) inherit it."""
+        prio = self.p["realtime_priority"]
+        if prio == 0:
+            return
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+        except (PermissionError, OSError) as e:
+            self.get_logger().warning(f"no real-time scheduling ({e}); ticks may jitter under load")
 
     def _load_hydro(self):
         from ..hydro import get_hydro
