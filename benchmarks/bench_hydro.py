@@ -18,7 +18,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,7 +32,8 @@ dev = dev.model_copy(update={"hydro": dev.hydro.model_copy(update={"panel_size":
                                                                    "n_omega": int(sys.argv[3])})})
 h = get_hydro(dev, cache_dir=sys.argv[4], progress=False)
 m = h.meta
-print(json.dumps({"wall_s": time.perf_counter() - t0, "cache_hit": m["cache_hit"], "panels": m.get("nb_panels"),
+ru = resource.getrusage(resource.RUSAGE_SELF)
+print(json.dumps({"wall_s": time.perf_counter() - t0, "cpu_s": ru.ru_utime + ru.ru_stime, "cache_hit": m["cache_hit"], "panels": m.get("nb_panels"),
                   "lid": m.get("nb_lid_panels"), "solve_s": m.get("time_solve_s"), "total_s": m.get("time_total_s"),
                   "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                   "ogilvie": m.get("ogilvie_error_added_mass"), "T_n": m.get("natural_period_s")}))
@@ -59,7 +59,7 @@ def main(argv=None) -> int:
         load = float("nan")
     print(f"hydro benchmark: {args.device}, {args.n_omega} frequencies + omega = inf, head seas, "
           f"7 radiating dofs, lid, symmetry; {os.cpu_count()} cores, load average {load:.2f} at start")
-    print(f"{'panel m':>8} {'panels':>7} {'lid':>5} {'sweep s':>8} {'total s':>8} {'peak MB':>8} "
+    print(f"{'panel m':>8} {'panels':>7} {'lid':>5} {'sweep s':>8} {'total s':>8} {'CPU s':>7} {'peak MB':>8} "
           f"{'hit s':>6} {'Ogilvie %':>9} {'T_n s':>6}")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -68,11 +68,18 @@ def main(argv=None) -> int:
             hit = child(args.device, ps, args.n_omega, tmp)
             assert hit["cache_hit"] and not r["cache_hit"]
             rows.append((ps, r, hit))
-            print(f"{ps:8.2f} {r['panels']:7d} {r['lid']:5d} {r['solve_s']:8.1f} {r['total_s']:8.1f} "
+            print(f"{ps:8.2f} {r['panels']:7d} {r['lid']:5d} {r['solve_s']:8.1f} {r['total_s']:8.1f} {r['cpu_s']:7.1f} "
                   f"{r['peak_rss_mb']:8.0f} {hit['total_s']:6.3f} {100 * r['ogilvie']:9.2f} {r['T_n']:6.2f}")
     print("cache hit: get_hydro() time in a fresh process (reads the HDF5 only); "
           "the process's wall time including imports was "
           + ", ".join(f"{h['wall_s']:.2f} s" for _, _, h in rows))
+    try:
+        load_end = os.getloadavg()[0]
+    except OSError:
+        load_end = float("nan")
+    print(f"load average at the end {load_end:.2f}: wall times scale with the load of other jobs; "
+          f"CPU s (user + system, both cores) hardly depends on it; on an idle 2-core machine the "
+          f"wall time is ~CPU s / 1.6 (measured 163 % CPU use at 1484 panels)")
     big = max(rows, key=lambda x: x[1]["panels"])
     ok = big[1]["total_s"] <= 60 and all(r["peak_rss_mb"] < 2048 for _, r, _ in rows) and \
         all(h["total_s"] < 1 for _, _, h in rows)

@@ -2,11 +2,10 @@
 
 Physics references: WAMIT's ``oswec.1`` (WEC-Sim), the Haskind relation, the
 figures measured for this flap in ``shared/notes/capytaine.md``.
-Heavier checks: ``tests/test_hydro_slow.py`` (OSWEC_SLOW=1) and
+Heavier checks: ``tests/test_hydro_slow.py`` (marked slow) and
 ``python -m oswec_ros.hydro.validate``.
 """
 
-import json
 import os
 import time
 

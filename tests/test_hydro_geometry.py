@@ -1,6 +1,5 @@
 """Geometry, STL I/O, bad input and hydrostatics of the flap (no BEM sweep: fast)."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -26,7 +26,7 @@ HELP = "Build the hydrodynamic database of a device (Capytaine BEM about the hin
 def summary_rows(h) -> list[tuple[str, str]]:
     """The summary lines (label, value) of a :class:`HingeHydro`."""
     m = h.meta
-    tn = m.get("natural_period_s", h.natural_period)
+    tn = m["natural_period_s"] if "natural_period_s" in m else h.natural_period
     rows = [
         ("device", str(m.get("device", "?"))),
         ("panels", f"{m.get('nb_panels', '?')} hull (flap {m.get('nb_flap_panels', '?')}, base "

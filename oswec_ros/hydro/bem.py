@@ -95,7 +95,10 @@ def hydrostatics(device, geometry: HingeGeometry) -> dict:
     rho, g = device.hydro.rho, device.hydro.g
     m, zg, zh = device.mass.mass, device.mass.cog_z, geometry.hinge_z
     cog = np.array([0.0, 0.0, zg])
-    mesh = geometry.flap_full.with_quadrature("Gauss-Legendre 2")
+    # clip once (a clipped mesh is returned as it is by immersed_part, so its quadrature points
+    # are computed once instead of once per dof pair)
+    full = geometry.flap_full.merged() if hasattr(geometry.flap_full, "merged") else geometry.flap_full
+    mesh = full.immersed_part(water_depth=device.water_depth).with_quadrature("Gauss-Legendre 2")
     body6 = cpt.FloatingBody(mesh=mesh, dofs=cpt.rigid_body_dofs(rotation_center=cog),
                              mass=m, center_of_mass=cog, name="flap")
     c6 = body6.compute_hydrostatic_stiffness(rho=rho, g=g).values

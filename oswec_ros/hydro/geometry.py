@@ -310,10 +310,24 @@ def _mesh_from_triangles(tris, name):
 
 
 def _wetted(tris, depth):
-    """Clip triangles to the fluid: below z = 0 (and above the seabed)."""
+    """Clip triangles to the fluid: below z = 0 (and above the seabed).
+
+    Vertices within 1e-6 m of the surface or the seabed are snapped onto it first
+    (float32 STL coordinates otherwise leave slivers), and slivers the clipping
+    still makes (area below 1e-6 of the median) are dropped: they make NaNs in
+    the Green function matrices.
+    """
+    tris = np.array(tris, float)
+    z = tris[..., 2]
+    z[np.abs(z) < 1e-6] = 0.0
+    z[np.abs(z + depth) < 1e-6] = -depth
     m = _mesh_from_triangles(tris, "clip")
     m = m.immersed_part(water_depth=depth)
-    return mesh_triangles(m) if m.nb_faces else np.empty((0, 3, 3))
+    out = mesh_triangles(m) if m.nb_faces else np.empty((0, 3, 3))
+    if len(out):
+        _, _, area = _tri_props(out)
+        out = out[area > 1e-6 * np.median(area)]
+    return out
 
 
 def _tri_props(tris):
@@ -324,7 +338,7 @@ def _tri_props(tris):
     return c, n, a
 
 
-def _stl_part(path, offset_z, field_name, ps, depth):
+def _stl_part(path, offset_z, field_name, ps):
     tris = read_stl(path, field_name=field_name) + np.array([0.0, 0.0, offset_z])
     return refine_triangles(tris, ps)
 
@@ -359,7 +373,7 @@ def build_geometry(device, *, flap_bottom_z: float | None = None) -> HingeGeomet
         flap_tris = None
     else:
         source["flap"] = str(f.stl)
-        flap_all = _stl_part(f.stl, device.mass.cog_z, "flap.stl", ps, depth)
+        flap_all = _stl_part(f.stl, device.mass.cog_z, "flap.stl", ps)
         zmin, zmax = flap_all[..., 2].min(), flap_all[..., 2].max()
         if zmax <= 0.0:
             raise StlError(f"flap.stl: {f.stl} lies entirely below still water (top z = {zmax:.3f} m "
@@ -384,7 +398,7 @@ def build_geometry(device, *, flap_bottom_z: float | None = None) -> HingeGeomet
                 base = None
         else:
             source["base"] = str(b.stl)
-            base_all = _stl_part(b.stl, -depth, "base.stl", ps, depth)
+            base_all = _stl_part(b.stl, -depth, "base.stl", ps)
             if base_all[..., 2].min() < -depth - 1e-3 or base_all[..., 2].max() >= 0.0:
                 raise StlError(f"base.stl: {b.stl} spans z = {base_all[..., 2].min():.3f} .. "
                                f"{base_all[..., 2].max():.3f} m once its origin is put on the seabed: "
@@ -421,15 +435,35 @@ def build_geometry(device, *, flap_bottom_z: float | None = None) -> HingeGeomet
 
 
 def _remove_contact(flap_tris, base_tris):
-    """Drop the faces where the flap rests on the base (coincident, opposite normals)."""
+    """Drop the faces where the flap rests on the base.
+
+    - a flat contact (coincident faces, opposite normals): both sides go;
+    - a line contact (WEC-Sim's rounded flap bottom on the flat base top): base-top
+      faces whose collocation point (centre) lies on or next to a flap edge in the
+      contact plane go, else the Green function meets a singular pair (NaN).
+    """
     cf, nf, _ = _tri_props(flap_tris)
-    cb, nb, _ = _tri_props(base_tris)
+    cb, nb, ab = _tri_props(base_tris)
     base_top = base_tris[..., 2].max()
+    top = (np.abs(cb[:, 2] - base_top) < CONTACT_TOL) & (nb[:, 2] > 0.9)
     on_base = (np.abs(cf[:, 2] - base_top) < CONTACT_TOL) & (nf[:, 2] < -0.9)
-    if not on_base.any():
-        return flap_tris, base_tris
-    lo = flap_tris[on_base].reshape(-1, 3)[:, :2].min(axis=0) - CONTACT_TOL
-    hi = flap_tris[on_base].reshape(-1, 3)[:, :2].max(axis=0) + CONTACT_TOL
-    under = ((np.abs(cb[:, 2] - base_top) < CONTACT_TOL) & (nb[:, 2] > 0.9)
-             & np.all((cb[:, :2] >= lo) & (cb[:, :2] <= hi), axis=1))
-    return flap_tris[~on_base], base_tris[~under]
+    drop = np.zeros(len(base_tris), bool)
+    if on_base.any():
+        lo = flap_tris[on_base].reshape(-1, 3)[:, :2].min(axis=0) - CONTACT_TOL
+        hi = flap_tris[on_base].reshape(-1, 3)[:, :2].max(axis=0) + CONTACT_TOL
+        drop |= top & np.all((cb[:, :2] >= lo) & (cb[:, :2] <= hi), axis=1)
+    # flap edges lying in the base-top plane
+    a = flap_tris
+    b = np.roll(flap_tris, -1, axis=1)
+    in_plane = (np.abs(a[..., 2] - base_top) < CONTACT_TOL) & (np.abs(b[..., 2] - base_top) < CONTACT_TOL)
+    if in_plane.any() and top.any():
+        p0, p1 = a[in_plane], b[in_plane]
+        c = cb[top]
+        d = p1 - p0
+        tt = np.clip(np.einsum("kij,ij->ki", c[:, None, :] - p0[None], d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300),
+                     0.0, 1.0)
+        dist = np.linalg.norm(c[:, None, :] - (p0[None] + tt[..., None] * d[None]), axis=2).min(axis=1)
+        near = dist < np.maximum(CONTACT_TOL, 0.25 * np.sqrt(ab[top]))
+        idx = np.flatnonzero(top)
+        drop[idx[near]] = True
+    return flap_tris[~on_base], base_tris[~drop]
