@@ -1,0 +1,148 @@
+"""The study configuration: ``config/study/<name>.yaml`` validated into :class:`StudyConfig`.
+
+Paths are relative to the repository root unless absolute. Units: SI (m, s,
+N m s/rad). Errors name the file, the key and what was expected, as for every
+configuration file of oswec_ros (:func:`oswec_ros.config.load_yaml`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from ..config import CONFIG_DIR, REPO_ROOT, load_yaml
+
+DEFAULT_CONFIG = CONFIG_DIR / "study" / "caspian.yaml"
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class AssessmentSettings(_Strict):
+    """How the hindcast is assessed (:func:`oswec_ros.site.assess_file`)."""
+
+    spectrum: Literal["pm", "jonswap"] = "pm"
+    gamma: float = Field(3.3, ge=1, description="JONSWAP peak enhancement [-]")
+    outlier_sigma: float | None = Field(5.0, gt=0, description="outlier test on ln H [std]; null = off")
+
+
+class SeaStateSettings(_Strict):
+    """Each port's representative irregular sea state for the twin runs.
+
+    ``point_mean``: a spectrum of the record-mean Hm0 and Tp of the port's chosen
+    point (its most energetic one), the sea state the flap design is sized for.
+    """
+
+    choice: Literal["point_mean"] = "point_mean"
+    spectrum: Literal["pm", "jonswap"] = "pm"
+    gamma: float = Field(3.3, ge=1)
+    seed: int = Field(1, ge=0)
+    n_components: int = Field(300, ge=10)
+
+
+class DesignSettings(_Strict):
+    """Flap sizing per port (:func:`oswec_ros.design.design_for_site`)."""
+
+    criterion: Literal["natural_period", "capture_factor"] = "natural_period"
+    target_period: float = Field(15.0, gt=0, description="[s]")
+    widths: list[float] = Field(default_factory=lambda: [10.0, 14.0, 18.0, 22.0, 26.0, 30.0],
+                                min_length=2, description="BEM sweep [m]")
+    panel_size: float = Field(1.0, gt=0, description="BEM panel edge of the sweep [m]")
+    n_omega: int = Field(30, ge=4)
+
+
+class BemSettings(_Strict):
+    """BEM settings of the databases the runs use (the designs, and the width sweep's flaps)."""
+
+    panel_size: float = Field(0.5, gt=0, description="[m]")
+    n_omega: int = Field(60, ge=4)
+    omega_min: float = Field(0.05, gt=0, description="[rad/s]")
+    omega_max: float = Field(5.0, gt=0, description="[rad/s]")
+
+    @model_validator(mode="after")
+    def _range(self) -> "BemSettings":
+        if self.omega_min >= self.omega_max:
+            raise ValueError(f"omega_min ({self.omega_min}) must be < omega_max ({self.omega_max})")
+        return self
+
+
+class RunSettings(_Strict):
+    """Time-domain runs (the twin's and the width sweep's)."""
+
+    duration: float = Field(400.0, gt=0, description="simulated time [s]")
+    ramp_time: float = Field(100.0, ge=0, description="wave ramp [s]; the power window starts here")
+    dt: float = Field(0.1, gt=0, description="[s]")
+    twin_config: Path = Field(CONFIG_DIR / "twin" / "default.yaml", description="ROS params file")
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    record_retries: int = Field(2, ge=0, description="runs repeated when the recorder's bag misses messages")
+
+    @model_validator(mode="after")
+    def _window(self) -> "RunSettings":
+        if self.ramp_time >= self.duration:
+            raise ValueError(f"ramp_time ({self.ramp_time} s) must be shorter than duration "
+                             f"({self.duration} s): the power is averaged after the ramp")
+        return self
+
+
+class PtoCase(_Strict):
+    """One PTO setting run at every port."""
+
+    name: str = Field(pattern=r"^[A-Za-z0-9_-]+$")
+    law: Literal["damper", "optimal_passive"]
+    damping: float = Field(0.0, ge=0, description="[N m s/rad] (law 'damper')")
+
+    @model_validator(mode="after")
+    def _damping(self) -> "PtoCase":
+        if self.law == "damper" and self.damping <= 0:
+            raise ValueError(f"PTO case {self.name!r}: a damper needs damping > 0 [N m s/rad]")
+        return self
+
+
+class WidthSweepSettings(_Strict):
+    """Flap widths swept at each port with headless chain runs (no ROS)."""
+
+    widths: list[float] = Field(default_factory=lambda: [18.0, 19.0, 20.0, 21.0, 22.0, 23.0], min_length=2)
+    bem: BemSettings = BemSettings(panel_size=1.0, n_omega=30)
+
+
+class StudyConfig(_Strict):
+    """``config/study/<name>.yaml``: the three-port study end to end."""
+
+    name: str = Field(pattern=r"^[A-Za-z0-9_-]+$")
+    description: str = ""
+    hindcast: Path = Field(REPO_ROOT / "data" / "demo" / "caspian_demo_hindcast.nc")
+    sites: Path = CONFIG_DIR / "sites.yaml"
+    ports: list[str] = Field(default_factory=lambda: ["Nowshahr", "Anzali", "Amirabad"], min_length=1)
+    assessment: AssessmentSettings = AssessmentSettings()
+    sea_state: SeaStateSettings = SeaStateSettings()
+    design: DesignSettings = DesignSettings()
+    bem: BemSettings = BemSettings()
+    runs: RunSettings = RunSettings()
+    pto_cases: list[PtoCase] = Field(min_length=1)
+    width_sweep: WidthSweepSettings = WidthSweepSettings()
+    bags_dir: Path = Field(REPO_ROOT / "bags", description="where the twin runs' bags go")
+
+    @model_validator(mode="after")
+    def _unique(self) -> "StudyConfig":
+        names = [c.name for c in self.pto_cases]
+        if len(set(names)) != len(names):
+            raise ValueError(f"pto_cases: names must be unique, got {names}")
+        if len({p.lower() for p in self.ports}) != len(self.ports):
+            raise ValueError(f"ports: listed twice in {self.ports}")
+        return self
+
+    def resolved(self) -> "StudyConfig":
+        """The same configuration with every path made absolute (relative = to the repo root)."""
+        def absolute(p: Path) -> Path:
+            return p if p.is_absolute() else REPO_ROOT / p
+        runs = self.runs.model_copy(update={"twin_config": absolute(self.runs.twin_config)})
+        return self.model_copy(update={"hindcast": absolute(self.hindcast), "sites": absolute(self.sites),
+                                       "bags_dir": absolute(self.bags_dir), "runs": runs})
+
+
+def load_study_config(path: str | Path = DEFAULT_CONFIG) -> StudyConfig:
+    """Read and validate a study file; raises :class:`oswec_ros.config.ConfigError`."""
+    return load_yaml(path, StudyConfig).resolved()
