@@ -199,7 +199,7 @@ def test_bad_configuration_names_the_file_and_key(tmp_path, change, expected):
     assert str(path) in str(err.value)
 
 
-def test_cli_reports_a_bad_configuration_and_an_unknown_port(tmp_path):
+def test_cli_reports_bad_configuration_unknown_port_and_missing_hindcast(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: x\npto_cases: []\n")
     result = CliRunner().invoke(_app(), ["study", "--config", str(bad), "--out", str(tmp_path / "o")])
@@ -209,3 +209,5 @@ def test_cli_reports_a_bad_configuration_and_an_unknown_port(tmp_path):
     result = CliRunner().invoke(_app(), ["study", "--config", str(port), "--out", str(tmp_path / "o"),
                                          "--no-progress"])
     assert result.exit_code == 1 and "Atlantis" in result.output
+    result = CliRunner().invoke(_app(), ["study", "--config", str(CI_CONFIG), "--hindcast", str(tmp_path / "no.nc")])
+    assert result.exit_code == 2 and "no.nc: no such file" in result.output

@@ -45,7 +45,7 @@ def study(
     if bags is not None:
         cfg = cfg.model_copy(update={"bags_dir": bags.resolve()})
     if hindcast is not None and not hindcast.is_file():
-        console.print(f"[red]error:[/] --hindcast {hindcast}: no such file")
+        console.print(f"[red]error:[/] --hindcast {hindcast}: no such file", soft_wrap=True)
         raise typer.Exit(2)
     try:
         result = run_study(cfg, out, hydro_cache=hydro_cache, hindcast=hindcast, domain_id=domain_id,

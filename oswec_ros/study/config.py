@@ -12,7 +12,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from ..config import CONFIG_DIR, REPO_ROOT, load_yaml
+from ..config import CONFIG_DIR, REPO_ROOT, HydroSettings, load_yaml
 
 DEFAULT_CONFIG = CONFIG_DIR / "study" / "caspian.yaml"
 
@@ -63,9 +63,8 @@ class BemSettings(_Strict):
     omega_max: float = Field(5.0, gt=0, description="[rad/s]")
 
     @model_validator(mode="after")
-    def _range(self) -> "BemSettings":
-        if self.omega_min >= self.omega_max:
-            raise ValueError(f"omega_min ({self.omega_min}) must be < omega_max ({self.omega_max})")
+    def _as_hydro_settings(self) -> "BemSettings":
+        HydroSettings(**self.model_dump())  # the device files' own checks (frequency range, ...)
         return self
 
 

@@ -24,7 +24,7 @@ import pandas as pd
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-from ..config import ConfigError, WaveSpec, load_sites
+from ..config import ConfigError, HydroSettings, WaveSpec, load_sites
 from .config import PtoCase, StudyConfig
 
 
@@ -119,7 +119,7 @@ def _cached_hydro(cache: Path, progress: bool):
 
 def with_bem(device, bem, name: str | None = None):
     """``device`` with the BEM settings ``bem`` (a :class:`BemSettings`), optionally renamed."""
-    hydro = device.hydro.model_copy(update=bem.model_dump())
+    hydro = HydroSettings.model_validate({**device.hydro.model_dump(), **bem.model_dump()})
     return device.model_copy(update={"hydro": hydro, **({"name": name} if name else {})})
 
 

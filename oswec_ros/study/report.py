@@ -99,8 +99,9 @@ def width_account(sweep: pd.DataFrame) -> list[str]:
         first, last = rows.iloc[0], rows.iloc[-1]
         change = last["capture_factor"] / first["capture_factor"] - 1
         lines.append(f"- {port}, case `{case}`: {100 * first['capture_factor']:.3g} % at {first['width']:g} m, "
-                     f"{100 * last['capture_factor']:.3g} % at {last['width']:g} m ({100 * change:+.1f} %); "
-                     f"natural period {first['natural_period']:.2f} -> {last['natural_period']:.2f} s.")
+                     f"{100 * last['capture_factor']:.3g} % at {last['width']:g} m ({100 * change:+.1f} %); absorbed "
+                     f"power {first['mean_power'] / 1e3:.4g} -> {last['mean_power'] / 1e3:.4g} kW; natural period "
+                     f"{first['natural_period']:.2f} -> {last['natural_period']:.2f} s.")
     return lines
 
 
@@ -211,7 +212,10 @@ def write_report(result, out_dir: Path | None = None) -> Report:
                  "\n\n".join(_ranking_lines(ranking)), _close_calls(power),
                  "By absorbed power: " + "; ".join(f"`{k}`: {' > '.join(v)}" for k, v in power_ranking.items()),
                  f"The study's ranking (Table 4-4, capture factor and powers alike): {study_order}.",
-                 "\n".join(agree)),
+                 "\n".join(agree),
+                 "The synthetic hindcast's split of wave height between the ports is an assumption "
+                 "(docs/site.md), so with it this ranking says nothing about the real ports; it shows what the "
+                 "pipeline gives for the sea states it was handed." if result.synthetic else ""),
         _section("Why the numbers differ from the study's",
                  "**Damping.** The study's PTO damping cannot give its capture factors in linear theory:",
                  "\n".join(damping_account(cases)),
@@ -232,7 +236,8 @@ def write_report(result, out_dir: Path | None = None) -> Report:
         _section("Effect of flap width (18-23 m) on capture factor",
                  "Headless chain runs (`oswec_ros.chain.simulate`, the same solver as the twin's flap_dynamics "
                  "node, no ROS), the same sea state and PTO cases as the twin runs, at each port's design depth; "
-                 f"BEM panels {cfg.width_sweep.bem.panel_size:g} m, {cfg.width_sweep.bem.n_omega} frequencies.",
+                 f"BEM panels {cfg.width_sweep.bem.panel_size:g} m, {cfg.width_sweep.bem.n_omega} frequencies. "
+                 "Mass and inertia scale with the width (`oswec_ros.design.flap_device`).",
                  to_markdown(width, ".4g"), "\n".join(width_account(result.width_sweep)),
                  _figure(width_fig, out_dir, "capture factor against flap width"),
                  "Hydro databases: " + ", ".join(f"`{Path(p).name}`"
