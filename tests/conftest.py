@@ -9,8 +9,10 @@ import pytest
 # Must be set before rclpy is imported anywhere in the session.
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="oswec-roslog-"))
-# A distinct domain per test session, so parallel runs on one machine do not collide.
-os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
+# A domain no other test session or twin run on this machine holds, so parallel runs do not mix.
+if "ROS_DOMAIN_ID" not in os.environ:
+    from oswec_ros.domain import reserve_domain_id
+    os.environ["ROS_DOMAIN_ID"] = str(reserve_domain_id())
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"

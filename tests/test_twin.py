@@ -168,6 +168,26 @@ def test_nan_commands_are_rejected_and_counted(tmp_path, hydro_cache):
     assert "damping must be a finite number" in s["fault_examples"]["rejected"][0]
 
 
+def _wait_for_clock(ticks: int, timeout: float) -> None:
+    """Listen on this session's ROS domain until the twin has published ``ticks`` /clock messages."""
+    import rclpy
+    from rosgraph_msgs.msg import Clock
+
+    from oswec_ros.nodes.base import STEP_QOS
+
+    rclpy.init()
+    try:
+        node = rclpy.create_node("clock_watcher")
+        seen = []
+        node.create_subscription(Clock, "/clock", seen.append, STEP_QOS)
+        deadline = time.monotonic() + timeout
+        while len(seen) < ticks:
+            assert time.monotonic() < deadline, "the twin never started"
+            rclpy.spin_once(node, timeout_sec=0.1)
+    finally:
+        rclpy.try_shutdown()
+
+
 def test_ctrl_c_in_the_launcher_stops_cleanly_with_a_summary(tmp_path, hydro_cache):
     cache, _ = hydro_cache
     env = launch.ros_environment(log_dir=str(tmp_path))
@@ -177,7 +197,7 @@ def test_ctrl_c_in_the_launcher_stops_cleanly_with_a_summary(tmp_path, hydro_cac
          "--set", f"/**.device={DEVICE}", "--set", f"/**.hydro_cache={cache}",
          "--json", str(tmp_path / "s.json")], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
         text=True)
-    time.sleep(12.0)  # start-up (~3-5 s), then some realtime steps
+    _wait_for_clock(ticks=20, timeout=120.0)  # the run is under way
     proc.send_signal(signal.SIGINT)
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 1, out

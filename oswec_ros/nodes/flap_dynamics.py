@@ -150,10 +150,9 @@ class FlapDynamicsNode(TwinNode):
         out = self.sim.step(cmd)
         self.last_cmd = cmd
         self.record.append(out)
+        self.publish(out)  # the final state too, so recorders and the power meter see every step
         if out.step >= self.n_steps:
             self.end()
-        else:
-            self.publish(out)
 
     def on_command(self, msg: PtoCommand) -> None:
         if self.sim is None or self.done:
