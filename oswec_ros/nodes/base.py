@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import sys
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -138,6 +139,8 @@ def run(node_name: str, cls: type[TwinNode], args: list[str] | None = None) -> i
             raise  # a real failure; otherwise Ctrl-C came while the node was being built
 
     finally:
+        # A second Ctrl-C (or the launcher's stop signal) must not cut the summary short.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         if node is not None:
             node.finish()
             node.destroy_node()
