@@ -24,10 +24,13 @@ from pathlib import Path
 import yaml
 
 from ..config import ConfigError, load_device, read_yaml
+from ..domain import reserve_domain_id
 from .params import resolve_path
 
 NODES = ("sea_state", "pto_controller", "flap_dynamics")  # start order: the simulator last
+FOLLOWERS = ("recorder", "rerun_bridge")  # optional nodes that end by themselves with the run
 STOP_GRACE = 10.0  # [s] between SIGINT and SIGKILL
+FOLLOW_GRACE = 15.0  # [s] for the followers to take the run's last messages and close
 
 
 class TwinError(RuntimeError):
@@ -64,7 +67,7 @@ def _apply_override(data: dict, item: str) -> None:
     node, _, name = key.partition(".")
     if not sep or not name:
         raise TwinError(f"override {item!r}: expected NODE.PARAM=VALUE (e.g. flap_dynamics.duration=40)")
-    if node not in NODES + ("recorder", "rerun_bridge", "/**"):
+    if node not in NODES + FOLLOWERS + ("/**",):
         raise TwinError(f"override {item!r}: unknown node {node!r}; nodes: {', '.join(NODES)}")
     section = data.setdefault(node, {}).setdefault("ros__parameters", {})
     *parents, leaf = name.split(".")
@@ -79,7 +82,8 @@ def ros_environment(domain_id: int | None = None, log_dir: str | None = None) ->
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)
-    env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
+    if "ROS_DOMAIN_ID" not in env:  # a domain no other twin run on this machine uses
+        env["ROS_DOMAIN_ID"] = str(reserve_domain_id())
     env["ROS_LOG_DIR"] = log_dir or env.get("ROS_LOG_DIR") or tempfile.mkdtemp(prefix="oswec-roslog-")
     env["PYTHONUNBUFFERED"] = "1"
     return env
@@ -140,6 +144,15 @@ class NodeProcesses:
             if p.poll() is None:
                 p.send_signal(sig)
 
+    def wait_for(self, names, timeout: float) -> None:
+        """Let ``names`` end by themselves (a follower drains the run's last messages)."""
+        deadline = time.monotonic() + timeout
+        for name in names:
+            try:
+                self.procs[name].wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+
     def stop_all(self) -> None:
         """SIGINT (a clean rclpy shutdown) to every node still running, SIGKILL after a grace period."""
         self.signal_all(signal.SIGINT)
@@ -155,13 +168,19 @@ class NodeProcesses:
 def _write_params(cfg: TwinConfig, work_dir: Path, extra_nodes: tuple[str, ...]) -> tuple[Path, Path]:
     """The merged params file, and where flap_dynamics writes the summary.
 
-    flap_dynamics waits for every started node, so that e.g. a recorder misses no step.
+    flap_dynamics waits for every started node, so that e.g. a recorder misses no step;
+    the followers (recorder, rerun bridge) stop by themselves once the run is over, and the
+    recorder keeps the params file as provenance.
     """
     data = cfg.parameters()
     fd = data.setdefault("flap_dynamics", {}).setdefault("ros__parameters", {})
     fd.setdefault("summary_path", str(work_dir / "summary.json"))
     fd["wait_for"] = list(NODES[:-1] + tuple(extra_nodes))
     params_file = work_dir / "params.yaml"
+    for node in set(extra_nodes) & set(FOLLOWERS):
+        data.setdefault(node, {}).setdefault("ros__parameters", {}).setdefault("stop_with_clock", True)
+    if "recorder" in extra_nodes:
+        data["recorder"]["ros__parameters"]["params_file"] = str(params_file)
     params_file.write_text(yaml.safe_dump(data, sort_keys=False))
     return params_file, Path(fd["summary_path"])
 
@@ -185,6 +204,7 @@ def run_processes(cfg: TwinConfig, *, work_dir: Path, env: dict, extra_nodes: tu
         if on_start is not None:
             on_start(nodes)
         nodes.procs["flap_dynamics"].wait()
+        nodes.wait_for(set(extra_nodes) & set(FOLLOWERS), FOLLOW_GRACE)
     except KeyboardInterrupt:
         nodes.signal_all(signal.SIGINT)
     finally:
@@ -215,6 +235,7 @@ def run_in_process(cfg: TwinConfig, *, work_dir: Path, extra_nodes: tuple[str, .
         try:
             while rclpy.ok() and not flap.done:
                 executor.spin_once(timeout_sec=0.1)
+            _end_flap_and_drain(executor, nodes, followers=[n for n in nodes if n.get_name() in FOLLOWERS])
         except KeyboardInterrupt:
             pass
     finally:
@@ -223,3 +244,15 @@ def run_in_process(cfg: TwinConfig, *, work_dir: Path, extra_nodes: tuple[str, .
             node.destroy_node()
         rclpy.try_shutdown()
     return TwinRun(_read_summary(summary_path), {}, work_dir, {})
+
+
+def _end_flap_and_drain(executor, nodes: list, followers: list) -> None:
+    """As in separate processes: the simulator goes (its /clock with it), the others keep
+    answering, and the followers take the last messages and stop by themselves."""
+    flap = nodes.pop()
+    flap.finish()
+    executor.remove_node(flap)
+    flap.destroy_node()
+    deadline = time.monotonic() + FOLLOW_GRACE
+    while followers and not all(n.done for n in followers) and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)

@@ -1,0 +1,73 @@
+"""rerun_bridge node: the twin, live in Rerun.
+
+Subscribes to ``/flap_state``, ``/sea_state`` and ``/power`` and logs flap
+pitch, PTO torque, absorbed power, elevation, the torque breakdown and a 3-D
+flap on the ``sim_time`` timeline (:mod:`oswec_ros.viz`), every
+``flush_period`` of wall time. ``sink``: ``connect`` to a running viewer
+(``url``, gRPC) or ``save`` to an .rrd file (``rrd_path``); ``oswec twin
+--rerun spawn|web`` starts a viewer bound to 127.0.0.1 and connects this node
+to it.
+"""
+
+from __future__ import annotations
+
+from oswec_interfaces.msg import FlapState, PowerReport, SeaState
+
+from .. import viz
+from .base import Param, ParameterError, TwinNode, one_of, positive, run
+from .params import DEVICE_PARAM, load_device_param
+from .recorder import FOLLOW_PARAMS, FOLLOW_QOS, FollowsRun
+
+NAME = "rerun_bridge"
+TOPICS = {"/flap_state": FlapState, "/sea_state": SeaState, "/power": PowerReport}
+
+
+class RerunBridgeNode(FollowsRun, TwinNode):
+    """Logs the twin's flap, PTO, power and sea to Rerun (a viewer or an .rrd file)."""
+
+    PARAMS = (
+        DEVICE_PARAM,
+        Param("sink", "connect", "connect | save", one_of("connect", "save"), "'connect' or 'save'"),
+        Param("url", viz.grpc_url(9876), "viewer gRPC URL (sink connect)"),
+        Param("rrd_path", "", "recording file (sink save)"),
+        Param("recording_id", "twin", "Rerun recording id (the run name)"),
+        Param("flush_period", 0.1, "wall time between sends [s]", positive, "> 0 [s]"),
+        *FOLLOW_PARAMS,
+    )
+
+    def __init__(self):
+        super().__init__(NAME)
+        if self.p["sink"] == "save" and not self.p["rrd_path"]:
+            raise ParameterError(f"{NAME}: parameter 'rrd_path' must be set for sink 'save'")
+        scene = viz.FlapScene.from_device(load_device_param(self.p["device"]))
+        self.rec = viz.open_recording(self.p["recording_id"], self.p["sink"], url=self.p["url"],
+                                      rrd_path=self.p["rrd_path"])
+        viz.log_scene(self.rec, scene)
+        self.logger = viz.TwinLogger(self.rec)
+        self.follow({topic: (cls, self._on(topic), FOLLOW_QOS, False) for topic, cls in TOPICS.items()})
+        self.create_timer(self.p["flush_period"], self.logger.flush)
+        where = self.p["rrd_path"] if self.p["sink"] == "save" else self.p["url"]
+        self.get_logger().info(f"logging to Rerun ({self.p['sink']} {where})")
+
+    def _on(self, topic: str):
+        def add(msg, info) -> None:
+            self.logger.add(topic, msg)
+        return add
+
+    def finish(self) -> None:
+        self.stop_following()
+        self.logger.flush()
+        self.rec.flush(timeout_sec=10.0)
+        self.rec.disconnect()  # a saved .rrd gets its footer
+        self.get_logger().info(f"sent {self.logger.sent} rows to Rerun")
+
+
+NODE_CLASS = RerunBridgeNode
+
+
+def main(args=None) -> int:
+    return run(NAME, RerunBridgeNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

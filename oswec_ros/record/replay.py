@@ -1,0 +1,156 @@
+"""Republish a recorded bag over ROS 2, with /clock (the one module of record/ that uses rclpy).
+
+Messages go out in log-time (simulation-time) order as recorded (the CDR bytes
+unchanged), each topic with its recorded QoS (``/wave_spectrum``
+transient-local). ``rate`` 1.0 plays simulation time in real time, 2.0 twice
+as fast; ``rate=None`` (``--fast``) as fast as the middleware takes them.
+``/clock`` is republished as recorded; when it is not replayed (not recorded,
+or left out of ``topics``) one is made at each new message time, so nodes with
+``use_sim_time`` follow the replay either way.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+import rclpy  # noqa: E402
+from rclpy.duration import Duration  # noqa: E402
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
+
+from .reader import Bag, BagError  # noqa: E402
+from .schema import message_class  # noqa: E402
+
+WAIT_TIMEOUT = 30.0  # [s] for the nodes of ``wait_for``
+ACK_TIMEOUT = 5.0    # [s] at the end, for reliable subscribers to acknowledge the last messages
+
+
+@dataclass
+class ReplayStats:
+    """What a replay sent."""
+
+    messages: int = 0
+    counts: dict = field(default_factory=dict)   # topic -> messages
+    wall_time: float = 0.0                        # [s]
+    sim_start: float = 0.0                        # [s]
+    sim_end: float = 0.0                          # [s]
+    interrupted: bool = False
+
+    @property
+    def rate(self) -> float:
+        """Messages per second of wall time."""
+        return self.messages / self.wall_time if self.wall_time > 0 else float("nan")
+
+    def text(self) -> str:
+        how = "INTERRUPTED after" if self.interrupted else "replayed"
+        return (f"{how} {self.messages} messages (sim time {self.sim_start:.1f}-{self.sim_end:.1f} s) in "
+                f"{self.wall_time:.2f} s wall ({self.rate:.0f} messages/s): "
+                + ", ".join(f"{t} {n}" for t, n in self.counts.items()))
+
+
+def _qos(channel_metadata: dict) -> QoSProfile:
+    """The recorded offered QoS of a channel (reliable keep-last; transient-local if latched)."""
+    import yaml
+    profile = (yaml.safe_load(channel_metadata.get("offered_qos_profiles", "") or "[]") or [{}])[0]
+    latched = profile.get("durability") == "transient_local"
+    return QoSProfile(depth=int(profile.get("depth", 1000)), history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+class Player:
+    """A node that republishes a bag; ``play()`` returns :class:`ReplayStats`."""
+
+    def __init__(self, bag: Bag, *, topics=None, node_name: str = "replay"):
+        self.bag = bag
+        types = bag.topic_types()
+        unknown = sorted(set(topics or ()) - set(types))
+        if unknown:
+            raise BagError(f"{bag.path}: no topic {', '.join(unknown)} in the bag; it has {', '.join(types)}")
+        self.topics = list(topics) if topics else list(types)
+        self.node = rclpy.create_node(node_name)
+        metadata = {c.topic: dict(c.metadata) for c in bag.channels.values()}
+        self.publishers = {t: self.node.create_publisher(message_class(types[t]), t, _qos(metadata[t]))
+                           for t in self.topics}
+        self.clock_pub = None if "/clock" in self.publishers else self.node.create_publisher(
+            message_class("rosgraph_msgs/msg/Clock"), "/clock", _qos(metadata.get("/clock", {})))
+
+    def wait_for(self, nodes, timeout: float = WAIT_TIMEOUT) -> None:
+        """Block until every node in ``nodes`` listens, as flap_dynamics waits for its followers:
+        subscribed to /clock (always published) or /flap_state; a follower subscribes to those last."""
+        deadline = time.monotonic() + timeout
+        while True:
+            listening = {i.node_name for t in ("/clock", "/flap_state")
+                         for i in self.node.get_subscriptions_info_by_topic(t)}
+            missing = set(nodes) - listening
+            if not missing:
+                return
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"replay: nodes {', '.join(sorted(missing))} did not subscribe "
+                                   f"within {timeout} s")
+            time.sleep(0.05)
+
+    def play(self, rate: float | None = 1.0, progress=None, observer=None) -> ReplayStats:
+        """Publish every message; ``rate`` None = as fast as possible. ``observer(raw)`` sees each
+        message once published, ``progress(n)`` is called every 1000 messages. Ctrl-C stops it
+        (``interrupted``)."""
+        stats = ReplayStats(counts=dict.fromkeys(self.topics, 0))
+        wall0, sim0, last_clock = time.perf_counter(), None, None
+        try:
+            for m in self.bag.messages(self.topics):
+                sim0 = m.log_time if sim0 is None else sim0
+                if rate is not None:
+                    _sleep_until(wall0 + (m.log_time - sim0) * 1e-9 / rate)
+                if self.clock_pub is not None and m.log_time != last_clock:
+                    self.clock_pub.publish(_clock(m.log_time))
+                    last_clock = m.log_time
+                self.publishers[m.topic].publish(m.data)
+                if observer is not None:
+                    observer(m)
+                stats.counts[m.topic] += 1
+                stats.messages += 1
+                stats.sim_end = m.log_time * 1e-9
+                if progress is not None and stats.messages % 1000 == 0:
+                    progress(stats.messages)
+        except KeyboardInterrupt:
+            stats.interrupted = True
+        stats.sim_start = (sim0 or 0) * 1e-9
+        stats.wall_time = time.perf_counter() - wall0
+        if rclpy.ok():  # (Ctrl-C shuts the context down)
+            for pub in self.publishers.values():
+                pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
+        return stats
+
+    def destroy(self) -> None:
+        self.node.destroy_node()
+
+
+def _clock(ns: int):
+    from builtin_interfaces.msg import Time
+    Clock = message_class("rosgraph_msgs/msg/Clock")
+    return serialize_message(Clock(clock=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)))
+
+
+def _sleep_until(t: float) -> None:
+    delay = t - time.perf_counter()
+    if delay > 0:
+        time.sleep(delay)
+
+
+def replay(bag: Bag, *, rate: float | None = 1.0, topics=None, wait_for=(), progress=None) -> ReplayStats:
+    """Init ROS 2, republish ``bag``, shut down (see :class:`Player`)."""
+    rclpy.init()
+    player = None
+    try:
+        player = Player(bag, topics=topics)
+        if wait_for:
+            player.wait_for(wait_for)
+        return player.play(rate, progress)
+    finally:
+        if player is not None:
+            player.destroy()
+        rclpy.try_shutdown()

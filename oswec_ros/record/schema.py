@@ -1,0 +1,139 @@
+"""What a rosbag2 MCAP file says about each topic: message definitions, type hashes, QoS (no ROS).
+
+The twin's topics and their types are fixed (:data:`TWIN_TOPICS`). A message
+definition is written the way rosbag2 writes it (schema encoding ``ros2msg``):
+the ``.msg`` text of the type as installed (``share/<pkg>/msg/<Type>.msg``,
+found through the ament index), then every type it depends on, each after a
+line of 80 ``=`` and ``MSG: pkg/Type``. The type hash (RIHS01) is the one
+rosidl generated (``share/<pkg>/msg/<Type>.json``).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+SEPARATOR = "=" * 80
+
+# topic -> message type; /wave_spectrum is published once, transient-local (late joiners get it).
+TWIN_TOPICS = {
+    "/clock": "rosgraph_msgs/msg/Clock",
+    "/wave_spectrum": "oswec_interfaces/msg/WaveSpectrum",
+    "/sea_state": "oswec_interfaces/msg/SeaState",
+    "/flap_state": "oswec_interfaces/msg/FlapState",
+    "/pto_command": "oswec_interfaces/msg/PtoCommand",
+    "/power": "oswec_interfaces/msg/PowerReport",
+}
+LATCHED_TOPICS = frozenset({"/wave_spectrum"})
+STEP_DEPTH = 1000  # as the twin's nodes (nodes/base.py STEP_QOS)
+
+
+class SchemaError(LookupError):
+    """A message type whose definition is not installed."""
+
+
+def qos_profile(topic: str) -> dict:
+    """The offered QoS of a twin topic, in rosbag2's metadata form (version 9)."""
+    latched = topic in LATCHED_TOPICS
+    zero = {"sec": 0, "nsec": 0}
+    return {"history": "keep_last", "depth": 1 if latched else STEP_DEPTH, "reliability": "reliable",
+            "durability": "transient_local" if latched else "volatile", "deadline": zero,
+            "lifespan": zero, "liveliness": "automatic", "liveliness_lease_duration": zero,
+            "avoid_ros_namespace_conventions": False}
+
+
+def _share_dir(package: str) -> Path:
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+    try:
+        return Path(get_package_share_directory(package))
+    except (PackageNotFoundError, LookupError, KeyError) as e:
+        raise SchemaError(f"message package {package!r} is not installed (ament index): {e}") from None
+
+
+def _split(msgtype: str) -> tuple[str, str]:
+    """'pkg/msg/Type' or 'pkg/Type' -> ('pkg', 'Type')."""
+    parts = msgtype.split("/")
+    if len(parts) not in (2, 3) or (len(parts) == 3 and parts[1] != "msg"):
+        raise SchemaError(f"not a ROS 2 message type: {msgtype!r} (expected pkg/msg/Type)")
+    return parts[0], parts[-1]
+
+
+@cache
+def msg_text(msgtype: str) -> str:
+    """The installed ``.msg`` text of ``pkg/msg/Type``."""
+    package, name = _split(msgtype)
+    path = _share_dir(package) / "msg" / f"{name}.msg"
+    if not path.is_file():
+        raise SchemaError(f"{msgtype}: no message definition at {path}")
+    return path.read_text()
+
+
+def _dependencies(msgtype: str) -> list[str]:
+    """Non-primitive field types of ``msgtype`` (rosidl's own .msg parser), as 'pkg/msg/Type'."""
+    from rosidl_adapter.parser import parse_message_string
+
+    package, name = _split(msgtype)
+    spec = parse_message_string(package, name, msg_text(msgtype))
+    return [f"{f.type.pkg_name}/msg/{f.type.type}" for f in spec.fields if not f.type.is_primitive_type()]
+
+
+@cache
+def message_definition(msgtype: str) -> str:
+    """``ros2msg`` schema text: the type's .msg, then each dependency once (depth first)."""
+    seen: list[str] = []
+
+    def visit(t: str) -> None:
+        for dep in _dependencies(t):
+            if dep not in seen:
+                seen.append(dep)
+                visit(dep)
+
+    visit(msgtype)
+    parts = [msg_text(msgtype).rstrip("\n")]
+    for dep in seen:
+        package, name = _split(dep)
+        parts.append(f"{SEPARATOR}\nMSG: {package}/{name}\n{msg_text(dep).rstrip(chr(10))}")
+    return "\n".join(parts) + "\n"
+
+
+@cache
+def type_hash(msgtype: str) -> str:
+    """The RIHS01 type description hash rosidl generated for ``msgtype``."""
+    package, name = _split(msgtype)
+    path = _share_dir(package) / "msg" / f"{name}.json"
+    try:
+        hashes = json.loads(path.read_text())["type_hashes"]
+    except (OSError, KeyError, json.JSONDecodeError) as e:
+        raise SchemaError(f"{msgtype}: no type hash in {path}: {e}") from None
+    return next(h["hash_string"] for h in hashes if h["type_name"] == f"{package}/msg/{name}")
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """A recorded topic: name, type, definition, hash, offered QoS."""
+
+    name: str
+    msgtype: str
+    definition: str
+    type_hash: str
+    qos: dict
+
+    @classmethod
+    def for_twin_topic(cls, topic: str) -> "TopicInfo":
+        if topic not in TWIN_TOPICS:
+            raise SchemaError(f"{topic!r} is not a twin topic; twin topics: {', '.join(TWIN_TOPICS)}")
+        msgtype = TWIN_TOPICS[topic]
+        return cls(topic, msgtype, message_definition(msgtype), type_hash(msgtype), qos_profile(topic))
+
+
+def message_class(msgtype: str):
+    """The generated Python class of ``pkg/msg/Type`` (e.g. for a raw subscription)."""
+    import importlib
+
+    package, name = _split(msgtype)
+    try:
+        return getattr(importlib.import_module(f"{package}.msg"), name)
+    except (ImportError, AttributeError) as e:
+        raise SchemaError(f"{msgtype}: no Python message class installed ({e})") from None
