@@ -23,10 +23,11 @@ by :class:`TwinLogger` and sent as columns (``rr.send_columns``).
 
 from __future__ import annotations
 
+import os
 import shutil
+import signal
 import socket
 import subprocess
-import sys
 import time
 from collections import defaultdict
 from dataclasses import dataclass
@@ -226,12 +227,16 @@ class Viewer:
             self.stop()
 
     def stop(self) -> None:
-        if self.process.poll() is None:
-            self.process.terminate()
+        """SIGTERM to the viewer's process group (it runs in a session of its own), SIGKILL after 5 s."""
+        for sig in (signal.SIGTERM, signal.SIGKILL):
             try:
+                os.killpg(self.process.pid, sig)
                 self.process.wait(timeout=5)
+                return
+            except ProcessLookupError:
+                return
             except subprocess.TimeoutExpired:
-                self.process.kill()
+                continue
 
 
 @dataclass(frozen=True)
@@ -261,12 +266,17 @@ class RerunTarget:
 
 
 def rerun_executable() -> str:
+    """The viewer binary of rerun-sdk (not the ``rerun`` Python wrapper, which would outlive a stop)."""
+    try:
+        import rerun_cli
+    except ImportError:
+        rerun_cli = None
+    binary = Path(rerun_cli.__file__).parent / "rerun" if rerun_cli is not None else None
+    if binary is not None and binary.is_file():
+        return str(binary)
     path = shutil.which("rerun")
-    if path is None:  # a venv that is not activated
-        candidate = Path(sys.executable).parent / "rerun"
-        if not candidate.exists():
-            raise FileNotFoundError("the rerun viewer (from rerun-sdk) is not on PATH")
-        path = str(candidate)
+    if path is None:
+        raise FileNotFoundError("the rerun viewer (rerun-sdk's rerun_cli) is not installed")
     return path
 
 

@@ -2,6 +2,7 @@
 pitch about its hinge, the blueprint puts pitch and PTO torque beside the 3-D view, viewers
 listen on 127.0.0.1 only."""
 
+import os
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -139,3 +140,5 @@ def test_web_viewer_listens_on_loopback_only(tmp_path):
     finally:
         viewer.stop()
     assert viewer.process.poll() is not None
+    with pytest.raises(ProcessLookupError):  # nothing of it is left
+        os.killpg(viewer.process.pid, 0)
