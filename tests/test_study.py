@@ -101,12 +101,12 @@ def test_every_twin_run_is_a_complete_bag(study_run):
             continue
         bag = Bag(row["source"])
         assert Path(row["source"]).parent == study_run["bags"] and bag.finished
-        counts = bag.message_counts()  # flap_dynamics publishes steps 0 .. n-1
-        assert counts["/flap_state"] == 400 and counts["/wave_spectrum"] == 1, counts
+        counts = bag.message_counts()  # flap_dynamics publishes steps 0 .. n
+        assert counts["/flap_state"] == 401 and counts["/wave_spectrum"] == 1, counts
         # each bag names the hydro database its run used, and it is the design's
         assert prov["hash matches"] is True
-        # the bag's figures are the live run's but for its last step (not published): 30 s window here
-        assert 0 <= prov["bag vs live run [%]"] < 3.0
+        # the bag holds every step, so its figures are the live run's
+        assert abs(prov["bag vs live run [%]"]) < 1e-6
 
 
 @pytest.mark.ros

@@ -194,6 +194,7 @@ def test_ctrl_c_in_the_launcher_stops_cleanly_with_a_summary(tmp_path, hydro_cac
     env["OSWEC_HYDRO_CACHE"] = str(cache)
     proc = subprocess.Popen(
         [sys.executable, "-m", "oswec_ros.cli", "twin", "--mode", "realtime", "--duration", "120",
+         "--bags", str(tmp_path / "bags"),
          "--set", f"/**.device={DEVICE}", "--set", f"/**.hydro_cache={cache}",
          "--json", str(tmp_path / "s.json")], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
         text=True)

@@ -49,7 +49,7 @@ def sea_state_msg(wave: WaveField, step: int, t: float) -> SeaState:
 
 
 # StepOutput field -> FlapState field (the message drops the "surge_" of the force names).
-_FLAP_FIELDS = {
+FLAP_FIELDS = {
     "pitch": "pitch", "pitch_rate": "pitch_rate", "pitch_acc": "pitch_acceleration",
     "surge_top": "surge_top",
     **{f"torque_{n}": f"torque_{n}" for n in TERMS},
@@ -59,7 +59,7 @@ _FLAP_FIELDS = {
 
 def flap_state_msg(out: StepOutput) -> FlapState:
     msg = FlapState(stamp=to_time(out.t), step=out.step)
-    for src, dst in _FLAP_FIELDS.items():
+    for src, dst in FLAP_FIELDS.items():
         setattr(msg, dst, getattr(out, src))
     return msg
 
@@ -81,7 +81,7 @@ def command_from_msg(msg: PtoCommand_msg) -> PtoCommand:
 
 def invalid_flap_state(msg: FlapState) -> str | None:
     """Why a FlapState cannot be used (a non-finite field), or None."""
-    for name in _FLAP_FIELDS.values():
+    for name in FLAP_FIELDS.values():
         if not math.isfinite(getattr(msg, name)):
             return f"FlapState.{name} = {getattr(msg, name)} at step {msg.step}"
     return None

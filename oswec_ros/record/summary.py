@@ -61,8 +61,8 @@ def _float(bag: Bag, key: str) -> float | None:
 
 def step_output(msg, t: float) -> StepOutput:
     """A recorded FlapState as the core's StepOutput (power recomputed exactly as the core does)."""
-    from ..nodes.convert import _FLAP_FIELDS
-    values = {src: getattr(msg, dst) for src, dst in _FLAP_FIELDS.items()}
+    from ..nodes.convert import FLAP_FIELDS
+    values = {src: getattr(msg, dst) for src, dst in FLAP_FIELDS.items()}
     return StepOutput(t=t, step=msg.step, **values,
                       power=float(absorbed_power(msg.torque_pto, msg.pitch_rate)))
 

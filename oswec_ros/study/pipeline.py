@@ -198,7 +198,7 @@ def run_twin_case(cfg: StudyConfig, port: str, case: PtoCase, device_file: Path,
 
 def bag_problem(bag: Path, n_steps: int) -> str | None:
     """What makes ``bag`` unfit for the study's numbers, or None: it must be finished and hold the
-    wave spectrum and every flap state flap_dynamics published (steps 0 .. n_steps - 1)."""
+    wave spectrum and every flap state flap_dynamics published (steps 0 .. n_steps)."""
     from ..record import Bag, BagError
 
     try:
@@ -208,8 +208,8 @@ def bag_problem(bag: Path, n_steps: int) -> str | None:
         return str(e)
     if not b.finished:
         return "the MCAP file is not finished"
-    if counts.get("/wave_spectrum", 0) != 1 or counts.get("/flap_state", 0) != n_steps:
-        return (f"it holds {counts.get('/flap_state', 0)} of the {n_steps} flap states and "
+    if counts.get("/wave_spectrum", 0) != 1 or counts.get("/flap_state", 0) != n_steps + 1:
+        return (f"it holds {counts.get('/flap_state', 0)} of the {n_steps + 1} flap states and "
                 f"{counts.get('/wave_spectrum', 0)} wave spectra published (the recorder missed messages)")
     return None
 

@@ -248,8 +248,7 @@ def write_report(result, out_dir: Path | None = None) -> Report:
                  "hydro database hash, package versions); the hash is checked against the design's database. "
                  "'bag vs live run' is the largest relative difference of the mean power, capture factor, J and "
                  "incident power between the bag's figures and the flap_dynamics node's own summary "
-                 "(`runs/<run>/summary.json`): the bag lacks the run's final flap state, which the node computes "
-                 "but does not publish, so its power window ends one step earlier.",
+                 "(`runs/<run>/summary.json`); the bag holds every published step, so it is zero to round-off.",
                  to_markdown(provenance, ".3g"), _rejected(result.runs),
                  f"Hydro cache: `{result.hydro_cache}`. Wall time per step: "
                  + ", ".join(f"{k} {v:.0f} s" for k, v in result.timings.items()) + "."),
