@@ -23,17 +23,14 @@ from typing import Optional
 
 import typer
 
+from .site import Shape
+
 HELP = "Headless Cummins time-domain run of a device in regular or irregular waves."
 
 
 class WaveKind(str, Enum):
     regular = "regular"
     irregular = "irregular"
-
-
-class SpectrumKind(str, Enum):
-    pm = "pm"
-    jonswap = "jonswap"
 
 
 class RadiationKind(str, Enum):
@@ -99,7 +96,7 @@ def summary_rows(device_name: str, result, wall_time: float) -> list[tuple[str, 
 
 
 def run(device: Path, *, wave: WaveKind = WaveKind.regular, height=None, period=None, hs=None, tp=None,
-        spectrum: SpectrumKind = SpectrumKind.pm, seed: int = 0, duration: float = 400.0, dt: float = 0.1,
+        spectrum: Shape = Shape.pm, seed: int = 0, duration: float = 400.0, dt: float = 0.1,
         ramp: float = 100.0, pto: Optional[PtoKind] = None, damping=None, stiffness=None,
         drag: float = 0.0, radiation: RadiationKind = RadiationKind.convolution, out: Optional[Path] = None, json_path: Optional[Path] = None,
         cache_dir: Optional[Path] = None, progress: bool = True) -> int:
@@ -151,7 +148,7 @@ def command(
     period: Optional[float] = typer.Option(None, "--period", help="regular wave period T [s]"),
     hs: Optional[float] = typer.Option(None, "--hs", help="significant wave height Hs [m]"),
     tp: Optional[float] = typer.Option(None, "--tp", help="peak period Tp [s]"),
-    spectrum: SpectrumKind = typer.Option(SpectrumKind.pm, "--spectrum", help="irregular spectrum shape"),
+    spectrum: Shape = typer.Option(Shape.pm, "--spectrum", help="irregular spectrum shape"),
     seed: int = typer.Option(0, "--seed", help="random seed of the wave phases"),
     duration: float = typer.Option(400.0, "--duration", help="simulated time [s]"),
     dt: float = typer.Option(0.1, "--dt", help="time step [s]"),
