@@ -142,8 +142,10 @@ class FlapDynamicsNode(TwinNode):
 
     # ------------------------------------------------------------ stepping
     def publish(self, out) -> None:
-        self.clock_pub.publish(Clock(clock=to_time(out.t)))
+        # the state first: the controller's answer is the lockstep loop's critical path, and it
+        # can compute while /clock goes out
         self.state_pub.publish(flap_state_msg(out))
+        self.clock_pub.publish(Clock(clock=to_time(out.t)))
         self.waiting_since = time.monotonic()
 
     def advance(self, cmd: pto.PtoCommand) -> None:
