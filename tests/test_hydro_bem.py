@@ -175,7 +175,7 @@ def test_bemio_layout_and_normalisation(db):
     b = read_bemio_h5(h.meta["path"])
     sp = b["simulation_parameters"]
     assert sp["w"] == pytest.approx(h.omega) and sp["T"] == pytest.approx(2 * np.pi / h.omega)
-    assert sp["wave_dir"] == pytest.approx([0.0]) and sp["rho"] == rho and sp["water_depth"] == 10.9
+    assert sp["wave_dir"] == pytest.approx([0.0]) and sp["rho"] == rho and sp["g"] == g and sp["water_depth"] == 10.9
     hc = b["body1"]["hydro_coeffs"]
     # heave restoring of the flap / (rho g) is its waterplane area, 1.8 x 18 m
     assert hc["linear_restoring_stiffness"][2, 2] == pytest.approx(1.8 * 18.0, rel=1e-9)

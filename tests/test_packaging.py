@@ -5,7 +5,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
 
 NODES = ["sea_state", "flap_dynamics", "pto_controller", "recorder", "rerun_bridge"]
 

@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from oswec_ros.commands.site import DEMO_HINDCAST
 from oswec_ros.config import load_sites
-from oswec_ros.site import AssessmentError, assess, assess_file, iter_hindcast
+from oswec_ros.site import AssessmentError, assess, assess_file
 from oswec_ros.site.energy import energy_flux, energy_flux_deep, energy_flux_spectrum, periods
 from oswec_ros.site.qc import REASONS, qc_codes
 from oswec_ros.waves import energy_period_factor, jonswap, pierson_moskowitz

@@ -33,7 +33,7 @@ from oswec_interfaces.msg import FlapState, PtoCommand, WaveSpectrum
 from .. import pto
 from ..dynamics import FlapSimulator
 from ..run import RunRecord
-from .base import LATCHED_QOS, STEP_QOS, Param, TwinNode, non_negative, one_of, positive, run
+from .base import LATCHED_QOS, STEP_QOS, Param, TwinNode, one_of, positive, run
 from .convert import command_from_msg, flap_state_msg, to_time, wave_from_msg
 from .params import DEVICE_PARAM, DT_PARAM, load_device_param
 

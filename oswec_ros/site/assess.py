@@ -28,7 +28,6 @@ from ..config import SitesConfig
 from ..waves import energy_period_factor
 from .energy import energy_flux, energy_flux_deep, periods
 from .qc import HEIGHT_MAX, REASONS, log_height, outlier_mask, port_index, qc_codes, record_height
-from .readers import HindcastError
 
 MIN_RECORDS_FOR_OUTLIERS = 30  # fewer valid heights at a point: no outlier test there
 HEIGHT_COLUMNS = ("hs", "h")
