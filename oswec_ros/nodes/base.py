@@ -97,6 +97,22 @@ class TwinNode(Node):
         """Called once on the way out (end of run, Ctrl-C, shutdown): print summaries here."""
 
 
+def not_yet_listening(node: Node, publishers: dict, names) -> list[str]:
+    """What keeps ``node`` from publishing a run on ``publishers`` (topic -> publisher) without a
+    listener missing its first messages: every node in ``names`` must subscribe to one of the
+    topics (a follower subscribes to /clock last, so seeing it there means it is on every run
+    topic), and each publisher must have matched every subscription the graph shows: the graph
+    shows a subscription before our writer matches its reader, and a message published in
+    between is lost to it."""
+    listening, missing = set(), []
+    for topic, pub in publishers.items():
+        subscriptions = node.get_subscriptions_info_by_topic(topic)
+        listening |= {info.node_name for info in subscriptions}
+        if pub.get_subscription_count() < len(subscriptions):
+            missing.append(f"{topic} to match its {len(subscriptions)} subscribers")
+    return [f"node {n}" for n in names if n not in listening] + missing
+
+
 def make_executor():
     """rclpy's EventsExecutor (Jazzy, experimental): several times less overhead per callback
     than the SingleThreadedExecutor, which is what lets the lockstep loop reach 1000s of steps/s."""

@@ -33,7 +33,7 @@ from oswec_interfaces.msg import FlapState, PtoCommand, WaveSpectrum
 from .. import pto
 from ..dynamics import FlapSimulator
 from ..run import RunRecord
-from .base import LATCHED_QOS, STEP_QOS, Param, TwinNode, one_of, positive, run
+from .base import LATCHED_QOS, STEP_QOS, Param, TwinNode, not_yet_listening, one_of, positive, run
 from .convert import command_from_msg, flap_state_msg, to_time, wave_from_msg
 from .params import DEVICE_PARAM, DT_PARAM, load_device_param
 
@@ -109,15 +109,14 @@ class FlapDynamicsNode(TwinNode):
 
     def missing_peers(self) -> list[str]:
         """What the run still waits for: the sea, a controller, and every node in ``wait_for``
-        listening (so a recorder misses nothing)."""
+        on a run topic, and our publishers matched to every subscriber (so a recorder misses nothing)."""
         missing = []
         if self.wave_msg is None:
             missing.append("/wave_spectrum (sea_state)")
         if self.count_publishers(PTO_TOPIC) == 0:
             missing.append(f"{PTO_TOPIC} (pto_controller)")
-        listening = {info.node_name for topic in ("/clock", "/flap_state")
-                     for info in self.get_subscriptions_info_by_topic(topic)}
-        missing += [f"node {n}" for n in self.p["wait_for"] if n not in listening]
+        missing += not_yet_listening(self, {"/clock": self.clock_pub, "/flap_state": self.state_pub},
+                                     self.p["wait_for"])
         return missing
 
     def try_start(self) -> None:

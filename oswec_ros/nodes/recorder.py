@@ -72,7 +72,9 @@ class FollowsRun:
         self._reader = rclpy.create_node(self.get_name(), namespace=f"/{self.get_name()}_reader",
                                          context=self.context)
         self._subs: list = []
-        self._pending = {t: args for t, args in subscriptions.items() if t in RUN_TOPICS}
+        # /clock last: flap_dynamics takes a follower seen on /clock to be on every run topic
+        run_topics = sorted((t for t in subscriptions if t in RUN_TOPICS), key=lambda t: t == "/clock")
+        self._pending = {t: subscriptions[t] for t in run_topics}
         for topic, args in subscriptions.items():
             if topic not in RUN_TOPICS:
                 self._subscribe(topic, args)

@@ -80,18 +80,16 @@ class Player:
             message_class("rosgraph_msgs/msg/Clock"), "/clock", _qos(metadata.get("/clock", {})))
 
     def wait_for(self, nodes, timeout: float = WAIT_TIMEOUT) -> None:
-        """Block until every node in ``nodes`` listens, as flap_dynamics waits for its followers:
-        subscribed to /clock (always published) or /flap_state; a follower subscribes to those last."""
+        """Block until every node in ``nodes`` listens, as flap_dynamics waits for its followers
+        (:func:`oswec_ros.nodes.base.not_yet_listening`)."""
+        from ..nodes.base import not_yet_listening
+        run_topics = {"/clock": self.clock_pub or self.publishers["/clock"]}
+        if "/flap_state" in self.publishers:
+            run_topics["/flap_state"] = self.publishers["/flap_state"]
         deadline = time.monotonic() + timeout
-        while True:
-            listening = {i.node_name for t in ("/clock", "/flap_state")
-                         for i in self.node.get_subscriptions_info_by_topic(t)}
-            missing = set(nodes) - listening
-            if not missing:
-                return
+        while missing := not_yet_listening(self.node, run_topics, nodes):
             if time.monotonic() > deadline:
-                raise TimeoutError(f"replay: nodes {', '.join(sorted(missing))} did not subscribe "
-                                   f"within {timeout} s")
+                raise TimeoutError(f"replay: still waiting after {timeout} s for {', '.join(missing)}")
             time.sleep(0.05)
 
     def play(self, rate: float | None = 1.0, progress=None, observer=None) -> ReplayStats:
