@@ -1,11 +1,11 @@
 """Benchmark of recording and replay: lockstep steps/s with and without the recorder, replay --fast.
 
-Usage: python benchmarks/bench_record.py [--steps 4000] [--repeats 3] [--device PATH]
+Usage: python benchmarks/bench_record.py [--steps 4000] [--repeats 5] [--device PATH]
 Targets (issue 7): the recorder slows the lockstep twin by 10 % or less; replay at --fast
 republishes >= 20,000 messages/s.
 
-Runs with and without the recorder alternate (same machine state for both); the medians are
-compared. Replay is timed to no subscriber and to a recorder recording the replay (which must then hold
+Runs with and without the recorder alternate (same machine state for both); the slowdown is
+the median of the pairs'. Replay is timed to no subscriber and to a recorder recording the replay (which must then hold
 every message).
 """
 
@@ -46,13 +46,24 @@ def lockstep(device: Path, steps: int, *, record: Path | None, in_process: bool)
     return run.summary["steps_per_second"]
 
 
-def overhead(device: Path, steps: int, repeats: int, in_process: bool, bags: Path) -> tuple[float, float]:
+def overhead(device: Path, steps: int, repeats: int, in_process: bool, bags: Path) -> tuple[list, list]:
+    """Steps/s without and with the recorder, alternating, ``repeats`` pairs."""
     plain, recorded = [], []
     for i in range(repeats):
         plain.append(lockstep(device, steps, record=None, in_process=in_process))
         recorded.append(lockstep(device, steps, record=bags / f"{'ip' if in_process else 'mp'}{i}",
                                  in_process=in_process))
-    return statistics.median(plain), statistics.median(recorded)
+    return plain, recorded
+
+
+def report_overhead(where: str, plain: list, recorded: list) -> None:
+    """The median of the pairs' slowdowns (each pair ran back to back, so it shares the machine's
+    state), and their range: on a shared 2-core VM single runs scatter by +-15 %."""
+    slowdowns = sorted(100 * (1 - r / p) for p, r in zip(plain, recorded))
+    print(f"lockstep, {where} without recorder {statistics.median(plain):7.0f} steps/s, with "
+          f"{statistics.median(recorded):7.0f} steps/s: {statistics.median(slowdowns):+5.1f} % slower "
+          f"(median of {len(slowdowns)} pairs, range {slowdowns[0]:+.1f} .. {slowdowns[-1]:+.1f} %)"
+          f"   target <= 10 %")
 
 
 def replay_rate(bag: Path, device: Path, with_recorder: bool, work: Path) -> float:
@@ -78,7 +89,7 @@ def replay_rate(bag: Path, device: Path, with_recorder: bool, work: Path) -> flo
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=4000)
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--device", type=Path, default=REPO / "tests" / "data" / "coarse_device.yaml")
     args = ap.parse_args()
     # one ROS domain for the whole benchmark (the replays run in this process)
@@ -87,9 +98,7 @@ def main() -> None:
     bags = Path(tempfile.mkdtemp(prefix="bench-record-bags-"))
     for in_process in (False, True):
         plain, rec = overhead(args.device, args.steps, args.repeats, in_process, bags)
-        where = "one process  " if in_process else "4 processes  "
-        print(f"lockstep, {where} without recorder {plain:7.0f} steps/s, with {rec:7.0f} steps/s: "
-              f"{100 * (1 - rec / plain):+5.1f} % slower (median of {args.repeats})   target <= 10 %")
+        report_overhead("one process  " if in_process else "4 processes  ", plain, rec)
     bag = bags / "mp0"
     n = sum(Bag(bag).message_counts().values())
     for with_recorder in (False, True):

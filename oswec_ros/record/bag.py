@@ -37,8 +37,9 @@ CHUNK_SIZE = 1 << 20                  # [bytes] a chunk closes at this size, or 
 _CDR_LE = b"\x00\x01"
 
 
-class _NoAliases(yaml.SafeDumper):
-    """Plain YAML (no &anchors): what rosbag2's own files look like."""
+class _NoAliases(getattr(yaml, "CSafeDumper", yaml.SafeDumper)):
+    """Plain YAML (no &anchors): what rosbag2's own files look like. libyaml's emitter when
+    PyYAML has it: 5x faster, and the recorder rewrites metadata.yaml at every flush."""
 
     def ignore_aliases(self, data) -> bool:
         return True
