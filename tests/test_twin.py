@@ -168,6 +168,26 @@ def test_nan_commands_are_rejected_and_counted(tmp_path, hydro_cache):
     assert "damping must be a finite number" in s["fault_examples"]["rejected"][0]
 
 
+def test_sea_state_counts_the_clock_steps_it_never_got(tmp_path, hydro_cache):
+    """A /clock gap (the node fell behind by more than its queue) is counted, not papered over."""
+    import rclpy
+    from rosgraph_msgs.msg import Clock
+
+    from oswec_ros.nodes.convert import to_time
+    from oswec_ros.nodes.sea_state import SeaStateNode
+
+    params, _ = launch._write_params(twin_config(hydro_cache), tmp_path, ())
+    rclpy.init(args=["test", "--ros-args", "--params-file", str(params)])
+    try:
+        sea = SeaStateNode()
+        for step in (0, 1, 2, 5, 6):
+            sea.on_clock(Clock(clock=to_time(step * 0.1)))
+        sea.finish()
+    finally:
+        rclpy.try_shutdown()
+    assert (sea.missed, sea.published) == (2, 5)
+
+
 def _wait_for_clock(ticks: int, timeout: float) -> None:
     """Listen on this session's ROS domain until the twin has published ``ticks`` /clock messages."""
     import rclpy

@@ -45,6 +45,7 @@ class SeaStateNode(TwinNode):
         spec = WaveSpec(**{k.split(".", 1)[1]: v for k, v in self.p.items() if k.startswith("wave.")})
         self.wave = spec.build(water_depth=device.water_depth)
         self.dt = self.p["dt"]
+        self.last_step, self.missed, self.published = None, 0, 0
         self.spectrum_pub = self.create_publisher(WaveSpectrum, "/wave_spectrum", LATCHED_QOS)
         self.sea_pub = self.create_publisher(SeaState, "/sea_state", STEP_QOS)
         flux = energy_flux(self.wave, water_depth=device.water_depth, rho=device.hydro.rho,
@@ -57,7 +58,16 @@ class SeaStateNode(TwinNode):
     def on_clock(self, msg: Clock) -> None:
         t = from_time(msg.clock)
         step = int(round(t / self.dt))
+        if self.last_step is not None and step > self.last_step + 1:
+            self.missed += step - self.last_step - 1  # a /clock we never got: no sea state for it
+        self.last_step = step
+        self.published += 1
         self.sea_pub.publish(sea_state_msg(self.wave, step, t))
+
+    def finish(self) -> None:
+        if self.missed:
+            self.get_logger().error(f"MISSED {self.missed} /clock steps (this node fell behind the run): "
+                                    f"no /sea_state for them; published {self.published}")
 
 
 NODE_CLASS = SeaStateNode
