@@ -285,7 +285,7 @@ def start_viewer(kind: str, *, grpc_port: int | None = None, web_port: int | Non
                  timeout: float = 20.0) -> Viewer:
     """``spawn``: the native viewer; ``web``: a web viewer and its gRPC proxy; ``headless``: a
     viewer without a window (screenshots). All bound to 127.0.0.1 (rerun's default is every
-    interface). Waits until the gRPC port accepts."""
+    interface). Waits until the gRPC port (and the web port) accepts."""
     grpc_port = grpc_port or free_port()
     cmd = [rerun_executable(), "--bind", LOOPBACK, "--port", str(grpc_port), "--expect-data-soon"]
     web_url = ""
@@ -301,6 +301,8 @@ def start_viewer(kind: str, *, grpc_port: int | None = None, web_port: int | Non
     process = subprocess.Popen([*cmd, *extra_args], stdout=out, stderr=subprocess.STDOUT,
                                start_new_session=True, env=env)
     wait_for_port(process, grpc_port, timeout)
+    if kind == "web":
+        wait_for_port(process, web_port, timeout)
     return Viewer(process, grpc_url(grpc_port), web_url)
 
 

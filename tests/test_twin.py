@@ -160,12 +160,47 @@ def test_nan_commands_are_rejected_and_counted(tmp_path, hydro_cache):
         while not flap.done and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.1)
         flap.finish()
+        for node in (sea, flap, bad):
+            node.destroy_node()  # the latched /wave_spectrum must not reach the later tests' runs
     finally:
         rclpy.try_shutdown()
     s = json.loads(summary_path.read_text())
     assert s["complete"] and s["steps"] == 50
     assert s["faults"]["rejected"] == 50 and s["faults"]["fallback"] == 0
     assert "damping must be a finite number" in s["fault_examples"]["rejected"][0]
+
+
+def _nodes_of(launcher_pid: int) -> list[int]:
+    """PIDs of the node processes this launcher started (found by their environment)."""
+    mark = f"OSWEC_LAUNCHER_PID={launcher_pid}".encode()
+    pids = []
+    for entry in Path("/proc").iterdir():
+        try:
+            if entry.name.isdigit() and mark in (entry / "environ").read_bytes().split(b"\0"):
+                pids.append(int(entry.name))
+        except OSError:
+            pass
+    return pids
+
+
+def test_nodes_end_when_the_launcher_is_killed(tmp_path, hydro_cache):
+    """SIGKILL to `oswec twin`: no node outlives it (an orphan would publish into the next run on
+    its ROS domain)."""
+    cache, _ = hydro_cache
+    env = launch.ros_environment(log_dir=str(tmp_path))
+    env["OSWEC_HYDRO_CACHE"] = str(cache)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "oswec_ros.cli", "twin", "--mode", "realtime", "--duration", "120",
+         "--bags", str(tmp_path / "bags"), "--set", f"/**.device={DEVICE}", "--set", f"/**.hydro_cache={cache}"],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _wait_for_clock(ticks=10, timeout=120.0)
+    assert len(_nodes_of(proc.pid)) == 4  # three nodes and the recorder
+    proc.kill()
+    proc.wait()
+    deadline = time.monotonic() + 20
+    while _nodes_of(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert _nodes_of(proc.pid) == []
 
 
 def test_sea_state_counts_the_clock_steps_it_never_got(tmp_path, hydro_cache):
@@ -183,9 +218,11 @@ def test_sea_state_counts_the_clock_steps_it_never_got(tmp_path, hydro_cache):
         for step in (0, 1, 2, 5, 6):
             sea.on_clock(Clock(clock=to_time(step * 0.1)))
         sea.finish()
+        counts = (sea.missed, sea.published)
+        sea.destroy_node()  # its latched /wave_spectrum must not reach the later tests' runs
     finally:
         rclpy.try_shutdown()
-    assert (sea.missed, sea.published) == (2, 5)
+    assert counts == (2, 5)
 
 
 def _wait_for_clock(ticks: int, timeout: float) -> None:

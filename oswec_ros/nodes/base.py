@@ -131,12 +131,27 @@ def print_help(node_name: str, cls: type[TwinNode], doc: str) -> None:
         print(f"  {spec.name:<24} {spec.default!r:<14} {spec.help}")
 
 
+def die_with_launcher() -> None:
+    """A node started by the launcher (``OSWEC_LAUNCHER_PID`` set) gets SIGTERM when the launcher
+    dies, even SIGKILLed: an orphan would keep publishing on a ROS domain that the launcher's
+    reservation no longer holds, into the next run that takes it."""
+    launcher = os.environ.get("OSWEC_LAUNCHER_PID")
+    if not launcher or not sys.platform.startswith("linux"):
+        return
+    import ctypes
+    PR_SET_PDEATHSIG = 1
+    ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != int(launcher):  # it died before we asked
+        sys.exit(1)
+
+
 def run(node_name: str, cls: type[TwinNode], args: list[str] | None = None) -> int:
     """Entry point of a node process: init, spin until done or Ctrl-C, finish, shut down."""
     argv = sys.argv if args is None else args
     if "--help" in argv[1:] or "-h" in argv[1:]:
         print_help(node_name, cls, cls.__doc__ or "")
         return 0
+    die_with_launcher()
     rclpy.init(args=argv)
     node = None
     try:

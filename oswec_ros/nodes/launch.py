@@ -118,6 +118,10 @@ class TwinRun:
         return "\n".join(Path(path).read_text(errors="replace").splitlines()[-lines:])
 
 
+# Set in a node's environment by the launcher: the node ends when this process dies.
+LAUNCHER_PID = "OSWEC_LAUNCHER_PID"
+
+
 class NodeProcesses:
     """The twin's node processes: one per node, each logging to ``<work_dir>/<node>.log``."""
 
@@ -131,7 +135,8 @@ class NodeProcesses:
         self.logs[node] = self.work_dir / f"{node}.log"
         self.procs[node] = subprocess.Popen(
             [sys.executable, "-m", f"oswec_ros.nodes.{node}", "--ros-args", "--params-file",
-             str(self.params_file)], env=self.env, stdout=open(self.logs[node], "a"),
+             str(self.params_file)], env={**self.env, LAUNCHER_PID: str(os.getpid())},
+            stdout=open(self.logs[node], "a"),
             stderr=subprocess.STDOUT, start_new_session=True)
         return self.procs[node]
 
