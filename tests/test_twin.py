@@ -172,7 +172,9 @@ def test_nan_commands_are_rejected_and_counted(tmp_path, hydro_cache):
 
 def _nodes_of(launcher_pid: int) -> list[int]:
     """PIDs of the node processes this launcher started (found by their environment)."""
-    mark = f"OSWEC_LAUNCHER_PID={launcher_pid}".encode()
+    from oswec_ros.nodes.base import LAUNCHER_PID
+
+    mark = f"{LAUNCHER_PID}={launcher_pid}".encode()
     pids = []
     for entry in Path("/proc").iterdir():
         try:

@@ -131,11 +131,15 @@ def print_help(node_name: str, cls: type[TwinNode], doc: str) -> None:
         print(f"  {spec.name:<24} {spec.default!r:<14} {spec.help}")
 
 
+# Set in a node's environment by the launcher: the node ends when that process dies.
+LAUNCHER_PID = "OSWEC_LAUNCHER_PID"
+
+
 def die_with_launcher() -> None:
-    """A node started by the launcher (``OSWEC_LAUNCHER_PID`` set) gets SIGTERM when the launcher
+    """A node started by the launcher (``LAUNCHER_PID`` set) gets SIGTERM when the launcher
     dies, even SIGKILLed: an orphan would keep publishing on a ROS domain that the launcher's
     reservation no longer holds, into the next run that takes it."""
-    launcher = os.environ.get("OSWEC_LAUNCHER_PID")
+    launcher = os.environ.get(LAUNCHER_PID)
     if not launcher or not sys.platform.startswith("linux"):
         return
     import ctypes

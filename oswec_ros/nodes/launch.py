@@ -25,6 +25,7 @@ import yaml
 
 from ..config import ConfigError, load_device, read_yaml
 from ..domain import reserve_domain_id
+from .base import LAUNCHER_PID
 from .params import resolve_path
 
 NODES = ("sea_state", "pto_controller", "flap_dynamics")  # start order: the simulator last
@@ -116,10 +117,6 @@ class TwinRun:
         if path is None or not Path(path).exists():
             return ""
         return "\n".join(Path(path).read_text(errors="replace").splitlines()[-lines:])
-
-
-# Set in a node's environment by the launcher: the node ends when this process dies.
-LAUNCHER_PID = "OSWEC_LAUNCHER_PID"
 
 
 class NodeProcesses:

@@ -32,7 +32,9 @@ from .params import DEVICE_PARAM, DT_PARAM, load_device_param, resolve_path
 
 NAME = "recorder"
 
-RUN_TOPICS = ("/clock", "/flap_state")  # flap_dynamics starts once every follower listens to one
+# flap_dynamics starts once every follower listens to one of these; a follower subscribes to them
+# in this order, /clock last, so one seen on /clock is on both.
+RUN_TOPICS = ("/flap_state", "/clock")
 SETTLE = 0.3        # [s] after our subscriptions see their publishers, for the publishers to see them
 POLL_PERIOD = 0.02  # [s] between takes of everything that came
 # A follower's readers hold 10 000 messages per topic: a burst (a replay at --fast) waits there
@@ -72,9 +74,7 @@ class FollowsRun:
         self._reader = rclpy.create_node(self.get_name(), namespace=f"/{self.get_name()}_reader",
                                          context=self.context)
         self._subs: list = []
-        # /clock last: flap_dynamics takes a follower seen on /clock to be on every run topic
-        run_topics = sorted((t for t in subscriptions if t in RUN_TOPICS), key=lambda t: t == "/clock")
-        self._pending = {t: subscriptions[t] for t in run_topics}
+        self._pending = {t: subscriptions[t] for t in RUN_TOPICS if t in subscriptions}
         for topic, args in subscriptions.items():
             if topic not in RUN_TOPICS:
                 self._subscribe(topic, args)

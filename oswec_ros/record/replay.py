@@ -22,6 +22,7 @@ from rclpy.duration import Duration  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 
+from ..nodes.base import not_yet_listening  # noqa: E402
 from .reader import Bag, BagError  # noqa: E402
 from .schema import message_class  # noqa: E402
 
@@ -82,7 +83,6 @@ class Player:
     def wait_for(self, nodes, timeout: float = WAIT_TIMEOUT) -> None:
         """Block until every node in ``nodes`` listens, as flap_dynamics waits for its followers
         (:func:`oswec_ros.nodes.base.not_yet_listening`)."""
-        from ..nodes.base import not_yet_listening
         run_topics = {"/clock": self.clock_pub or self.publishers["/clock"]}
         if "/flap_state" in self.publishers:
             run_topics["/flap_state"] = self.publishers["/flap_state"]
