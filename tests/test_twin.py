@@ -217,8 +217,8 @@ def test_sea_state_counts_the_clock_steps_it_never_got(tmp_path, hydro_cache):
     rclpy.init(args=["test", "--ros-args", "--params-file", str(params)])
     try:
         sea = SeaStateNode()
-        for step in (0, 1, 2, 5, 6):
-            sea.on_clock(Clock(clock=to_time(step * 0.1)))
+        sea.on_clocks([Clock(clock=to_time(step * 0.1)) for step in (0, 1, 2)])
+        sea.on_clocks([Clock(clock=to_time(step * 0.1)) for step in (5, 6)])
         sea.finish()
         counts = (sea.missed, sea.published)
         sea.destroy_node()  # its latched /wave_spectrum must not reach the later tests' runs

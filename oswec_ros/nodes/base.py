@@ -97,6 +97,44 @@ class TwinNode(Node):
         """Called once on the way out (end of run, Ctrl-C, shutdown): print summaries here."""
 
 
+POLL_PERIOD = 0.02  # [s] between the takes of a BatchReader
+
+
+class BatchReader:
+    """Subscriptions taken in batches instead of one callback per message.
+
+    They live on a reader node that no executor spins (same name as ``node``, in the namespace
+    ``/<name>_reader``); the owner takes everything that came with :meth:`take`, from a timer
+    (every ``POLL_PERIOD``). Dispatching a message through rclpy's executor costs ~40 us of CPU
+    (measured), taking it in a batch ~5-12 us: for the nodes that only watch the lockstep loop
+    (sea state, recorder, Rerun bridge), that CPU is what the loop would otherwise lose on a
+    2-core machine.
+    """
+
+    def __init__(self, node: Node):
+        self.node = rclpy.create_node(node.get_name(), namespace=f"/{node.get_name()}_reader",
+                                      context=node.context)
+
+    def subscribe(self, msg_type, topic: str, qos: QoSProfile, raw: bool = False):
+        return self.node.create_subscription(msg_type, topic, _taken_by_batch, qos, raw=raw)
+
+    @staticmethod
+    def take(sub) -> list[tuple[Any, dict]]:
+        """Every message waiting on ``sub``, oldest first: (message or bytes, message info)."""
+        taken = []
+        with sub.handle:  # what rclpy's executors do to take a message (internal API of rclpy)
+            while (one := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                taken.append(one)
+        return taken
+
+    def destroy(self) -> None:
+        self.node.destroy_node()
+
+
+def _taken_by_batch(msg) -> None:
+    """Never called: no executor spins a BatchReader's node."""
+
+
 def not_yet_listening(node: Node, publishers: dict, names) -> list[str]:
     """What keeps ``node`` from publishing a run on ``publishers`` (topic -> publisher) without a
     listener missing its first messages: every node in ``names`` must subscribe to one of the

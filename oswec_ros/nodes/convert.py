@@ -43,9 +43,12 @@ def wave_from_msg(msg: WaveSpectrum) -> WaveField:
                      water_depth=msg.water_depth)
 
 
-def sea_state_msg(wave: WaveField, step: int, t: float) -> SeaState:
-    return SeaState(stamp=to_time(t), step=step, elevation=float(wave.elevation(t)[0]),
-                    ramp=float(wave.ramp(t)), hs=float(wave.hs), tp=float(wave.tp))
+def sea_state_msgs(wave: WaveField, steps: list[int], times: list[float]) -> list[SeaState]:
+    """The sea at the flap at several steps (``times`` [s]), computed together."""
+    elevation, ramp = wave.elevation(times).tolist(), np.atleast_1d(wave.ramp(times)).tolist()
+    hs, tp = float(wave.hs), float(wave.tp)
+    return [SeaState(stamp=to_time(t), step=k, elevation=e, ramp=r, hs=hs, tp=tp)
+            for k, t, e, r in zip(steps, times, elevation, ramp)]
 
 
 # StepOutput field -> FlapState field (the message drops the "surge_" of the force names).

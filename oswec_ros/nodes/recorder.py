@@ -19,15 +19,14 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import rclpy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..config import ConfigError, read_yaml
 from ..record import TWIN_TOPICS, BagExistsError, BagWriter, TopicInfo, stamp_ns
 from ..record.provenance import run_provenance
 from ..record.schema import LATCHED_TOPICS, message_class
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .base import LATCHED_QOS, Param, ParameterError, TwinNode, positive, run
+from .base import LATCHED_QOS, POLL_PERIOD, BatchReader, Param, ParameterError, TwinNode, positive, run
 from .params import DEVICE_PARAM, DT_PARAM, load_device_param, resolve_path
 
 NAME = "recorder"
@@ -36,7 +35,6 @@ NAME = "recorder"
 # in this order, /clock last, so one seen on /clock is on both.
 RUN_TOPICS = ("/flap_state", "/clock")
 SETTLE = 0.3        # [s] after our subscriptions see their publishers, for the publishers to see them
-POLL_PERIOD = 0.02  # [s] between takes of everything that came
 # A follower's readers hold 10 000 messages per topic: a burst (a replay at --fast) waits there
 # until it is taken. Reliable, like the twin's publishers (depth is no matching criterion).
 FOLLOW_QOS = QoSProfile(depth=10_000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
@@ -52,11 +50,8 @@ FOLLOW_PARAMS = (
 class FollowsRun:
     """Mixin of nodes that follow a run (recorder, rerun bridge) without slowing it or missing any of it.
 
-    Reading: the subscriptions live on a reader node that no executor spins (same name, in
-    the namespace ``/<name>_reader``); a timer takes everything that came every
-    ``POLL_PERIOD``. Dispatching each message through the executor costs the follower
-    ~40 us of CPU per message (measured), which on a 2-core machine slows the lockstep twin
-    by ~25 %; taking in batches costs ~12 us.
+    Reading: a :class:`BatchReader`, taken every ``POLL_PERIOD`` (one callback per message
+    slowed the lockstep twin by a further ~15 % on a 2-core machine).
     Start: the run topics (/clock, /flap_state) are subscribed to only once the other topics
     are connected to their publishers: flap_dynamics starts the run when it sees every
     follower on a run topic, and by then every message of the run has a matched reader.
@@ -71,8 +66,7 @@ class FollowsRun:
 
     def follow(self, subscriptions: dict) -> None:
         """``subscriptions``: topic -> (message class, ``handler(msg, info)``, qos, raw)."""
-        self._reader = rclpy.create_node(self.get_name(), namespace=f"/{self.get_name()}_reader",
-                                         context=self.context)
+        self._reader = BatchReader(self)
         self._subs: list = []
         self._pending = {t: subscriptions[t] for t in RUN_TOPICS if t in subscriptions}
         for topic, args in subscriptions.items():
@@ -86,8 +80,7 @@ class FollowsRun:
 
     def _subscribe(self, topic: str, args: tuple) -> None:
         cls, handler, qos, raw = args
-        sub = self._reader.create_subscription(cls, topic, _taken_by_poll, qos, raw=raw)
-        self._subs.append((topic, sub, handler))
+        self._subs.append((topic, self._reader.subscribe(cls, topic, qos, raw), handler))
 
     def _arm(self) -> None:
         now = time.monotonic()
@@ -106,13 +99,11 @@ class FollowsRun:
         if self._pending:
             self._arm()
         for topic, sub, handler in self._subs:
-            n = 0
-            with sub.handle:  # what rclpy's executors do to take a message (internal API of rclpy)
-                while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
-                    self._count_gap(topic, taken[1]["publication_sequence_number"])
-                    handler(*taken)
-                    n += 1
-            if n:
+            taken = BatchReader.take(sub)
+            for msg, info in taken:
+                self._count_gap(topic, info["publication_sequence_number"])
+                handler(msg, info)
+            if taken:
                 self.started = self.started or topic in RUN_TOPICS
                 self.last_message = time.monotonic()
         self._check_end()
@@ -134,11 +125,7 @@ class FollowsRun:
         """Take what is left (unless Ctrl-C has shut ROS down) and drop the reader node."""
         if self.context.ok():
             self._poll()
-        self._reader.destroy_node()
-
-
-def _taken_by_poll(msg) -> None:
-    """Never called: no executor spins the reader node."""
+        self._reader.destroy()
 
 
 def _twin_topics(v) -> bool:

@@ -2,7 +2,10 @@
 
 Publishes ``/wave_spectrum`` (WaveSpectrum) once, transient-local, so late
 joiners get it; then ``/sea_state`` (SeaState) at every step of ``/clock``,
-the simulation time owned by ``flap_dynamics``.
+the simulation time owned by ``flap_dynamics``. It takes ``/clock`` in batches
+(every ``POLL_PERIOD``, 20 ms of wall time) and computes their sea states
+together: the lockstep loop does not wait for this node, and on a 2-core
+machine the CPU it saves is the loop's.
 """
 
 from __future__ import annotations
@@ -13,8 +16,8 @@ from oswec_interfaces.msg import SeaState, WaveSpectrum
 
 from ..config import WaveSpec
 from ..power import energy_flux
-from .base import LATCHED_QOS, STEP_QOS, Param, TwinNode, non_negative, one_of, positive, run
-from .convert import from_time, sea_state_msg, wave_to_msg
+from .base import LATCHED_QOS, POLL_PERIOD, STEP_QOS, BatchReader, Param, TwinNode, non_negative, one_of, positive, run
+from .convert import from_time, sea_state_msgs, wave_to_msg
 from .params import DEVICE_PARAM, DT_PARAM, load_device_param
 
 NAME = "sea_state"
@@ -51,20 +54,33 @@ class SeaStateNode(TwinNode):
         flux = energy_flux(self.wave, water_depth=device.water_depth, rho=device.hydro.rho,
                            g=device.hydro.g)
         self.spectrum_pub.publish(wave_to_msg(self.wave, flux))
-        self.create_subscription(Clock, "/clock", self.on_clock, STEP_QOS)
+        self.reader = BatchReader(self)
+        self.clock_sub = self.reader.subscribe(Clock, "/clock", STEP_QOS)
+        self.create_timer(POLL_PERIOD, self.on_poll)
         self.get_logger().info(f"{self.wave.kind} sea: Hs {self.wave.hs} m, Tp {self.wave.tp} s, "
                                f"{len(self.wave.omega)} components, J {flux / 1e3:.2f} kW/m")
 
-    def on_clock(self, msg: Clock) -> None:
-        t = from_time(msg.clock)
-        step = int(round(t / self.dt))
-        if self.last_step is not None and step > self.last_step + 1:
-            self.missed += step - self.last_step - 1  # a /clock we never got: no sea state for it
-        self.last_step = step
-        self.published += 1
-        self.sea_pub.publish(sea_state_msg(self.wave, step, t))
+    def on_poll(self) -> None:
+        self.on_clocks([msg for msg, _ in BatchReader.take(self.clock_sub)])
+
+    def on_clocks(self, clocks: list[Clock]) -> None:
+        """Publish the sea state of each step in ``clocks`` (in the order they came)."""
+        times = [from_time(msg.clock) for msg in clocks]
+        if not times:
+            return
+        steps = [int(round(t / self.dt)) for t in times]
+        for step in steps:
+            if self.last_step is not None and step > self.last_step + 1:
+                self.missed += step - self.last_step - 1  # a /clock we never got: no sea state for it
+            self.last_step = step
+        for msg in sea_state_msgs(self.wave, steps, times):
+            self.sea_pub.publish(msg)
+        self.published += len(steps)
 
     def finish(self) -> None:
+        if self.context.ok():
+            self.on_poll()  # the last steps' clocks may still be waiting
+        self.reader.destroy()
         if self.missed:
             self.get_logger().error(f"MISSED {self.missed} /clock steps (this node fell behind the run): "
                                     f"no /sea_state for them; published {self.published}")
