@@ -104,16 +104,18 @@ class BatchReader:
     """Subscriptions taken in batches instead of one callback per message.
 
     They live on a reader node that no executor spins (same name as ``node``, in the namespace
-    ``/<name>_reader``); the owner takes everything that came with :meth:`take`, from a timer
-    (every ``POLL_PERIOD``). Dispatching a message through rclpy's executor costs ~40 us of CPU
+    ``/<name>_reader``); every ``POLL_PERIOD`` a timer of ``node`` calls ``on_poll``, which takes
+    everything that came with :meth:`take`, and :meth:`close` calls it a last time. Dispatching a message through rclpy's executor costs ~40 us of CPU
     (measured), taking it in a batch ~5-12 us: for the nodes that only watch the lockstep loop
     (sea state, recorder, Rerun bridge), that CPU is what the loop would otherwise lose on a
     2-core machine.
     """
 
-    def __init__(self, node: Node):
+    def __init__(self, node: Node, on_poll: Callable[[], None]):
         self.node = rclpy.create_node(node.get_name(), namespace=f"/{node.get_name()}_reader",
                                       context=node.context)
+        self.on_poll = on_poll
+        node.create_timer(POLL_PERIOD, on_poll)
 
     def subscribe(self, msg_type, topic: str, qos: QoSProfile, raw: bool = False):
         return self.node.create_subscription(msg_type, topic, _taken_by_batch, qos, raw=raw)
@@ -127,7 +129,10 @@ class BatchReader:
                 taken.append(one)
         return taken
 
-    def destroy(self) -> None:
+    def close(self) -> None:
+        """Take what is left (unless Ctrl-C has shut ROS down) and drop the reader node."""
+        if self.node.context.ok():
+            self.on_poll()
         self.node.destroy_node()
 
 

@@ -35,7 +35,7 @@ from ..dynamics import FlapSimulator
 from ..run import RunRecord
 from .base import LATCHED_QOS, STEP_QOS, Param, TwinNode, not_yet_listening, one_of, positive, run
 from .convert import command_from_msg, flap_state_msg, to_time, wave_from_msg
-from .params import DEVICE_PARAM, DT_PARAM, load_device_param
+from .params import DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, load_device_param, load_hydro_param
 
 NAME = "flap_dynamics"
 PTO_TOPIC = "/pto_command"
@@ -55,7 +55,7 @@ class FlapDynamicsNode(TwinNode):
         Param("startup_timeout", 60.0, "wall time to wait for the other nodes [s]", positive, "> 0 [s]"),
         Param("summary_path", "", "write the run summary here (JSON); empty = don't"),
         Param("output_path", "", "write the time series here (NetCDF); empty = don't"),
-        Param("hydro_cache", "", "hydro database cache folder; empty = the default"),
+        HYDRO_CACHE_PARAM,
         Param("realtime_priority", 50, "realtime mode: SCHED_FIFO priority 1-99 for the stepping "
               "threads (0 = normal scheduling)", lambda v: 0 <= v <= 99, "0-99"),
         Param("wait_for", ["sea_state", "pto_controller"],
@@ -66,7 +66,7 @@ class FlapDynamicsNode(TwinNode):
         super().__init__(NAME)
         self.done = False
         self.device = load_device_param(self.p["device"])
-        self.hydro = self._load_hydro()
+        self.hydro = load_hydro_param(self.device, self.p["hydro_cache"])
         self.dt, self.mode = self.p["dt"], self.p["mode"]
         self.n_steps = int(round(self.p["duration"] / self.dt))
         self.clock_pub = self.create_publisher(Clock, "/clock", STEP_QOS)
@@ -96,11 +96,6 @@ class FlapDynamicsNode(TwinNode):
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
         except (PermissionError, OSError) as e:
             self.get_logger().warning(f"no real-time scheduling ({e}); ticks may jitter under load")
-
-    def _load_hydro(self):
-        from ..hydro import get_hydro
-        cache = self.p["hydro_cache"] or None
-        return get_hydro(self.device, cache_dir=cache, progress=False)
 
     # ------------------------------------------------------------ start-up
     def on_wave(self, msg: WaveSpectrum) -> None:

@@ -19,7 +19,7 @@ from ..power import PowerMeter, absorbed_power, capture_factor, capture_width
 from ..pto import fixed_command, pto_from_config
 from .base import LATCHED_QOS, STEP_QOS, Param, TwinNode, non_negative, one_of, run
 from .convert import from_time, invalid_flap_state, pto_command_msg, wave_from_msg
-from .params import DEVICE_PARAM, DT_PARAM, load_device_param
+from .params import DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, load_device_param, load_hydro_param
 
 NAME = "pto_controller"
 LAWS = ("damper", "spring_damper", "optimal_passive")
@@ -35,7 +35,7 @@ class PtoControllerNode(TwinNode):
         Param("stiffness", 0.0, "stiffness [N m/rad] (spring_damper)"),
         Param("torque_limit", 0.0, "torque saturation [N m]; 0 = none", non_negative, ">= 0 [N m]"),
         Param("stroke_limit", 0.0, "pitch end stop [rad]; 0 = none", non_negative, ">= 0 [rad]"),
-        Param("hydro_cache", "", "hydro database cache folder; empty = the default"),
+        HYDRO_CACHE_PARAM,
     )
 
     def __init__(self):
@@ -43,7 +43,8 @@ class PtoControllerNode(TwinNode):
         self.device = load_device_param(self.p["device"])
         self.cfg = self._pto_config()
         needs_hydro = self.cfg.kind == "optimal_passive" or self.cfg.stroke_limit is not None
-        self.law = pto_from_config(self.cfg, self._hydro() if needs_hydro else None)
+        hydro = load_hydro_param(self.device, self.p["hydro_cache"]) if needs_hydro else None
+        self.law = pto_from_config(self.cfg, hydro)
         self.needs_sea = self.cfg.kind == "optimal_passive"
         self.wave = None
         self.meter: PowerMeter | None = None
@@ -60,10 +61,6 @@ class PtoControllerNode(TwinNode):
         p = self.p
         return PtoConfig(kind=p["law"], damping=p["damping"], stiffness=p["stiffness"],
                          torque_limit=p["torque_limit"] or None, stroke_limit=p["stroke_limit"] or None)
-
-    def _hydro(self):
-        from ..hydro import get_hydro
-        return get_hydro(self.device, cache_dir=self.p["hydro_cache"] or None, progress=False)
 
     def on_wave(self, msg: WaveSpectrum) -> None:
         self.wave = wave_from_msg(msg)

@@ -25,9 +25,8 @@ from ..config import ConfigError, read_yaml
 from ..record import TWIN_TOPICS, BagExistsError, BagWriter, TopicInfo, stamp_ns
 from ..record.provenance import run_provenance
 from ..record.schema import LATCHED_TOPICS, message_class
-
-from .base import LATCHED_QOS, POLL_PERIOD, BatchReader, Param, ParameterError, TwinNode, positive, run
-from .params import DEVICE_PARAM, DT_PARAM, load_device_param, resolve_path
+from .base import LATCHED_QOS, BatchReader, Param, ParameterError, TwinNode, positive, run
+from .params import DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, load_device_param, load_hydro_param, resolve_path
 
 NAME = "recorder"
 
@@ -66,7 +65,7 @@ class FollowsRun:
 
     def follow(self, subscriptions: dict) -> None:
         """``subscriptions``: topic -> (message class, ``handler(msg, info)``, qos, raw)."""
-        self._reader = BatchReader(self)
+        self._reader = BatchReader(self, self._poll)
         self._subs: list = []
         self._pending = {t: subscriptions[t] for t in RUN_TOPICS if t in subscriptions}
         for topic, args in subscriptions.items():
@@ -76,7 +75,6 @@ class FollowsRun:
         self._follow_since, self._matched_at = time.monotonic(), None
         self.lost: dict[str, int] = dict.fromkeys(subscriptions, 0)
         self._last_seq: dict[str, int] = {}
-        self.create_timer(POLL_PERIOD, self._poll)
 
     def _subscribe(self, topic: str, args: tuple) -> None:
         cls, handler, qos, raw = args
@@ -122,10 +120,7 @@ class FollowsRun:
             self.done = True
 
     def stop_following(self) -> None:
-        """Take what is left (unless Ctrl-C has shut ROS down) and drop the reader node."""
-        if self.context.ok():
-            self._poll()
-        self._reader.destroy()
+        self._reader.close()
 
 
 def _twin_topics(v) -> bool:
@@ -145,7 +140,7 @@ class RecorderNode(FollowsRun, TwinNode):
         Param("flush_period", 0.5, "wall time between flushes [s]: what a killed recorder can lose",
               positive, "> 0 [s]"),
         Param("params_file", "", "the twin's params file, kept as provenance; empty = this node's"),
-        Param("hydro_cache", "", "hydro database cache folder; empty = the default"),
+        HYDRO_CACHE_PARAM,
         *FOLLOW_PARAMS,
     )
 
@@ -156,7 +151,7 @@ class RecorderNode(FollowsRun, TwinNode):
         device_path = resolve_path(self.p["device"])
         device = load_device_param(self.p["device"])
         provenance = run_provenance(run_name=name, params=self._params(), device_text=device_path.read_text(),
-                                    hydro=self._hydro(device))
+                                    hydro=load_hydro_param(device, self.p["hydro_cache"]))
         try:
             self.bag = BagWriter(bag_dir, [TopicInfo.for_twin_topic(t) for t in self.p["topics"]], provenance)
         except BagExistsError as e:
@@ -174,10 +169,6 @@ class RecorderNode(FollowsRun, TwinNode):
             return read_yaml(self.p["params_file"])
         except ConfigError as e:
             raise ParameterError(f"{NAME}: parameter 'params_file': {e}") from None
-
-    def _hydro(self, device):
-        from ..hydro import get_hydro
-        return get_hydro(device, cache_dir=self.p["hydro_cache"] or None, progress=False)
 
     def _writer(self, topic: str):
         def write(data: bytes, info: dict) -> None:

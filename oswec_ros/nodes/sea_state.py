@@ -16,7 +16,7 @@ from oswec_interfaces.msg import SeaState, WaveSpectrum
 
 from ..config import WaveSpec
 from ..power import energy_flux
-from .base import LATCHED_QOS, POLL_PERIOD, STEP_QOS, BatchReader, Param, TwinNode, non_negative, one_of, positive, run
+from .base import LATCHED_QOS, STEP_QOS, BatchReader, Param, TwinNode, non_negative, one_of, positive, run
 from .convert import from_time, sea_state_msgs, wave_to_msg
 from .params import DEVICE_PARAM, DT_PARAM, load_device_param
 
@@ -54,9 +54,8 @@ class SeaStateNode(TwinNode):
         flux = energy_flux(self.wave, water_depth=device.water_depth, rho=device.hydro.rho,
                            g=device.hydro.g)
         self.spectrum_pub.publish(wave_to_msg(self.wave, flux))
-        self.reader = BatchReader(self)
+        self.reader = BatchReader(self, self.on_poll)
         self.clock_sub = self.reader.subscribe(Clock, "/clock", STEP_QOS)
-        self.create_timer(POLL_PERIOD, self.on_poll)
         self.get_logger().info(f"{self.wave.kind} sea: Hs {self.wave.hs} m, Tp {self.wave.tp} s, "
                                f"{len(self.wave.omega)} components, J {flux / 1e3:.2f} kW/m")
 
@@ -78,9 +77,7 @@ class SeaStateNode(TwinNode):
         self.published += len(steps)
 
     def finish(self) -> None:
-        if self.context.ok():
-            self.on_poll()  # the last steps' clocks may still be waiting
-        self.reader.destroy()
+        self.reader.close()  # the last steps' clocks may still be waiting
         if self.missed:
             self.get_logger().error(f"MISSED {self.missed} /clock steps (this node fell behind the run): "
                                     f"no /sea_state for them; published {self.published}")
