@@ -101,9 +101,14 @@ def _is_finished(path: Path) -> bool:
 
 
 class Bag:
-    """A recorded run: ``Bag("bags/run1")`` (the folder) or the ``.mcap`` file itself."""
+    """A recorded run: ``Bag("bags/run1")`` (the folder) or the ``.mcap`` file itself.
 
-    def __init__(self, path: str | Path):
+    A finished file's chunks are checked against their CRCs when the bag is opened: a damaged
+    chunk raises :class:`BagError` naming the chunk and its topics (``verify=False`` reads
+    the file anyway, as it is). An unfinished file is read up to its first damaged record.
+    """
+
+    def __init__(self, path: str | Path, *, verify: bool = True):
         self.path = Path(path)
         if self.path.is_dir():
             self.metadata = self._read_metadata(self.path / "metadata.yaml")
@@ -120,6 +125,27 @@ class Bag:
             raise BagError(f"{self.mcap_path}: the bag's MCAP file is missing")
         self.finished = _is_finished(self.mcap_path)
         self._decoders = DecoderFactory()
+        if verify and self.finished:
+            self.verify()
+
+    def verify(self) -> None:
+        """Raise :class:`BagError` if a chunk of the finished file does not match its CRC
+        (or cannot be read); the message names the chunk, its time span and its topics."""
+        summary = self._summary()
+        with open(self.mcap_path, "rb") as f:
+            for i, index in enumerate(summary.chunk_indexes):
+                f.seek(index.chunk_start_offset)
+                try:
+                    chunk = _parse_one(f.read(index.chunk_length))
+                    breakup_chunk(chunk, validate_crc=True)
+                except _CORRUPT as e:
+                    topics = sorted({summary.channels[c].topic for c in index.message_index_offsets
+                                     if c in summary.channels})
+                    raise BagError(
+                        f"{self.mcap_path}: chunk {i + 1} of {len(summary.chunk_indexes)} (at byte "
+                        f"{index.chunk_start_offset}, log time {index.message_start_time * 1e-9:.1f}-"
+                        f"{index.message_end_time * 1e-9:.1f} s, topics {', '.join(topics)}) is damaged "
+                        f"({e}); read it anyway with verify=False (oswec replay --no-verify)") from None
 
     @staticmethod
     def _read_metadata(path: Path) -> dict:
@@ -160,8 +186,11 @@ class Bag:
         return schemas, channels, metadata, messages
 
     def _summary(self):
-        with open(self.mcap_path, "rb") as f:
-            summary = make_reader(f).get_summary()
+        try:
+            with open(self.mcap_path, "rb") as f:
+                summary = make_reader(f).get_summary()
+        except _CORRUPT as e:
+            raise BagError(f"{self.mcap_path}: damaged summary section ({e})") from None
         if summary is None:
             raise BagError(f"{self.mcap_path}: finished MCAP file without a summary section")
         return summary

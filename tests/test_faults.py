@@ -1,0 +1,43 @@
+"""The fault suite: one test per defect a fault campaign found (issue 15), each a failure that
+must be loud, named and counted instead of silent."""
+
+from pathlib import Path
+
+import pytest
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+
+from oswec_ros.nodes.convert import to_time
+from oswec_ros.record import Bag, BagError, BagWriter, TopicInfo, stamp_ns
+
+
+def _clock_bag(path: Path, n: int = 3000) -> Path:
+    """A finished bag of ``n`` /clock messages in several chunks."""
+    with BagWriter(path, [TopicInfo.for_twin_topic("/clock")], {"run_name": path.name}) as bag:
+        for k in range(n):
+            data = serialize_message(Clock(clock=to_time(0.1 * k)))
+            bag.write("/clock", data, log_time=stamp_ns(data), publish_time=k)
+            if k % 1000 == 999:
+                bag.flush()
+    return path
+
+
+def _flip_byte_in_chunk(bag: Bag, which: int = 1) -> None:
+    """Damage one byte in the middle of the ``which``-th chunk's payload."""
+    index = bag._summary().chunk_indexes[which]
+    offset = index.chunk_start_offset + index.chunk_length // 2
+    raw = bytearray(bag.mcap_path.read_bytes())
+    raw[offset] ^= 0xFF
+    bag.mcap_path.write_bytes(bytes(raw))
+
+
+def test_a_damaged_chunk_in_a_finished_bag_is_refused_with_its_chunk_and_topics(tmp_path):
+    path = _clock_bag(tmp_path / "run")
+    intact = Bag(path)
+    assert intact.message_counts() == {"/clock": 3000}
+    assert len(intact._summary().chunk_indexes) >= 3
+    _flip_byte_in_chunk(intact)
+    with pytest.raises(BagError, match=r"chunk 2 of \d+ .*topics /clock.* is damaged"):
+        Bag(path)
+    # read anyway, on request: the file opens and says what it holds
+    assert Bag(path, verify=False).message_counts() == {"/clock": 3000}
