@@ -3,6 +3,8 @@ must be loud, named and counted instead of silent."""
 
 from pathlib import Path
 
+import numpy as np
+
 import pytest
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
@@ -41,3 +43,18 @@ def test_a_damaged_chunk_in_a_finished_bag_is_refused_with_its_chunk_and_topics(
         Bag(path)
     # read anyway, on request: the file opens and says what it holds
     assert Bag(path, verify=False).message_counts() == {"/clock": 3000}
+
+
+def test_one_absurd_record_is_dropped_and_counted_not_averaged_into_the_point():
+    from oswec_ros.config import load_sites
+    from oswec_ros.site import assess
+    from oswec_ros.site.readers import tidy
+
+    n = 400
+    depth = np.full(n, 9.7)
+    depth[7] = 1e300  # one corrupt depth among sane records
+    chunk = tidy(n, "test", point_id="P", lon=49.46, lat=37.64, hs=np.full(n, 1.0),
+                 tp=np.full(n, 5.0), depth=depth)
+    point = assess(lambda _: [chunk], load_sites(), outlier_sigma=None).points.iloc[0]
+    assert point["depth"] == pytest.approx(9.7)
+    assert point["drop_non_physical"] == 1 and point["n_dropped"] == 1

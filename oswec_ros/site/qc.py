@@ -6,7 +6,8 @@ counted once under one reason:
 
 missing        no height, or neither Tp nor Te
 non_physical   negative height, height above :data:`HEIGHT_MAX`, period <= 0 or
-               above :data:`PERIOD_MAX`, depth <= 0
+               above :data:`PERIOD_MAX`, depth <= 0 or above :data:`DEPTH_MAX`, any value
+               infinite
 too_steep      H / L > 1/7 (Miche's deep-water breaking limit), L the linear
                wavelength at Tp in the record's depth
 depth_limited  H > 0.78 d (McCowan's depth-limited breaking index)
@@ -26,6 +27,7 @@ from ..waves import wave_number
 REASONS = ("missing", "non_physical", "too_steep", "depth_limited", "outlier")
 HEIGHT_MAX = 25.0   # [m] above the largest Hs ever measured (~20 m, North Atlantic)
 PERIOD_MAX = 40.0   # [s] longer than any wind-sea or swell peak period
+DEPTH_MAX = 11000.0  # [m] deeper than the deepest ocean trench (~10,935 m)
 BREAKING_STEEPNESS = 1.0 / 7.0
 DEPTH_LIMIT = 0.78
 LOG_FLOOR = 0.01    # [m] heights below are taken as 1 cm in ln H (calm records)
@@ -56,7 +58,7 @@ def qc_codes(height, tp, te, depth, g: float) -> np.ndarray:
     with np.errstate(invalid="ignore"):
         missing = np.isnan(height) | (np.isnan(tp) & np.isnan(te))
         bad = ((height < 0) | (height > HEIGHT_MAX) | (tp <= 0) | (te <= 0) | (tp > PERIOD_MAX)
-               | (te > PERIOD_MAX) | (depth <= 0))
+               | (te > PERIOD_MAX) | (depth <= 0) | (depth > DEPTH_MAX))
         ok = ~(missing | bad)
         # Tp where known, else Te (a longer Tp only lowers the steepness: conservative)
         period = np.where(np.isnan(tp), te, tp)
