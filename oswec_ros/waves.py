@@ -199,15 +199,19 @@ class WaveField:
     def elevation(self, t):
         """Surface elevation at the flap [m] at times ``t`` [s], ramp included."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        arg = np.outer(t, self.omega) + self.phase
-        return self.ramp(t) * (np.cos(arg) @ self.amplitude)
+        return self._ramped_sum(t, np.outer(t, self.omega) + self.phase)
 
     def elevation_at(self, t, x: float, g: float = 9.81):
         """Surface elevation [m] at ``x`` [m] along the travel direction, times ``t`` [s]."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         k = wave_number(self.omega, self.water_depth, g)
-        arg = np.outer(t, self.omega) - k * x + self.phase
-        return self.ramp(t) * (np.cos(arg) @ self.amplitude)
+        return self._ramped_sum(t, np.outer(t, self.omega) - k * x + self.phase)
+
+    def _ramped_sum(self, t, arg):
+        """ramp(t) sum_j a_j cos(arg_j): a row-wise sum, not BLAS, so that an instant's value
+        does not depend on which other instants are computed with it (BLAS blocks a matrix
+        product by its shape: a twin's batched /sea_state would differ in the last bit)."""
+        return self.ramp(t) * np.sum(np.cos(arg) * self.amplitude, axis=1)
 
     @property
     def m0(self) -> float:

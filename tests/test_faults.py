@@ -6,6 +6,8 @@ from pathlib import Path
 import numpy as np
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
@@ -58,3 +60,16 @@ def test_one_absurd_record_is_dropped_and_counted_not_averaged_into_the_point():
     point = assess(lambda _: [chunk], load_sites(), outlier_sigma=None).points.iloc[0]
     assert point["depth"] == pytest.approx(9.7)
     assert point["drop_non_physical"] == 1 and point["n_dropped"] == 1
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(0.0, 1e4, allow_nan=False), min_size=1, max_size=40))
+def test_the_sea_at_an_instant_does_not_depend_on_its_batch(times):
+    """The sea_state node computes /sea_state in batches of whatever /clock messages came:
+    each instant must be bit-for-bit the value computed alone (deterministic bags)."""
+    from oswec_ros.waves import irregular_wave
+
+    wave = irregular_wave(2.5, 8.0, seed=1, n_components=300, ramp_time=100.0, water_depth=10.9)
+    batch = wave.elevation(times)
+    alone = np.array([wave.elevation(t)[0] for t in times])
+    assert batch.tobytes() == alone.tobytes()
