@@ -135,7 +135,7 @@ def test_cli_design_with_stand_in_hydro(tmp_path, monkeypatch):
     assert "SYNTHETIC demo" in result.output and "study" in result.output
     assert load_device(out).water_depth == pytest.approx(8.0)  # the demo's Amirabad design point
     bad = CliRunner().invoke(app, ["design", "--site", "Atlantis"])
-    assert bad.exit_code == 1 and "unknown site 'Atlantis'" in bad.output
+    assert bad.exit_code == 2 and "unknown site 'Atlantis'" in bad.output
 
 
 @pytest.mark.slow

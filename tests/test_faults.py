@@ -73,3 +73,39 @@ def test_the_sea_at_an_instant_does_not_depend_on_its_batch(times):
     batch = wave.elevation(times)
     alone = np.array([wave.elevation(t)[0] for t in times])
     assert batch.tobytes() == alone.tobytes()
+
+
+# ------------------------------------------------------------ hindcast readers
+_CSV_LIKE = st.text(alphabet="0123456789.,-eE+ \n#%:TZNaMhstpdeHTimlonat", max_size=400)
+_HEADERS = st.sampled_from(["", "time,lon,lat,hs,tp,depth\n", "hs,tp\n", "% Xp Yp Hsig RTpeak Depth\n",
+                            "#YY  MM DD hh mm WDIR WSPD GST  WVHT   DPD   APD MWD\n"])
+
+
+@settings(max_examples=150, deadline=None)
+@given(header=_HEADERS, body=_CSV_LIKE, fmt=st.sampled_from(["swan", "ndbc", "csv", None]),
+       binary=st.binary(max_size=64))
+def test_hindcast_readers_refuse_garbage_with_a_hindcast_error_only(tmp_path_factory, header, body, fmt, binary):
+    """Whatever a file holds, a reader yields tidy chunks or raises HindcastError (file named):
+    never another exception, never a crash."""
+    from oswec_ros.site.readers import HindcastError, read_hindcast
+
+    path = tmp_path_factory.mktemp("hc") / "h.txt"
+    path.write_bytes((header + body).encode() + binary)
+    try:
+        frame = read_hindcast(path, fmt)
+    except HindcastError as e:
+        assert str(path) in str(e)
+        return
+    assert {"hs", "h", "tp", "te", "depth"} <= set(frame.columns)
+
+
+def test_a_binary_file_given_to_site_assess_is_a_one_line_error(tmp_path):
+    from typer.testing import CliRunner
+
+    from oswec_ros.cli import app
+
+    path = tmp_path / "noise.bin"
+    path.write_bytes(bytes(range(256)) * 20)
+    result = CliRunner().invoke(app, ["site", "assess", "--hindcast", str(path), "--out", str(tmp_path / "o")])
+    assert result.exit_code == 2
+    assert "not a text file" in result.output and "Traceback" not in result.output

@@ -234,7 +234,7 @@ def test_cli_bad_input_exits_1(cli, tmp_path, shared_data):
     swan = shared_data / "mhkit_wave" / "SWANOUT.DAT"
     result = CliRunner().invoke(cli, ["site", "assess", "--hindcast", str(swan), "--out", str(tmp_path),
                                       "--no-progress"])
-    assert result.exit_code == 1 and "no geographic coordinates" in result.output
+    assert result.exit_code == 2 and "no geographic coordinates" in result.output
     result = CliRunner().invoke(cli, ["site", "assess", "--hindcast", str(swan), "--format", "grib"])
     assert result.exit_code == 2  # typer rejects the unknown format name
 

@@ -36,7 +36,7 @@ class Criterion(str, Enum):
 
 def _fail(console: Console, message: str) -> None:
     console.print(f"[bold red]error:[/] {message}", soft_wrap=True)
-    raise typer.Exit(code=1)
+    raise typer.Exit(code=2)
 
 
 def _synthetic_title(path: Path, fmt: str | None) -> str | None:

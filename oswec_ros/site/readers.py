@@ -24,6 +24,8 @@ the file. Errors name the file and, where it can be known, the line.
 
 from __future__ import annotations
 
+import codecs
+
 from pathlib import Path
 from typing import Callable, Iterator
 
@@ -92,6 +94,22 @@ def _check_file(path: Path) -> Path:
     return path
 
 
+def _check_text_file(path: Path, sniff: int = 65536) -> Path:
+    """:func:`_check_file`, and the start of the file must be UTF-8 text without NUL bytes."""
+    path = _check_file(path)
+    with open(path, "rb") as f:
+        head = f.read(sniff)
+    nul = head.find(b"\0")
+    try:
+        codecs.getincrementaldecoder("utf-8")().decode(head, final=len(head) < sniff)
+    except UnicodeDecodeError as e:
+        nul = e.start if nul < 0 else min(nul, e.start)
+    if nul >= 0:
+        raise HindcastError(f"{path}: byte {nul}: not a text file (binary data); a text hindcast "
+                            f"(SWAN, NDBC, WPTO, CSV) is UTF-8, a binary one is NetCDF (--format netcdf)")
+    return path
+
+
 def _locate(path: Path, token: str, skip: int = 0) -> str:
     """'line N' of the first field equal to ``token`` (for error messages)."""
     with open(path, errors="replace") as f:
@@ -115,6 +133,8 @@ def _text_chunks(path: Path, skip_header: int, **kwargs) -> Iterator[tuple[int, 
         raise HindcastError(f"{path}: {where}: {msg}") from None
     except pd.errors.ParserError as e:
         raise HindcastError(f"{path}: malformed table after line {line}: {e}") from None
+    except UnicodeDecodeError as e:
+        raise HindcastError(f"{path}: after line {line}: not UTF-8 text (binary data?): {e.reason}") from None
 
 
 def _require_complete(path: Path, chunk: pd.DataFrame, first_line: int) -> None:
@@ -158,7 +178,7 @@ def read_swan(path, *, chunk_size: int = DEFAULT_CHUNK, depth: float | None = No
     """SWAN TABLE output (HEADER option). Xp/Yp are lon/lat when their unit is
     [degr] (spherical runs), else cartesian x/y [m]. Exception values become NaN.
     ``depth`` [m] fills a missing Depth column."""
-    path = _check_file(path)
+    path = _check_text_file(path)
     names, units, n_header = _swan_header(path)
     spherical = len(units) > 0 and units[0].strip("[]").lower().startswith("deg")
     dtype = {c: (str if c.lower() == "time" else float) for c in names}
@@ -196,7 +216,7 @@ def read_ndbc(path, *, chunk_size: int = DEFAULT_CHUNK, lon: float | None = None
     missing. The file has no position: give ``lon``, ``lat``, ``depth`` and
     ``point_id`` (the station) from the station's metadata.
     """
-    path = _check_file(path)
+    path = _check_text_file(path)
     with open(path, errors="replace") as f:
         header = f.readline().lstrip("#").split()
         second = f.readline()
@@ -245,7 +265,7 @@ def read_wpto(path, *, chunk_size: int = DEFAULT_CHUNK, meta: str | Path | None 
               **_) -> Iterator[pd.DataFrame]:
     """A WPTO US wave hindcast CSV (MHKiT's ``request_wpto_point_data`` layout):
     columns ``<quantity>_<i>`` for location i, positions in ``<stem>_meta.csv``."""
-    path = _check_file(path)
+    path = _check_text_file(path)
     m = _wpto_meta(path, meta)
     header = pd.read_csv(path, nrows=0).columns
     if "time_index" not in header:
@@ -281,6 +301,14 @@ CSV_ALIASES = {
 }
 
 
+def _csv_header(path: Path):
+    """The column names of a CSV's header row; HindcastError when there is none."""
+    try:
+        return pd.read_csv(path, nrows=0, comment="#").columns
+    except (pd.errors.ParserError, pd.errors.EmptyDataError) as e:
+        raise HindcastError(f"{path}: line 1: no readable CSV header row: {e}") from None
+
+
 def _csv_mapping(path: Path, header) -> dict[str, str]:
     lower = {c.strip().lower(): c for c in header}
     mapping = {key: lower[a] for key, alts in CSV_ALIASES.items() for a in alts if a in lower}
@@ -297,9 +325,8 @@ def read_csv(path, *, chunk_size: int = DEFAULT_CHUNK, depth: float | None = Non
     """A generic CSV with a header row; column names are matched case-insensitively
     against :data:`CSV_ALIASES` (SI units: m, s, degrees). Empty fields, NaN
     and MM are missing values."""
-    path = _check_file(path)
-    header = pd.read_csv(path, nrows=0, comment="#").columns
-    mapping = _csv_mapping(path, header)
+    path = _check_text_file(path)
+    mapping = _csv_mapping(path, _csv_header(path))
     numeric = {mapping[k]: float for k in NUMERIC if k in mapping}
     if "point_id" in mapping:
         numeric[mapping["point_id"]] = str
