@@ -109,3 +109,16 @@ def test_a_binary_file_given_to_site_assess_is_a_one_line_error(tmp_path):
     result = CliRunner().invoke(app, ["site", "assess", "--hindcast", str(path), "--out", str(tmp_path / "o")])
     assert result.exit_code == 2
     assert "not a text file" in result.output and "Traceback" not in result.output
+
+
+@pytest.mark.parametrize("entry", ["../outside.mcap", "/tmp/x.mcap", "sub/run.mcap", ".."])
+def test_a_bag_whose_metadata_points_outside_its_folder_is_refused(tmp_path, entry):
+    import yaml
+
+    path = _clock_bag(tmp_path / "run", n=10)
+    meta_file = path / "metadata.yaml"
+    meta = yaml.safe_load(meta_file.read_text())
+    meta["rosbag2_bagfile_information"]["relative_file_paths"] = [entry]
+    meta_file.write_text(yaml.safe_dump(meta))
+    with pytest.raises(BagError, match="not a file name inside the bag folder"):
+        Bag(path)

@@ -91,6 +91,12 @@ def scan_records(path: Path) -> Records:
     return Records(records, pos, len(data), finished)
 
 
+def _plain_name(name) -> bool:
+    """A bare file name: no folder part, not '.' or '..' (a bag never points outside itself)."""
+    return isinstance(name, str) and name not in ("", ".", "..") and Path(name).name == name \
+        and "\\" not in name
+
+
 def _is_finished(path: Path) -> bool:
     with open(path, "rb") as f:
         f.seek(0, io.SEEK_END)
@@ -116,6 +122,9 @@ class Bag:
             if len(files) != 1:
                 raise BagError(f"{self.path}/metadata.yaml: expected one file in relative_file_paths, "
                                f"got {files!r}")
+            if not _plain_name(files[0]):
+                raise BagError(f"{self.path}/metadata.yaml: relative_file_paths entry {files[0]!r} is not "
+                               f"a file name inside the bag folder")
             self.mcap_path = self.path / files[0]
         elif self.path.is_file():
             self.metadata, self.mcap_path = None, self.path
