@@ -25,7 +25,7 @@ def model(dt: float):
     """The benchmark flap and where it comes from."""
     from oswec_ros.aep.sweep import design_model
     from oswec_ros.design import flap_device
-    from oswec_ros.dynamics import analytic_hydro
+    from oswec_ros.hydro.analytic import analytic_hydro
     from oswec_ros.hydro.bemio import read_hinge_h5
     from oswec_ros.hydro.database import cache_paths
 

@@ -3,7 +3,7 @@ beside scipy.integrate.solve_ivp on the same equations in the same run.
 
     PYTHONPATH=. python benchmarks/bench_dynamics.py [--repeat 7]
 
-The hydro data are :func:`oswec_ros.dynamics.analytic_hydro`, whose radiation
+The hydro data are :func:`oswec_ros.hydro.analytic.analytic_hydro`, whose radiation
 kernel is exactly a two-state ODE, so solve_ivp integrates literally the same
 Cummins equation (flap + 2 radiation states, same excitation, same PTO). The
 Cummins kernel is timed twice: trimmed where K decays (the default) and padded
@@ -23,7 +23,8 @@ from rich.table import Table
 from scipy.integrate import solve_ivp
 
 from oswec_ros.chain import simulate
-from oswec_ros.dynamics import FlapSimulator, analytic_hydro, radiation_kernel
+from oswec_ros.dynamics import FlapSimulator, radiation_kernel
+from oswec_ros.hydro.analytic import analytic_hydro
 from oswec_ros.pto import LinearDamper, PtoCommand
 from oswec_ros.waves import irregular_wave, ramp
 

@@ -142,7 +142,7 @@ class WidthResult:
 
 def evaluate_width(hydro, sea: SeaState, *, n_components: int = 200) -> WidthResult:
     """Frequency-domain mean power of a flap with the optimal passive PTO in the sea state."""
-    from .dynamics import frequency_response
+    from .frequency import frequency_response
     from .power import capture_factor, capture_width, energy_flux
     from .pto import optimal_passive_damping
     from .waves import irregular_wave

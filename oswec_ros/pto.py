@@ -31,6 +31,8 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from .frequency import intrinsic_impedance
+
 if TYPE_CHECKING:
     from .hydro.coefficients import HingeHydro
     from .waves import WaveField
@@ -136,8 +138,6 @@ def optimal_passive_damping(hydro: HingeHydro, sea_state: WaveField, method: str
     - 'energy': ``|Z_i(w_e)|`` at the energy frequency w_e = m0 / m_{-1}.
     ``Z_i = B + i (w (I_h + A) - C_h / w)`` is the flap's intrinsic impedance.
     """
-    from .dynamics import intrinsic_impedance  # dynamics imports this module
-
     omega, amp = np.asarray(sea_state.omega, float), np.asarray(sea_state.amplitude, float)
     if omega.size == 0 or not np.any(amp > 0):
         raise ValueError("optimal passive damping needs a sea state with wave energy")

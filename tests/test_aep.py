@@ -8,7 +8,7 @@ import xarray as xr
 
 from oswec_ros.aep import matrices as M
 from oswec_ros.aep import sweep as S
-from oswec_ros.dynamics import analytic_hydro
+from oswec_ros.hydro.analytic import analytic_hydro
 from oswec_ros.waves import irregular_wave
 
 SECONDS_PER_YEAR = 8766.0 * 3600.0
@@ -127,7 +127,7 @@ def test_design_lists():
 
 def test_frequency_domain_power_of_a_regular_wave():
     """One component: P = c w^2 |X a|^2 / (2 |i w (Z_i + c)|^2), the closed form of a damped oscillator."""
-    from oswec_ros.dynamics import intrinsic_impedance
+    from oswec_ros.frequency import intrinsic_impedance
     from oswec_ros.waves import regular_wave
 
     h = analytic_hydro()

@@ -18,7 +18,8 @@ from typer.testing import CliRunner
 
 from oswec_ros.aep import AepError, AepSettings, Engine, EngineError, SeaStateRecords, run_sweep
 from oswec_ros.aep.engine import SCHEDULER_ENV
-from oswec_ros.dynamics import analytic_hydro, intrinsic_impedance
+from oswec_ros.frequency import intrinsic_impedance
+from oswec_ros.hydro.analytic import analytic_hydro
 from oswec_ros.site.energy import energy_flux as site_flux
 from oswec_ros.waves import group_velocity
 

@@ -13,7 +13,9 @@ import oswec_ros.hydro as hydro_pkg
 from oswec_ros.chain import simulate
 from oswec_ros.commands import simulate as simulate_cmd
 from oswec_ros.config import CONFIG_DIR
-from oswec_ros.dynamics import OUTPUT_FIELDS, analytic_hydro, frequency_response
+from oswec_ros.dynamics import OUTPUT_FIELDS
+from oswec_ros.frequency import frequency_response
+from oswec_ros.hydro.analytic import analytic_hydro
 from oswec_ros.pto import LinearDamper
 from oswec_ros.waves import group_velocity, irregular_wave, regular_wave
 

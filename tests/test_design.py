@@ -9,7 +9,7 @@ from typer.testing import CliRunner
 
 from oswec_ros import design as D
 from oswec_ros.config import load_device
-from oswec_ros.dynamics import analytic_hydro
+from oswec_ros.hydro.analytic import analytic_hydro
 
 SEA = D.SeaState(port="Nowshahr", point_id="Nowshahr-1", depth=8.2, hm0=1.0, tp=4.6, te=3.95,
                  flux=3300.0, source="test")
@@ -57,7 +57,7 @@ def test_width_power_below_the_optimal_control_bound():
     assert 0 < r.power < bound
     assert r.capture_factor == pytest.approx(r.capture_width / 18.0)
     # the damping is optimal: 10 % either side absorbs less
-    from oswec_ros.dynamics import frequency_response
+    from oswec_ros.frequency import frequency_response
     def power(c):
         return np.sum(0.5 * c * (wave.omega * np.abs(frequency_response(hydro, wave.omega, damping=c))
                                  * wave.amplitude) ** 2)

@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from oswec_ros.dynamics import (OUTPUT_FIELDS, FlapSimulator, analytic_hydro, analytic_kernel,
-                                excitation_from_elevation, frequency_response,
-                                radiation_kernel)
+from oswec_ros.dynamics import OUTPUT_FIELDS, FlapSimulator, excitation_from_elevation, radiation_kernel
+from oswec_ros.frequency import frequency_response
+from oswec_ros.hydro.analytic import analytic_hydro, analytic_kernel
 from oswec_ros.pto import LinearDamper, PtoCommand, SpringDamper, StrokeLimit, TorqueLimit
 from oswec_ros.waves import regular_wave, wave_from_elevation, wave_from_spectrum, pierson_moskowitz
 

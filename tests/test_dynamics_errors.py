@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from oswec_ros.dynamics import (DivergenceError, ExcitationSeries, FlapSimulator, HydroError,
-                                analytic_hydro, radiation_kernel)
+from oswec_ros.dynamics import DivergenceError, ExcitationSeries, FlapSimulator, HydroError, radiation_kernel
+from oswec_ros.hydro.analytic import analytic_hydro
 from oswec_ros.pto import LinearDamper, PtoCommand, SpringDamper
 from oswec_ros.waves import regular_wave
 

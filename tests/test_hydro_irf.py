@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from oswec_ros.hydro.coefficients import HingeHydro
-from oswec_ros.hydro.database import natural_period
 from oswec_ros.hydro.irf import (damping_tail, excitation_irf, fit_state_space, ogilvie_round_trip,
                                  radiation_irf)
 
@@ -102,10 +101,10 @@ def test_natural_period_self_consistent():
     w = np.linspace(0.05, 5, 200)
     c, i = 6.44e6, 5.025e6
     h = _hinge(w, np.full(200, 40e6), c, i)  # constant A: closed form
-    tn, wn, an = natural_period(h)
+    tn, wn, an = h.natural_mode()
     assert tn == pytest.approx(2 * np.pi * np.sqrt((i + 40e6) / c), rel=1e-9)
     a = 40e6 + 20e6 * np.exp(-(w - 0.4) ** 2)  # frequency-dependent A: the fixed point must hold
-    tn, wn, an = natural_period(_hinge(w, a, c, i))
+    tn, wn, an = _hinge(w, a, c, i).natural_mode()
     assert an == pytest.approx(np.interp(wn, w, a))
     assert tn == pytest.approx(2 * np.pi * np.sqrt((i + an) / c), rel=1e-8)
-    assert np.isnan(natural_period(_hinge(w, a, -1.0, i))[0])  # no restoring: no natural period
+    assert np.isnan(_hinge(w, a, -1.0, i).natural_mode()[0])  # no restoring: no natural period

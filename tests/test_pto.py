@@ -7,7 +7,8 @@ import pytest
 
 from oswec_ros.chain import simulate
 from oswec_ros.config import PtoConfig
-from oswec_ros.dynamics import FlapState, analytic_hydro
+from oswec_ros.dynamics import FlapState
+from oswec_ros.hydro.analytic import analytic_hydro
 from oswec_ros.pto import (LinearDamper, OptimalPassiveDamper, PtoCommand, PtoModel, SpringDamper,
                            StrokeLimit, TorqueLimit, fixed_command, optimal_passive_damping,
                            pto_from_config)

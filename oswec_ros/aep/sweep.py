@@ -32,8 +32,8 @@ from typing import Callable, Sequence
 import numpy as np
 import xarray as xr
 
-from ..dynamics import (OUTPUT_FIELDS, DivergenceError, FlapSimulator, RadiationKernel, check_time_step, frequency_response,
-                        radiation_kernel)
+from ..dynamics import OUTPUT_FIELDS, DivergenceError, FlapSimulator, RadiationKernel, check_time_step, radiation_kernel
+from ..frequency import frequency_response
 from ..hydro.coefficients import HingeHydro
 from ..power import energy_flux, summarize
 from ..pto import LinearDamper, optimal_passive_damping
@@ -236,7 +236,7 @@ def simulate_chunk(model: DesignModel, runs: np.ndarray, settings: AepSettings) 
 
 def warm_up() -> None:
     """One tiny run in this process, so that compiled code and lazy imports are loaded before timing."""
-    from ..dynamics import analytic_hydro
+    from ..hydro.analytic import analytic_hydro
 
     settings = AepSettings(seeds=1, duration=3.0, ramp_time=1.0, n_components=10)
     simulate_run(design_model(analytic_hydro(omega=np.linspace(0.1, 4.0, 40)), settings.dt), 1.0, 8.0, 0,

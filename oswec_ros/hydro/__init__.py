@@ -6,9 +6,10 @@ the functions that build meshes or run the BEM (capytaine configures logging
 at import), so ``import oswec_ros.hydro`` stays cheap and a cache hit never
 imports it.
 """
+from .bemio import HydroFileError
 from .coefficients import HingeHydro, HingeIrf
-from .database import HydroFileError, cache_key, default_cache_dir, get_hydro, natural_period
+from .database import cache_key, default_cache_dir, get_hydro
 from .geometry import GeometryError, StlError
 
-__all__ = ["HingeHydro", "HingeIrf", "get_hydro", "cache_key", "default_cache_dir", "natural_period",
+__all__ = ["HingeHydro", "HingeIrf", "get_hydro", "cache_key", "default_cache_dir",
            "HydroFileError", "GeometryError", "StlError"]

@@ -29,7 +29,7 @@ Memory: ``NestedBlockCirculantMatrix.to_BlockCirculantMatrix`` is an
 (~85 MB per frequency at 1920 panels). It is cleared after every frequency.
 
 Results keep capytaine's ``e^{-i w t}`` convention; the conversion to
-WEC-Sim's ``e^{+i w t}`` happens once, in :mod:`oswec_ros.hydro.database`.
+WEC-Sim's ``e^{+i w t}`` happens once, in :mod:`oswec_ros.hydro.adapter`.
 """
 
 from __future__ import annotations

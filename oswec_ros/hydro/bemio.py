@@ -34,14 +34,18 @@ from pathlib import Path
 
 import numpy as np
 
+from .adapter import EXCITATION_T_END, IRF_DT, IRF_T_END, hinge_from_dataset
+from .bem import HINGE_DOF, RIGID_DOFS
 from .coefficients import HingeHydro, HingeIrf
-from .database import HINGE_DOF, RIGID_DOFS, HydroFileError, hinge_from_dataset
 from .irf import excitation_irf, fine_damping, fit_state_space, radiation_irf
 
-BEMIO_IRF_T_END = 60.0
-BEMIO_IRF_NT = 1201
-BEMIO_EX_T_END = 30.0
-BEMIO_EX_NT = 1201
+#: samples of the file's IRFs: the database's time spans at its step IRF_DT
+BEMIO_IRF_NT = round(IRF_T_END / IRF_DT) + 1
+BEMIO_EX_NT = round(2 * EXCITATION_T_END / IRF_DT) + 1
+
+
+class HydroFileError(ValueError):
+    """A hydro database file is missing, corrupt, or does not match the device."""
 
 
 def _json_default(o):
@@ -103,10 +107,10 @@ def write_bemio_h5(path, ds, h: HingeHydro) -> Path:
     hst = info["hydrostatics"]
 
     # radiation IRF of every pair, excitation IRF of every dof
-    t_k = np.linspace(0.0, BEMIO_IRF_T_END, BEMIO_IRF_NT)
+    t_k = np.linspace(0.0, IRF_T_END, BEMIO_IRF_NT)
     k_all = radiation_irf(w, b_all.reshape(36, -1).T, t_k).T.reshape(6, 6, len(t_k))
     w_k, _ = fine_damping(w, b_all[4, 4])
-    t_ex = np.linspace(-BEMIO_EX_T_END, BEMIO_EX_T_END, BEMIO_EX_NT)
+    t_ex = np.linspace(-EXCITATION_T_END, EXCITATION_T_END, BEMIO_EX_NT)
     nb = x_all.shape[1]
     f_all = excitation_irf(w, x_all.reshape(6 * nb, -1).T, t_ex).T.reshape(6, nb, len(t_ex))  # (i, beta, t)
 

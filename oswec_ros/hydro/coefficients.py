@@ -97,11 +97,32 @@ class HingeHydro:
 
     @property
     def natural_period(self) -> float:
-        """Natural pitch period T_n [s], solved self-consistently with A(w_n)
-        (NaN if the net restoring is not positive)."""
-        from .database import natural_period
+        """Natural pitch period T_n [s] of :meth:`natural_mode` (NaN if the net restoring is not positive)."""
+        return self.natural_mode()[0]
 
-        return natural_period(self)[0]
+    def natural_mode(self, *, max_iter: int = 200, tol: float = 1e-10) -> tuple[float, float, float]:
+        """Solve ``w_n = sqrt(C_h / (I_h + A(w_n)))`` by fixed-point iteration
+        (A interpolated in the band, A_inf above it, A(w_min) below it).
+
+        Returns ``(T_n [s], w_n [rad/s], A(w_n) [kg m^2])``; NaNs if ``C_h <= 0``.
+        """
+        c, i = self.hydrostatic_stiffness, self.inertia_hinge
+        if not c > 0:
+            return float("nan"), float("nan"), float("nan")
+
+        def a_of(w):
+            if w > self.omega[-1]:
+                return self.added_mass_inf
+            return float(np.interp(w, self.omega, self.added_mass))
+
+        w = np.sqrt(c / (i + self.added_mass_inf))
+        for _ in range(max_iter):
+            w_new = np.sqrt(c / (i + a_of(w)))
+            if abs(w_new - w) < tol * w:
+                w = w_new
+                break
+            w = 0.5 * (w + w_new)  # damped: A(w) can be steep near the peak
+        return float(2 * np.pi / w), float(w), a_of(w)
 
     def excitation_at(self, omega, direction: float = 0.0, surge: bool = False):
         """Excitation per unit amplitude at ``omega`` [rad/s] (linear interpolation of

@@ -1,0 +1,190 @@
+"""The compiled core of the time domain: one Cummins step, batch loops, excitation synthesis.
+
+numba functions on flat arrays (``cache=True``: compiled once per machine), shared by
+the step API and the batch run of :class:`oswec_ros.dynamics.simulator.FlapSimulator`
+so that both give the same numbers. The scheme is described in
+:mod:`oswec_ros.dynamics` and docs/dynamics.md. Output rows follow
+:data:`oswec_ros.dynamics.simulator.OUTPUT_FIELDS`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# parameter vector of the compiled step
+P_DT, P_M, P_I, P_C, P_AINF_S, P_DRAG, P_INV_LEVER, P_TOP, P_MAX_PITCH = range(9)
+# status codes of the compiled step
+OK, BAD_EXCITATION, SINGULAR, NON_FINITE, BLOW_UP = range(5)
+
+
+@njit(cache=True)
+def solve_speed(alpha, beta, drag):
+    """Root of ``alpha v + drag v |v| = beta`` (alpha > 0, drag >= 0), cancellation-free."""
+    return 2.0 * beta / (alpha + math.sqrt(alpha * alpha + 4.0 * drag * abs(beta)))
+
+
+@njit(cache=True)
+def advance(par, kp, ks, hist, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
+    """Advance one step t_k -> t_{k+1} (convolution radiation); write the end-of-step row.
+
+    st = [theta, theta', theta'', torque_pto] at t_k (the acceleration includes
+    that torque); ist = [k, ring-buffer head]; hist = past theta' (trapezoid
+    weights folded in); kp, ks = dt * K(m dt) for pitch and surge; f_exc,
+    f_exc_s = excitation at t_{k+1}; (c, kk, u0, lim) = the PTO command.
+    Returns a status code (0 = ok); the state is left untouched on failure.
+    """
+    # radiation memory of the past steps, m = 1 .. N-1 (the m = 0 term is implicit)
+    n, head = kp.shape[0], ist[1]
+    hp = 0.0
+    hs = 0.0
+    j = head
+    for i in range(1, n):
+        hp += kp[i] * hist[j]
+        hs += ks[i] * hist[j]
+        j = j - 1 if j > 0 else n - 1
+    status = solve_step(par, st, ist, f_exc, f_exc_s, c, kk, u0, lim, hp, hs, 0.5 * kp[0], 0.5 * ks[0], out)
+    if status == OK:
+        head = head + 1 if head + 1 < n else 0
+        hist[head] = st[1]
+        ist[1] = head
+    return status
+
+
+@njit(cache=True)
+def advance_ss(par, m1, m2, cp, cs, x, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
+    """Advance one step with a state-space radiation model x' = A x + B theta', memory C x.
+
+    Trapezoidal (Tustin) in x like the rest of the step:
+    x_{k+1} = m1 x_k + m2 (theta'_k + theta'_{k+1}); cp, cs are C for pitch and surge.
+    """
+    v = st[1]
+    n = x.shape[0]
+    y = np.empty(n)  # x_{k+1} without the theta'_{k+1} term
+    hp = 0.0
+    hs = 0.0
+    r0 = 0.0
+    r0s = 0.0
+    for i in range(n):
+        y[i] = m2[i] * v
+        for j in range(n):
+            y[i] += m1[i, j] * x[j]
+        hp += cp[i] * y[i]
+        hs += cs[i] * y[i]
+        r0 += cp[i] * m2[i]
+        r0s += cs[i] * m2[i]
+    status = solve_step(par, st, ist, f_exc, f_exc_s, c, kk, u0, lim, hp, hs, r0, r0s, out)
+    if status == OK:
+        for i in range(n):
+            x[i] = y[i] + m2[i] * st[1]
+    return status
+
+
+@njit(cache=True)
+def solve_step(par, st, ist, f_exc, f_exc_s, c, kk, u0, lim, hp, hs, r0, r0s, out):
+    """The step's scalar equation, with the radiation memory at t_{k+1} = hp + r0 theta'_{k+1}
+    (pitch) and hs + r0s theta'_{k+1} (surge); updates st, ist[0] and out on success."""
+    dt, m, cst, drag = par[P_DT], par[P_M], par[P_C], par[P_DRAG]
+    if not (math.isfinite(f_exc) and math.isfinite(f_exc_s)):
+        return BAD_EXCITATION
+    th, v = st[0], st[1]
+    # the new command acts from t_k on: theta and theta' are continuous, theta'' jumps
+    p0 = min(max(-(c * v + kk * th) + u0, -lim), lim)
+    a = st[2] + (p0 - st[3]) / m
+    v_pred = v + 0.5 * dt * a       # theta'_{k+1} = v_pred + dt/2 theta''_{k+1}
+    th_half = th + 0.5 * dt * v     # theta_{k+1} = th_half + dt/2 theta'_{k+1}
+    inertia = 2.0 * m / dt
+    # unsaturated PTO: (c, kk) join the step's linear equation
+    alpha = inertia + r0 + c + (cst + kk) * 0.5 * dt
+    beta = f_exc + u0 - hp + inertia * v_pred - (cst + kk) * th_half
+    if not alpha > 0.0:
+        return SINGULAR
+    v1 = solve_speed(alpha, beta, drag)
+    th1 = th_half + 0.5 * dt * v1
+    p1 = -(c * v1 + kk * th1) + u0
+    if p1 > lim or p1 < -lim:
+        # saturated: the torque is a constant; the residual is monotone, so this is the root
+        p1 = lim if p1 > lim else -lim
+        alpha = inertia + r0 + cst * 0.5 * dt
+        beta = f_exc + p1 - hp + inertia * v_pred - cst * th_half
+        if not alpha > 0.0:
+            return SINGULAR
+        v1 = solve_speed(alpha, beta, drag)
+        th1 = th_half + 0.5 * dt * v1
+    a1 = (v1 - v_pred) * 2.0 / dt
+    if not (math.isfinite(v1) and math.isfinite(th1) and math.isfinite(a1)):
+        return NON_FINITE
+    if abs(th1) > par[P_MAX_PITCH]:
+        return BLOW_UP
+    ist[0] += 1
+    st[0], st[1], st[2], st[3] = th1, v1, a1, p1
+    write_row(par, ist[0] * dt, th1, v1, a1, f_exc, r0 * v1 + hp, f_exc_s, r0s * v1 + hs, p1, out)
+    return OK
+
+
+@njit(cache=True)
+def write_row(par, t, th, v, a, f_exc, memory, f_exc_s, memory_s, p, out):
+    """The output row at one time (layout: OUTPUT_FIELDS)."""
+    drag_torque = -par[P_DRAG] * v * abs(v)
+    inv_lever = par[P_INV_LEVER]
+    out[0] = t
+    out[1] = th
+    out[2] = v
+    out[3] = a
+    out[4] = par[P_TOP] * math.sin(th)
+    out[5] = f_exc
+    out[6] = -memory
+    out[7] = -(par[P_M] - par[P_I]) * a
+    out[8] = -par[P_C] * th
+    out[9] = drag_torque
+    out[10] = p
+    out[11] = out[5] + out[6] + out[7] + out[8] + out[9] + out[10]
+    out[12] = f_exc_s
+    out[13] = -memory_s
+    out[14] = -par[P_AINF_S] * a
+    out[15] = 0.0
+    out[16] = drag_torque * inv_lever
+    out[17] = p * inv_lever
+    out[18] = out[12] + out[13] + out[14] + out[15] + out[16] + out[17]
+    out[19] = -p * v
+
+
+@njit(cache=True)
+def run_convolution(par, kp, ks, hist, st, ist, f_exc, f_exc_s, offset, count, c, kk, u0, lim, out):
+    """``count`` steps with a fixed command; excitation f_exc[offset + i] at the end of step i.
+
+    Returns (steps done, status of the failing step or 0)."""
+    for i in range(count):
+        status = advance(par, kp, ks, hist, st, ist, f_exc[offset + i], f_exc_s[offset + i],
+                         c, kk, u0, lim, out[i])
+        if status != OK:
+            return i, status
+    return count, OK
+
+
+@njit(cache=True)
+def run_state_space(par, m1, m2, cp, cs, x, st, ist, f_exc, f_exc_s, offset, count, c, kk, u0, lim, out):
+    """:func:`run_convolution` with the state-space radiation model."""
+    for i in range(count):
+        status = advance_ss(par, m1, m2, cp, cs, x, st, ist, f_exc[offset + i], f_exc_s[offset + i],
+                            c, kk, u0, lim, out[i])
+        if status != OK:
+            return i, status
+    return count, OK
+
+
+@njit(cache=True)
+def synthesise(omega, phasor, phasor_s, t0, dt, n, out, out_s):
+    """out[i] = Re sum_j phasor_j exp(i w_j (t0 + i dt)) (and the same for surge), by rotation."""
+    for j in range(omega.shape[0]):
+        z = np.exp(1j * omega[j] * t0)
+        rot = np.exp(1j * omega[j] * dt)
+        zp = phasor[j] * z
+        zs = phasor_s[j] * z
+        for i in range(n):
+            out[i] += zp.real
+            out_s[i] += zs.real
+            zp *= rot
+            zs *= rot

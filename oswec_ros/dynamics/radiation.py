@@ -1,0 +1,146 @@
+"""Radiation memory of the flap: the kernel on the step grid, its time-step checks and the two models.
+
+``K(t) = (2/pi) int B(w) cos(w t) dw`` sampled at t_m = m dt (:class:`RadiationKernel`),
+applied either as a convolution on the step grid or as a fitted state-space model
+(:data:`RADIATION_MODELS`, the ``radiation`` option of the simulator).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import block_diag
+
+from ..hydro.coefficients import HingeHydro
+from ..hydro.irf import fine_damping, fit_state_space, radiation_irf
+from ..waves import WaveField
+from .kernels import advance, advance_ss, run_convolution, run_state_space
+
+
+@dataclass(frozen=True)
+class RadiationKernel:
+    """Radiation memory kernels sampled on the step grid, t_m = m dt (m = 0 .. N-1).
+
+    pitch [N m/rad/s... i.e. N m s^-1 rad^-1 per s]: K(t) of the pitch moment;
+    surge [N/rad/s per s]: the matching surge-force kernel. Beyond N dt they are 0.
+    """
+
+    dt: float
+    pitch: np.ndarray
+    surge: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        """Length of the kernel [s]."""
+        return self.dt * (self.pitch.size - 1)
+
+
+def radiation_kernel(hydro: HingeHydro, dt: float, duration: float = 60.0, rel_tol: float = 1e-4) -> RadiationKernel:
+    """K(t) for pitch and surge from B(w) (:func:`oswec_ros.hydro.irf.radiation_irf`) on t = 0, dt, ..
+
+    ``duration`` [s] caps the kernel (WEC-Sim's default convolution time, 60 s);
+    it is cut earlier where both kernels stay below ``rel_tol`` of their peak.
+    """
+    if not (dt > 0 and math.isfinite(dt)):
+        raise ValueError(f"time step dt must be > 0 [s], got {dt!r}")
+    t = dt * np.arange(int(math.ceil(duration / dt)) + 1)
+    kp = radiation_irf(hydro.omega, hydro.radiation_damping, t)
+    ks = radiation_irf(hydro.omega, hydro.radiation_damping_surge, t)
+    n = max(_significant_length(kp, rel_tol), _significant_length(ks, rel_tol), 2)
+    return RadiationKernel(dt=dt, pitch=kp[:n], surge=ks[:n])
+
+
+def _significant_length(k, rel_tol):
+    peak = np.max(np.abs(k))
+    if peak == 0:
+        return 0
+    return int(np.flatnonzero(np.abs(k) >= rel_tol * peak)[-1]) + 2
+
+
+def kernel_aliasing_error(hydro: HingeHydro, dt: float) -> float:
+    """Radiation damping folded back by sampling the kernel at ``dt``, max over the band / max B [-].
+
+    The trapezoid-sampled kernel applies ``B(w) + sum_{n != 0} B(|w + 2 pi n / dt|)``
+    (Poisson summation), B being the damping the kernel is built from
+    (:func:`oswec_ros.hydro.irf.fine_damping`, tail included).
+    """
+    w_fine, b_fine = fine_damping(hydro.omega, hydro.radiation_damping)
+    w, w_s = hydro.omega, 2.0 * math.pi / dt
+    folded = np.zeros_like(w)
+    for n in range(1, int(math.ceil((w_fine[-1] + w[-1]) / w_s)) + 1):
+        for image in (n * w_s - w, n * w_s + w):
+            folded += np.interp(image, w_fine, b_fine, right=0.0)
+    return float(np.max(folded) / np.max(np.abs(hydro.radiation_damping)))
+
+
+def check_time_step(hydro: HingeHydro, dt: float, wave: WaveField | None, tolerance: float = 0.02) -> None:
+    """Raise ValueError if ``dt`` [s] is too coarse for the radiation kernel or for the waves.
+
+    Kernel: :func:`kernel_aliasing_error` must stay below ``tolerance``.
+    Waves: the components carrying 99 % of the variance need >= 10 steps per period.
+    """
+    err = kernel_aliasing_error(hydro, dt)
+    if err > tolerance:
+        finer = dt
+        while kernel_aliasing_error(hydro, finer) > tolerance and finer > 1e-3:
+            finer /= 2
+        raise ValueError(f"dt = {dt} s is too coarse for the radiation kernel: sampled at this step it folds "
+                         f"back {100 * err:.1f} % of the peak radiation damping into the band "
+                         f"(tolerance {100 * tolerance:g} %); dt = {finer:.4g} s passes")
+    if wave is None or not np.any(wave.amplitude):
+        return
+    order = np.argsort(wave.omega)
+    var = np.cumsum(wave.amplitude[order] ** 2)
+    w99 = wave.omega[order][np.searchsorted(var, 0.99 * var[-1])]
+    if w99 * dt > 2 * math.pi / 10:
+        raise ValueError(f"dt = {dt} s is too coarse for the waves: components up to {w99:.3g} rad/s "
+                         f"carry 99 % of the variance; use dt <= {2 * math.pi / (10 * w99):.3g} s")
+
+
+class ConvolutionRadiation:
+    """The memory integral on the step grid, past velocities in a ring buffer."""
+
+    def __init__(self, kernel: RadiationKernel, pitch_rate0: float):
+        self.kp = np.ascontiguousarray(kernel.pitch * kernel.dt)
+        self.ks = np.ascontiguousarray(kernel.surge * kernel.dt)
+        self.hist = np.zeros(self.kp.size)
+        self.hist[0] = 0.5 * pitch_rate0  # trapezoid end weight of the first sample
+
+    def advance(self, par, st, ist, f, fs, c, kk, u0, lim, out):
+        return advance(par, self.kp, self.ks, self.hist, st, ist, f, fs, c, kk, u0, lim, out)
+
+    def run(self, par, st, ist, f, fs, offset, count, c, kk, u0, lim, out):
+        return run_convolution(par, self.kp, self.ks, self.hist, st, ist, f, fs, offset, count,
+                               c, kk, u0, lim, out)
+
+
+class StateSpaceRadiation:
+    """K(t) ~ C exp(A t) B fitted to the kernels (:func:`oswec_ros.hydro.irf.fit_state_space`),
+    pitch and surge block-diagonal, discretised with the trapezoidal (Tustin) rule."""
+
+    def __init__(self, kernel: RadiationKernel, pitch_rate0: float):
+        t = kernel.dt * np.arange(kernel.pitch.size)
+        self.fits = (fit_state_space(t, kernel.pitch), fit_state_space(t, kernel.surge))
+        a = block_diag(*(f.A for f in self.fits))
+        b = np.concatenate([f.B.ravel() for f in self.fits])
+        n_p = self.fits[0].order
+        self.cp = np.concatenate([self.fits[0].C.ravel(), np.zeros(b.size - n_p)])
+        self.cs = np.concatenate([np.zeros(n_p), self.fits[1].C.ravel()])
+        half = 0.5 * kernel.dt * a
+        lhs = np.eye(b.size) - half
+        self.m1 = np.ascontiguousarray(np.linalg.solve(lhs, np.eye(b.size) + half))
+        self.m2 = np.linalg.solve(lhs, 0.5 * kernel.dt * b)
+        self.x = np.zeros(b.size)
+
+    def advance(self, par, st, ist, f, fs, c, kk, u0, lim, out):
+        return advance_ss(par, self.m1, self.m2, self.cp, self.cs, self.x, st, ist, f, fs, c, kk, u0, lim, out)
+
+    def run(self, par, st, ist, f, fs, offset, count, c, kk, u0, lim, out):
+        return run_state_space(par, self.m1, self.m2, self.cp, self.cs, self.x, st, ist, f, fs, offset, count,
+                               c, kk, u0, lim, out)
+
+
+RADIATION_MODELS = {"convolution": ConvolutionRadiation, "state_space": StateSpaceRadiation}
+"""Radiation models by name: ``model(kernel, pitch_rate0)`` with ``advance`` (one step) and ``run`` (a batch)."""

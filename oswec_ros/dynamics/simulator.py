@@ -1,0 +1,259 @@
+"""The flap simulator: the Cummins equation stepped in time, one step at a time or a whole record.
+
+:class:`FlapSimulator` holds the state and drives the compiled step
+(:mod:`oswec_ros.dynamics.kernels`) with a radiation model
+(:mod:`oswec_ros.dynamics.radiation`) and an excitation source
+(:mod:`oswec_ros.dynamics.excitation`); each step returns a :class:`StepOutput`
+(columns :data:`OUTPUT_FIELDS` in a batch run).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Callable
+
+import numpy as np
+
+from ..hydro.coefficients import HingeHydro
+from ..pto import PtoCommand, PtoModel, fixed_command
+from ..waves import WaveField
+from .checks import check_hydro, check_wave_band
+from .excitation import CHUNK, ExcitationSeries, excitation_source, pto_lever_arm
+from .kernels import (BAD_EXCITATION, BLOW_UP, NON_FINITE, OK, P_C, P_DRAG, P_M, P_MAX_PITCH, SINGULAR,
+                      write_row)
+from .radiation import RADIATION_MODELS, RadiationKernel, check_time_step, radiation_kernel
+
+
+class DivergenceError(RuntimeError):
+    """The state became non-finite or blew up; says at which step and why."""
+
+    def __init__(self, step: int, t: float, cause: str):
+        super().__init__(f"simulation diverged at step {step} (t = {t:.6g} s): {cause}")
+        self.step, self.t, self.cause = step, t, cause
+
+
+@dataclass(frozen=True, slots=True)
+class FlapState:
+    """The flap at step ``step``: t [s], pitch [rad], pitch_rate [rad/s], pitch_acc [rad/s^2]."""
+
+    t: float
+    step: int
+    pitch: float
+    pitch_rate: float
+    pitch_acc: float
+
+
+@dataclass(frozen=True, slots=True)
+class StepOutput:
+    """Everything at the end of one step (time t = step * dt). Loads act ON the flap.
+
+    Torques about the hinge [N m]; surge forces along x [N]; ``*_total`` is the
+    sum of the other terms (= I_h theta'' for the torque). Radiation is the
+    memory (convolution) term, added mass the ``-A_inf theta''`` term. The PTO
+    and drag surge forces are their torques over the lever arm of the wave
+    loads (the excitation's centre of pressure above the hinge). Absorbed power
+    ``power = -torque_pto * pitch_rate`` [W].
+    """
+
+    t: float                        # [s]
+    step: int                       # [-]
+    pitch: float                    # [rad]
+    pitch_rate: float               # [rad/s]
+    pitch_acc: float                # [rad/s^2]
+    surge_top: float                # surge displacement of the flap top [m]
+    torque_excitation: float        # [N m]
+    torque_radiation: float         # [N m]
+    torque_added_mass: float        # [N m]
+    torque_hydrostatic: float       # [N m]
+    torque_drag: float              # [N m]
+    torque_pto: float               # [N m]
+    torque_total: float             # [N m]
+    force_surge_excitation: float   # [N]
+    force_surge_radiation: float    # [N]
+    force_surge_added_mass: float   # [N]
+    force_surge_hydrostatic: float  # [N] (zero in linear theory)
+    force_surge_drag: float         # [N]
+    force_surge_pto: float          # [N]
+    force_surge_total: float        # [N]
+    power: float                    # [W]
+
+
+OUTPUT_FIELDS = tuple(f.name for f in fields(StepOutput) if f.name != "step")
+"""Columns of a batch run's output rows (StepOutput without ``step``)."""
+
+OUTPUT_UNITS = {
+    "t": "s", "pitch": "rad", "pitch_rate": "rad/s", "pitch_acc": "rad/s^2", "surge_top": "m",
+    **{n: "N m" for n in OUTPUT_FIELDS if n.startswith("torque_")},
+    **{n: "N" for n in OUTPUT_FIELDS if n.startswith("force_")},
+    "power": "W",
+}
+
+
+_CAUSES = {
+    BAD_EXCITATION: "the excitation is not finite (NaN/inf in the wave data, or past the end of an "
+                     "excitation series)",
+    SINGULAR: "the step equation is singular: the PTO command's stiffness/damping cancel the "
+               "flap's inertia (command {cmd})",
+    NON_FINITE: "the state became NaN or infinite (command {cmd})",
+    BLOW_UP: "|pitch| exceeded max_pitch = {max_pitch:.3g} rad (unstable PTO command {cmd}, or a "
+              "wave far outside linear theory)",
+}
+
+
+class FlapSimulator:
+    """The flap's Cummins equation, one step at a time or a whole record.
+
+    Parameters
+    ----------
+    hydro : HingeHydro            coefficients about the hinge (checked with :func:`check_hydro`)
+    wave : WaveField | ExcitationSeries | None
+        the sea at the flap (None: still water, e.g. a free decay)
+    dt : float [s]                fixed time step
+    pitch0, pitch_rate0 : initial pitch [rad] and pitch rate [rad/s]
+    drag : float [N m s^2/rad^2]  quadratic viscous drag coefficient d (0 = off, as in the study)
+    kernel : RadiationKernel      precomputed kernel to reuse across runs (must match dt)
+    kernel_duration : float [s]   cap of the kernel length when it is computed here
+    radiation : str               'convolution' (default: the kernel on the step grid) or
+                                  'state_space' (a Hankel-SVD fit of the kernel, trapezoidal in time)
+    max_pitch : float [rad]       blow-up threshold (pi/2: the flap lies flat)
+    water_depth : float [m]       checked against the hydro's depth (default: the wave's)
+
+    ``step(cmd)`` advances t_k -> t_{k+1} with the PTO command for step k and
+    returns the :class:`StepOutput` at t_{k+1}; ``state`` is the current
+    :class:`FlapState`; ``output`` the last StepOutput (at t = 0: the initial
+    state before any PTO command). ``run(pto_model, n_steps)`` is the batch form.
+    """
+
+    def __init__(self, hydro: HingeHydro, wave: WaveField | ExcitationSeries | None = None, dt: float = 0.1,
+                 *, pitch0: float = 0.0, pitch_rate0: float = 0.0, drag: float = 0.0,
+                 kernel: RadiationKernel | None = None, kernel_duration: float = 60.0,
+                 max_pitch: float = math.pi / 2, water_depth: float | None = None,
+                 radiation: str = "convolution"):
+        if radiation not in RADIATION_MODELS:
+            raise ValueError(f"unknown radiation model {radiation!r}; known: {', '.join(RADIATION_MODELS)}")
+        if not (dt > 0 and math.isfinite(dt)):
+            raise ValueError(f"time step dt must be > 0 [s], got {dt!r}")
+        if not (drag >= 0 and math.isfinite(drag)):
+            raise ValueError(f"drag coefficient must be >= 0 [N m s^2/rad^2], got {drag!r}")
+        if not (math.isfinite(pitch0) and math.isfinite(pitch_rate0)) or abs(pitch0) > max_pitch:
+            raise ValueError(f"initial state must be finite with |pitch0| <= {max_pitch} rad, "
+                             f"got pitch0 = {pitch0!r}, pitch_rate0 = {pitch_rate0!r}")
+        depth = water_depth if water_depth is not None else getattr(wave, "water_depth", None)
+        check_hydro(hydro, depth)
+        if kernel is None:
+            kernel = radiation_kernel(hydro, dt, kernel_duration)
+        elif abs(kernel.dt - dt) > 1e-12 * dt:
+            raise ValueError(f"radiation kernel was sampled at dt = {kernel.dt} s, the simulation uses {dt} s")
+        if isinstance(wave, WaveField):
+            check_wave_band(hydro, wave)
+        check_time_step(hydro, dt, wave if isinstance(wave, WaveField) else None)
+        self.hydro, self.wave, self.dt, self.kernel = hydro, wave, float(dt), kernel
+        lever = pto_lever_arm(hydro)
+        self._par = np.array([dt, hydro.inertia_hinge + hydro.added_mass_inf, hydro.inertia_hinge,
+                              hydro.hydrostatic_stiffness, hydro.added_mass_surge_inf, drag,
+                              1.0 / lever if lever > 0 else 0.0, hydro.flap_top_z - hydro.hinge_z,
+                              max_pitch])
+        self._radiation_model = RADIATION_MODELS[radiation]
+        self._excitation = excitation_source(hydro, wave, dt)
+        self._chunk_index, self._chunk = -1, None
+        self._reset(pitch0, pitch_rate0)
+
+    # -- state
+    def _reset(self, pitch0, pitch_rate0):
+        self.radiation = self._radiation_model(self.kernel, pitch_rate0)
+        self._ist = np.zeros(2, dtype=np.int64)
+        f0, f0s = self._forcing(0)
+        m = self._par[P_M]
+        a0 = (f0 - self._par[P_C] * pitch0 - self._par[P_DRAG] * pitch_rate0 * abs(pitch_rate0)) / m
+        self._st = np.array([pitch0, pitch_rate0, a0, 0.0])
+        self._row = np.empty(len(OUTPUT_FIELDS))
+        write_row(self._par, 0.0, pitch0, pitch_rate0, a0, f0, 0.0, f0s, 0.0, 0.0, self._row)
+        self.initial_row = self._row.copy()
+        self._output = self._as_output(self._row, 0)
+
+    def _forcing(self, k: int):
+        c, i = divmod(k, CHUNK)
+        if c != self._chunk_index:
+            self._chunk_index, self._chunk = c, self._excitation.chunk(c)
+        return float(self._chunk[0][i]), float(self._chunk[1][i])
+
+    @staticmethod
+    def _as_output(row, step) -> StepOutput:
+        vals = row.tolist()
+        return StepOutput(vals[0], step, *vals[1:])
+
+    @property
+    def step_index(self) -> int:
+        """Index k of the current state (t = k dt)."""
+        return int(self._ist[0])
+
+    @property
+    def state(self) -> FlapState:
+        st = self._st
+        k = int(self._ist[0])
+        return FlapState(k * self.dt, k, float(st[0]), float(st[1]), float(st[2]))
+
+    @property
+    def output(self) -> StepOutput:
+        return self._output
+
+    # -- stepping
+    def step(self, cmd: PtoCommand) -> StepOutput:
+        """Advance one step with ``cmd`` (the PTO command for the current step) -> StepOutput at t_{k+1}."""
+        if not isinstance(cmd, PtoCommand):
+            raise TypeError(f"step() needs a PtoCommand, got {type(cmd).__name__}")
+        k = int(self._ist[0])
+        f, fs = self._forcing(k + 1)
+        status = self.radiation.advance(self._par, self._st, self._ist, f, fs, cmd.damping, cmd.stiffness,
+                                        cmd.torque_offset, cmd.torque_limit, self._row)
+        if status != OK:
+            self._fail(k + 1, status, cmd)
+        self._output = self._as_output(self._row, k + 1)
+        return self._output
+
+    def run(self, pto_model: PtoModel, n_steps: int, sea_state: WaveField | None = None,
+            progress: Callable[[int], None] | None = None) -> np.ndarray:
+        """Advance ``n_steps`` steps under ``pto_model``; rows (n_steps, len(OUTPUT_FIELDS)).
+
+        A law with a fixed command runs in compiled code chunk by chunk; any other
+        law is asked for a command every step, exactly as the step API would be.
+        ``sea_state`` (default: the simulated wave) is passed to the law;
+        ``progress(n_done)`` is called after each chunk.
+        """
+        if n_steps < 0:
+            raise ValueError(f"n_steps must be >= 0, got {n_steps}")
+        sea_state = self.wave if sea_state is None and isinstance(self.wave, WaveField) else sea_state
+        cmd = fixed_command(pto_model, sea_state)
+        rows = np.empty((n_steps, len(OUTPUT_FIELDS)))
+        done = 0
+        while done < n_steps:
+            k = int(self._ist[0]) + 1  # index of the first end-of-step excitation needed
+            c, offset = divmod(k, CHUNK)
+            count = min(n_steps - done, CHUNK - offset)
+            if cmd is None:
+                self._run_stateful(pto_model, sea_state, count, rows[done:done + count])
+            else:
+                self._forcing(k)  # load chunk c
+                f, fs = self._chunk
+                n_ok, status = self.radiation.run(self._par, self._st, self._ist, f, fs, offset, count,
+                                                  cmd.damping, cmd.stiffness, cmd.torque_offset,
+                                                  cmd.torque_limit, rows[done:done + count])
+                if status != OK:
+                    self._fail(k + n_ok, status, cmd)
+            done += count
+            if progress is not None:
+                progress(done)
+        if n_steps:
+            self._row[:] = rows[-1]
+            self._output = self._as_output(self._row, int(self._ist[0]))
+        return rows
+
+    def _run_stateful(self, pto_model, sea_state, count, rows):
+        for i in range(count):
+            self.step(pto_model.command(self.state, sea_state))
+            rows[i] = self._row
+
+    def _fail(self, step, status, cmd):
+        cause = _CAUSES[status].format(cmd=cmd, max_pitch=self._par[P_MAX_PITCH])
+        raise DivergenceError(step, step * self.dt, cause)
