@@ -92,12 +92,12 @@ OUTPUT_UNITS = {
 
 _CAUSES = {
     BAD_EXCITATION: "the excitation is not finite (NaN/inf in the wave data, or past the end of an "
-                     "excitation series)",
+                    "excitation series)",
     SINGULAR: "the step equation is singular: the PTO command's stiffness/damping cancel the "
-               "flap's inertia (command {cmd})",
+              "flap's inertia (command {cmd})",
     NON_FINITE: "the state became NaN or infinite (command {cmd})",
     BLOW_UP: "|pitch| exceeded max_pitch = {max_pitch:.3g} rad (unstable PTO command {cmd}, or a "
-              "wave far outside linear theory)",
+             "wave far outside linear theory)",
 }
 
 
