@@ -8,9 +8,12 @@ domain (:mod:`oswec_ros.dynamics`) is checked against it.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from .hydro.coefficients import HingeHydro
+if TYPE_CHECKING:
+    from .hydro.coefficients import HingeHydro
 
 
 def _interp(hydro: HingeHydro, name: str, omega):
