@@ -3,9 +3,9 @@
 :func:`hinge_from_dataset` reads the hinge pitch dof (and the surge force it
 causes) out of a capytaine dataset, converts its ``e^{-i w t}`` excitation to
 ``e^{+i w t}`` (WAMIT / WEC-Sim; :func:`oswec_ros.hydro.bemio.write_bemio_h5` does
-the same for the BEMIO file), and adds the impulse responses (:func:`compute_irf`) and the natural period. Used
-for fresh BEM results (:mod:`oswec_ros.hydro.database`) and for NetCDF files read
-back (:mod:`oswec_ros.hydro.bemio`).
+the same for the BEMIO file), and adds the impulse responses (:func:`compute_irf`)
+and the natural period. Used for fresh BEM results (:mod:`oswec_ros.hydro.database`)
+and for NetCDF files read back (:mod:`oswec_ros.hydro.bemio`).
 """
 
 from __future__ import annotations
