@@ -1,38 +1,20 @@
 """flap_dynamics node: owns simulation time and steps the flap's Cummins equation.
 
-Publishes ``/clock`` (rosgraph_msgs/Clock) and ``/flap_state`` (FlapState) at
-every step; listens to ``/wave_spectrum`` (the sea, from ``sea_state``) and
-``/pto_command`` (from ``pto_controller``). The physics is
-:class:`oswec_ros.dynamics.FlapSimulator`, the same one the headless runs use.
-
-Stepping modes
-- ``lockstep`` (default): step k -> k+1 only once the PTO command answering
-  state k has arrived; as fast as the nodes go; deterministic.
-- ``realtime``: one step every ``dt`` of wall-clock time; a command that has not
-  arrived by then is counted as late and the last one is held.
-
-Faults: a command that does not come within ``command_timeout`` (or at once,
-when no controller is connected) is replaced by the ``fallback`` torque (zero,
-or the last command held); every such step is counted, and a restarted
-controller rejoins at the next step. Commands with NaN or invalid gains, or for
-another step, are rejected and counted.
+Publishes ``/clock`` and ``/flap_state`` every step; listens to ``/wave_spectrum`` (sea_state) and
+``/pto_command`` (pto_controller). When to step, with which command, and what is a fault is
+:class:`oswec_ros.stepping.SteppingPolicy`; this node maps it onto subscriptions, a timer, publishers.
 """
-
-from __future__ import annotations
 
 import json
 import os
 import time
 from pathlib import Path
 
-import numpy as np
 from rosgraph_msgs.msg import Clock
 
 from oswec_interfaces.msg import FlapState, PtoCommand, WaveSpectrum
 
-from .. import pto
-from ..dynamics import FlapSimulator
-from ..run import RunRecord
+from ..stepping import Advance, SteppingPolicy
 from .base import LATCHED_QOS, STEP_QOS, Param, TwinNode, not_yet_listening, one_of, positive, run
 from .convert import command_from_msg, flap_state_msg, to_time, wave_from_msg
 from .params import DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, load_device_param, load_hydro_param
@@ -73,41 +55,26 @@ class FlapDynamicsNode(TwinNode):
         self.state_pub = self.create_publisher(FlapState, "/flap_state", STEP_QOS)
         self.create_subscription(WaveSpectrum, "/wave_spectrum", self.on_wave, LATCHED_QOS)
         self.create_subscription(PtoCommand, PTO_TOPIC, self.on_command, STEP_QOS)
-        self.sim: FlapSimulator | None = None
-        self.wave_msg: WaveSpectrum | None = None
-        self.record: RunRecord | None = None
-        self.last_cmd = pto.PtoCommand()
-        self.pending: dict[int, pto.PtoCommand] = {}
+        self.policy, self.wave_msg = None, None  # a SteppingPolicy once the run starts
         self.started = time.monotonic()
-        self.waiting_since = self.started
-        self.last_wait_log = 0.0
-        self.tick_times: list[float] = []
-        if self.mode == "realtime":
+        if self.mode == "realtime" and self.p["realtime_priority"]:
             self._request_realtime_priority()
         self.create_timer(0.005 if self.mode == "lockstep" else self.dt, self.on_timer)
 
     def _request_realtime_priority(self) -> None:
-        """Ask the OS for real-time scheduling, so that other load on the machine does not delay
-        the ticks; threads started afterwards (the executor's timer thread) inherit it."""
-        prio = self.p["realtime_priority"]
-        if prio == 0:
-            return
+        """SCHED_FIFO, so that load does not delay the ticks; later threads (the executor's) inherit it."""
         try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.p["realtime_priority"]))
         except (PermissionError, OSError) as e:
             self.get_logger().warning(f"no real-time scheduling ({e}); ticks may jitter under load")
 
-    # ------------------------------------------------------------ start-up
     def on_wave(self, msg: WaveSpectrum) -> None:
-        if self.sim is None:
+        if self.policy is None:
             self.wave_msg = msg
 
     def missing_peers(self) -> list[str]:
-        """What the run still waits for: the sea, a controller, and every node in ``wait_for``
-        on a run topic, and our publishers matched to every subscriber (so a recorder misses nothing)."""
-        missing = []
-        if self.wave_msg is None:
-            missing.append("/wave_spectrum (sea_state)")
+        """The sea, a controller, ``wait_for`` nodes, subscribers our publishers have not matched yet."""
+        missing = [] if self.wave_msg is not None else ["/wave_spectrum (sea_state)"]
         if self.count_publishers(PTO_TOPIC) == 0:
             missing.append(f"{PTO_TOPIC} (pto_controller)")
         missing += not_yet_listening(self, {"/clock": self.clock_pub, "/flap_state": self.state_pub},
@@ -116,121 +83,53 @@ class FlapDynamicsNode(TwinNode):
 
     def try_start(self) -> None:
         missing = self.missing_peers()
-        now = time.monotonic()
         if missing:
-            if now - self.last_wait_log > 5.0:
-                self.get_logger().info("waiting for " + ", ".join(missing))
-                self.last_wait_log = now
-            if now - self.started > self.p["startup_timeout"]:
-                self.get_logger().error(f"gave up after {self.p['startup_timeout']} s waiting for "
-                                        + ", ".join(missing))
+            waiting = ", ".join(missing)
+            self.get_logger().info(f"waiting for {waiting}", throttle_duration_sec=5.0)
+            if time.monotonic() - self.started > self.p["startup_timeout"]:
+                self.get_logger().error(f"gave up after {self.p['startup_timeout']} s waiting for {waiting}")
                 self.exit_code, self.done = 3, True
             return
-        wave = wave_from_msg(self.wave_msg)
-        self.sim = FlapSimulator(self.hydro, wave, self.dt)
-        self.record = RunRecord(self.hydro, wave, self.dt, mode=self.mode)
+        rules = {name: self.p[name] for name in ("mode", "command_timeout", "fallback")}
+        self.policy = SteppingPolicy(self.hydro, wave_from_msg(self.wave_msg), self.dt, self.n_steps,
+                                     now=time.monotonic(), **rules)
         self.get_logger().info(f"{self.mode} run: {self.n_steps} steps of {self.dt} s")
-        self.record.append(self.sim.output)
-        self.last_heard = time.monotonic()
-        self.publish(self.sim.output)
+        self.publish(self.policy.output)
 
-    # ------------------------------------------------------------ stepping
     def publish(self, out) -> None:
-        # the state first: the controller's answer is the lockstep loop's critical path, and it
-        # can compute while /clock goes out
-        self.state_pub.publish(flap_state_msg(out))
+        self.state_pub.publish(flap_state_msg(out))  # first: the controller's answer is the critical path
         self.clock_pub.publish(Clock(clock=to_time(out.t)))
-        self.waiting_since = time.monotonic()
 
-    def advance(self, cmd: pto.PtoCommand) -> None:
-        out = self.sim.step(cmd)
-        self.last_cmd = cmd
-        self.record.append(out)
-        self.publish(out)  # the final state too, so recorders and the power meter see every step
-        if out.step >= self.n_steps:
-            self.end()
+    def apply(self, step: Advance | None) -> bool:
+        """Publish a step's state (the last too, for the recorders); True while the run goes on."""
+        if step is not None:
+            if step.fallback:
+                self.get_logger().warning(step.fallback, throttle_duration_sec=2.0)
+            self.publish(step.output)
+            self.done = step.last
+        return step is not None and not self.done
 
     def on_command(self, msg: PtoCommand) -> None:
-        if self.sim is None or self.done:
-            return
-        k = self.sim.step_index
-        try:
-            cmd = command_from_msg(msg)
-        except ValueError as e:
-            self.record.count("rejected", f"step {msg.step}: {e}")
-            return
-        if msg.step != k:
-            self.record.count("stale", f"command for step {msg.step} while at step {k}")
-            return
-        self.record.pto_name = msg.control_law
-        self.record.pto_gains = dict(zip(msg.gain_names, msg.gain_values))
-        if self.mode == "lockstep":
-            self.advance(cmd)
-        else:
-            self.pending[k] = cmd
-
-    def fallback(self) -> pto.PtoCommand:
-        return self.last_cmd if self.p["fallback"] == "hold" else pto.PtoCommand()
+        if self.policy is not None:
+            try:
+                cmd = command_from_msg(msg)
+            except ValueError as e:
+                cmd = str(e)  # the policy counts it as rejected
+            self.apply(self.policy.on_command(msg.step, cmd, time.monotonic(), msg.control_law,
+                                              dict(zip(msg.gain_names, msg.gain_values))))
 
     def on_timer(self) -> None:
-        if self.done:
-            return
-        if self.sim is None:
-            self.try_start()
-        elif self.mode == "lockstep":
-            self.lockstep_watchdog()
-        else:
-            self.realtime_tick()
-
-    def lockstep_watchdog(self) -> None:
-        """Fallback steps: at once while no controller is connected, else after the timeout."""
-        for _ in range(100):  # bounded, so the executor keeps serving callbacks
-            controller_gone = self.count_publishers(PTO_TOPIC) == 0
-            timed_out = time.monotonic() - self.waiting_since > self.p["command_timeout"]
-            if self.done or not (controller_gone or timed_out):
+        if self.policy is None:
+            return None if self.done else self.try_start()  # done: gave up waiting
+        for _ in range(self.policy.steps_per_tick):
+            connected = self.count_publishers(PTO_TOPIC) > 0
+            if not self.apply(self.policy.on_tick(time.monotonic(), connected)):
                 return
-            why = "no controller connected" if controller_gone else \
-                f"no command within {self.p['command_timeout']} s"
-            self.advance(self.fault("fallback", f"step {self.sim.step_index}: {why}"))
-
-    def realtime_tick(self) -> None:
-        """One step per tick: a missing command is late (the last one held), or, once none came
-        for ``command_timeout``, replaced by the fallback. The clock starts with the first
-        command, so the loop's one-off start-up latency is not counted as lateness."""
-        k = self.sim.step_index
-        if k == 0 and 0 not in self.pending and time.monotonic() - self.last_heard < self.p["command_timeout"]:
-            return
-        self.tick_times.append(time.perf_counter())
-        cmd = self.pending.pop(k, None)
-        self.pending.clear()
-        if cmd is not None:
-            self.last_heard = time.monotonic()
-        elif time.monotonic() - self.last_heard > self.p["command_timeout"]:
-            cmd = self.fault("fallback", f"step {k}: no command for {self.p['command_timeout']} s")
-        else:
-            self.record.count("late", f"step {k}: command late, holding the last one")
-            cmd = self.last_cmd
-        self.advance(cmd)
-
-    def fault(self, kind: str, detail: str) -> pto.PtoCommand:
-        """Count a fallback step, say so (throttled), and return the fallback command."""
-        self.record.count(kind, detail)
-        self.get_logger().warning(f"{detail}: applying the {self.p['fallback']} fallback torque",
-                                  throttle_duration_sec=2.0)
-        return self.fallback()
-
-    # ------------------------------------------------------------- the end
-    def end(self) -> None:
-        self.done = True
 
     def finish(self) -> None:
-        if self.record is None or len(self.record.outputs) < 2:
-            self.get_logger().error("no step was completed: no summary")
-            return
-        if self.tick_times:
-            self.record.jitter = np.diff(self.tick_times) - self.dt
-        result = self.record.result()
-        summary = self.record.summary(self.sim.step_index >= self.n_steps, result)
+        if self.policy is None or self.policy.steps_done == 0:
+            return self.get_logger().error("no step was completed: no summary")
+        result, summary = self.policy.outcome()
         self.get_logger().info("\n" + summary.text())
         if self.p["summary_path"]:
             Path(self.p["summary_path"]).write_text(json.dumps(summary.as_dict(), indent=2))

@@ -1,0 +1,171 @@
+"""The twin's stepping policy: when the flap steps, with which PTO command, and what is a fault (no ROS).
+
+:class:`SteppingPolicy` owns one run's :class:`oswec_ros.dynamics.FlapSimulator`
+and :class:`oswec_ros.run.RunRecord`. Its inputs are the events the
+flap_dynamics node sees: a PTO command arrived (:meth:`SteppingPolicy.on_command`),
+a timer tick (:meth:`SteppingPolicy.on_tick`, with whether a controller is
+connected). Wall time [s] comes in as an argument, so tests drive it by hand.
+Each input answers with the next action: an :class:`Advance` (a step was taken
+with this command: publish its output) or ``None`` (wait).
+
+Modes
+- ``lockstep``: step k -> k+1 as soon as the valid command for step k arrives.
+  Without one, a tick applies the ``fallback`` command at once while no
+  controller is connected, or once ``command_timeout`` has passed since the last
+  state went out.
+- ``realtime``: every tick is one step. The command for step k that arrived
+  before the tick is used; a missing one is *late* (the last command is held),
+  or, once none came for ``command_timeout``, replaced by the fallback. The
+  clock starts with the first command (step 0 waits for it, up to
+  ``command_timeout``), so the loop's start-up latency is not counted as lateness.
+
+Fallback ``zero`` is no PTO torque, ``hold`` the last command applied. Commands
+with invalid gains are counted as *rejected*, commands for another step as
+*stale*; both are ignored. A controller that comes back rejoins at the next step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .dynamics import FlapSimulator, StepOutput
+from .hydro.coefficients import HingeHydro
+from .pto import PtoCommand
+from .run import RunRecord, TwinSummary
+from .waves import WaveField
+
+MODES = ("lockstep", "realtime")
+FALLBACKS = ("zero", "hold")
+FALLBACK_BURST = 100  # lockstep fallback steps per tick at most, so the executor keeps serving callbacks
+
+
+@dataclass(frozen=True)
+class Advance:
+    """One step was taken with ``command``: publish ``output`` (the state at t_{k+1}).
+
+    ``fallback``: the warning to log when the fallback command was applied (None: it was not);
+    ``last``: this was the run's final step (publish it, then finish).
+    """
+
+    command: PtoCommand
+    output: StepOutput
+    fallback: str | None = None
+    last: bool = False
+
+
+class SteppingPolicy:
+    """One twin run's stepping and fault policy; starts at wall time ``now`` [s] at step 0.
+
+    hydro, wave, dt [s]: the simulation (:class:`FlapSimulator`); n_steps: run length [-];
+    mode: 'lockstep' | 'realtime'; command_timeout [s] of wall time; fallback: 'zero' | 'hold'.
+    """
+
+    def __init__(self, hydro: HingeHydro, wave: WaveField, dt: float, n_steps: int, *, now: float,
+                 mode: str = "lockstep", command_timeout: float = 2.0, fallback: str = "zero"):
+        if mode not in MODES:
+            raise ValueError(f"stepping mode must be one of {', '.join(MODES)}, got {mode!r}")
+        if fallback not in FALLBACKS:
+            raise ValueError(f"fallback must be one of {', '.join(FALLBACKS)}, got {fallback!r}")
+        self.sim = FlapSimulator(hydro, wave, dt)
+        self.record = RunRecord(hydro, wave, dt, mode=mode)
+        self.record.append(self.sim.output)
+        self.n_steps, self.mode = n_steps, mode
+        self.command_timeout, self.fallback_kind = command_timeout, fallback
+        self.finished = False
+        self.last_command = PtoCommand()
+        self.pending: dict[int, PtoCommand] = {}  # realtime: the command waiting for its tick
+        self.waiting_since = now                  # lockstep: when the last state went out [s]
+        self.last_heard = now                     # realtime: when a command was last used [s]
+        self.tick_times: list[float] = []         # realtime: wall time of each step [s]
+
+    @property
+    def output(self) -> StepOutput:
+        """The current state (at start: step 0, to publish before any command)."""
+        return self.sim.output
+
+    @property
+    def steps_per_tick(self) -> int:
+        """How often the node may call :meth:`on_tick` in a row while it advances."""
+        return FALLBACK_BURST if self.mode == "lockstep" else 1
+
+    # ------------------------------------------------------------ inputs
+    def on_command(self, step: int, command: PtoCommand | str, now: float, law: str = "unknown",
+                   gains: dict | None = None) -> Advance | None:
+        """A command for ``step`` arrived at ``now`` [s]: the core command, or why it was invalid (str).
+
+        ``law`` and ``gains`` name the controller's law for the summary.
+        """
+        if self.finished:
+            return None
+        k = self.sim.step_index
+        if isinstance(command, str):
+            self.record.count("rejected", f"step {step}: {command}")
+            return None
+        if step != k:
+            self.record.count("stale", f"command for step {step} while at step {k}")
+            return None
+        self.record.pto_name, self.record.pto_gains = law, dict(gains or {})
+        if self.mode == "lockstep":
+            return self._advance(command, now)
+        self.pending[k] = command
+        return None
+
+    def on_tick(self, now: float, controller_connected: bool) -> Advance | None:
+        """A timer tick at ``now`` [s]: a fallback step (lockstep), the tick's step (realtime), or None."""
+        if self.finished:
+            return None
+        if self.mode == "lockstep":
+            return self._lockstep_watchdog(now, controller_connected)
+        return self._realtime_tick(now)
+
+    # ------------------------------------------------------------ policy
+    def _lockstep_watchdog(self, now: float, controller_connected: bool) -> Advance | None:
+        if controller_connected and now - self.waiting_since <= self.command_timeout:
+            return None
+        why = f"no command within {self.command_timeout} s" if controller_connected else \
+            "no controller connected"
+        return self._fallback(f"step {self.sim.step_index}: {why}", now)
+
+    def _realtime_tick(self, now: float) -> Advance | None:
+        k = self.sim.step_index
+        if k == 0 and 0 not in self.pending and now - self.last_heard < self.command_timeout:
+            return None
+        self.tick_times.append(now)
+        command = self.pending.pop(k, None)
+        self.pending.clear()
+        if command is not None:
+            self.last_heard = now
+            return self._advance(command, now)
+        if now - self.last_heard > self.command_timeout:
+            return self._fallback(f"step {k}: no command for {self.command_timeout} s", now)
+        self.record.count("late", f"step {k}: command late, holding the last one")
+        return self._advance(self.last_command, now)
+
+    def _fallback(self, detail: str, now: float) -> Advance:
+        self.record.count("fallback", detail)
+        command = self.last_command if self.fallback_kind == "hold" else PtoCommand()
+        return self._advance(command, now, f"{detail}: applying the {self.fallback_kind} fallback torque")
+
+    def _advance(self, command: PtoCommand, now: float, fallback: str | None = None) -> Advance:
+        out = self.sim.step(command)
+        self.last_command = command
+        self.record.append(out)  # the final state too: the node publishes every step
+        self.waiting_since = now
+        self.finished = out.step >= self.n_steps
+        return Advance(command, out, fallback, self.finished)
+
+    # ------------------------------------------------------------ the end
+    @property
+    def steps_done(self) -> int:
+        return len(self.record.outputs) - 1
+
+    def outcome(self):
+        """The run's result (:class:`oswec_ros.chain.SimulationResult`) and :class:`TwinSummary`,
+        also after an interrupted run (then marked incomplete)."""
+        if self.tick_times:
+            self.record.jitter = np.diff(self.tick_times) - self.sim.dt
+        result = self.record.result()
+        summary: TwinSummary = self.record.summary(self.sim.step_index >= self.n_steps, result)
+        return result, summary
