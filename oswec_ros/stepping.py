@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .chain import SimulationResult
 from .dynamics import FlapSimulator, StepOutput
 from .hydro.coefficients import HingeHydro
 from .pto import PtoCommand
@@ -159,13 +160,12 @@ class SteppingPolicy:
     # ------------------------------------------------------------ the end
     @property
     def steps_done(self) -> int:
+        """Steps taken so far [-]."""
         return len(self.record.outputs) - 1
 
-    def outcome(self):
-        """The run's result (:class:`oswec_ros.chain.SimulationResult`) and :class:`TwinSummary`,
-        also after an interrupted run (then marked incomplete)."""
+    def outcome(self) -> tuple[SimulationResult, TwinSummary]:
+        """The run's time series and summary, also after an interrupted run (marked incomplete)."""
         if self.tick_times:
             self.record.jitter = np.diff(self.tick_times) - self.sim.dt
         result = self.record.result()
-        summary: TwinSummary = self.record.summary(self.sim.step_index >= self.n_steps, result)
-        return result, summary
+        return result, self.record.summary(self.sim.step_index >= self.n_steps, result)
