@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from oswec_ros.chain import simulate
-from oswec_ros.dynamics import FlapSimulator, analytic_hydro
+from oswec_ros.dynamics import FlapSimulator
+from oswec_ros.hydro.analytic import analytic_hydro
 from oswec_ros.pto import LinearDamper, PtoCommand
 from oswec_ros.stepping import FALLBACK_BURST, SteppingPolicy
 from oswec_ros.waves import regular_wave
