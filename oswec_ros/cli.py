@@ -1,8 +1,7 @@
 """The ``oswec`` command line.
 
 Each subcommand lives in ``oswec_ros/commands/<module>.py`` and registers
-itself with ``register(app)``. A subcommand whose module is not built yet is
-still listed; it says so and exits with status 2.
+itself with ``register(app)``.
 """
 
 from __future__ import annotations
@@ -21,42 +20,16 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-# command name -> (module under oswec_ros.commands, one-line help used while it is not built)
-COMMANDS: dict[str, tuple[str, str]] = {
-    "site": ("site", "Site assessment: read hindcasts, port statistics, wave energy flux."),
-    "design": ("site", "Size the flap for a port (width from the natural pitch period)."),
-    "hydro": ("hydro", "Capytaine BEM of a device into a BEMIO HDF5 hydro database."),
-    "simulate": ("simulate", "Headless Cummins time-domain run of a device in waves."),
-    "twin": ("twin", "Run the ROS 2 digital twin (sea state, flap dynamics, PTO controller)."),
-    "replay": ("replay", "Replay a recorded MCAP run, or recompute its summary."),
-    "study": ("study", "The three-port Caspian study end to end, with a report."),
-    "aep": ("aep", "Power matrices and annual energy per port (IEC TS 62600-100) on Dask."),
+# command name -> its module under oswec_ros.commands (one module may register several)
+COMMANDS: dict[str, str] = {
+    "site": "site", "design": "site", "hydro": "hydro", "simulate": "simulate", "twin": "twin",
+    "replay": "replay", "study": "study", "aep": "aep",
 }
 
 
-def _not_built(name: str, summary: str) -> None:
-    def command(ctx: typer.Context) -> None:
-        typer.echo(f"oswec {name}: not built yet (see the project's open issues).", err=True)
-        raise typer.Exit(code=2)
-
-    command.__doc__ = f"{summary} [not built yet]"
-    app.command(name, context_settings={"allow_extra_args": True, "ignore_unknown_options": True})(command)
-
-
 def _register_all() -> None:
-    registered: set[str] = set()
-    for name, (module, summary) in COMMANDS.items():
-        if module in registered:
-            continue
-        try:
-            mod = importlib.import_module(f"oswec_ros.commands.{module}")
-        except ModuleNotFoundError as e:
-            if e.name != f"oswec_ros.commands.{module}":
-                raise
-            _not_built(name, summary)
-            continue
-        mod.register(app)
-        registered.add(module)
+    for module in dict.fromkeys(COMMANDS.values()):
+        importlib.import_module(f"oswec_ros.commands.{module}").register(app)
 
 
 def _version(value: bool) -> None:

@@ -28,6 +28,10 @@ from scipy.integrate import cumulative_trapezoid, trapezoid
 
 from .waves import WaveField, group_velocity
 
+DAYS_PER_YEAR = 365.25                 # [d] mean (Julian) year
+HOURS_PER_YEAR = 24.0 * DAYS_PER_YEAR  # [h] 8766 h, the year of annual energy (IEC TS 62600-100)
+SECONDS_PER_HOUR = 3600.0
+
 
 def absorbed_power(torque_pto, pitch_rate):
     """P = -M_pto theta' [W] from the PTO torque on the flap [N m] and the pitch rate [rad/s]."""

@@ -1,4 +1,4 @@
-"""The `oswec` command: every subcommand has --help; unbuilt ones say so and exit 2."""
+"""The `oswec` command: every subcommand has --help."""
 
 import subprocess
 import sys
@@ -16,15 +16,6 @@ def test_every_subcommand_has_help(name):
     result = runner.invoke(app, [name, "--help"])
     assert result.exit_code == 0, result.output
     assert "Usage" in result.output
-
-
-def test_unbuilt_subcommand_exits_2(monkeypatch):
-    import typer
-    import oswec_ros.cli as cli
-    monkeypatch.setattr(cli, "app", typer.Typer())
-    cli._not_built("future", "Something later.")
-    result = runner.invoke(cli.app, ["future"])
-    assert result.exit_code == 2 and "not built yet" in result.output
 
 
 def test_version_from_the_installed_script():

@@ -29,9 +29,8 @@ import numpy as np
 import xarray as xr
 
 from ..config import SitesConfig
+from ..power import HOURS_PER_YEAR, SECONDS_PER_HOUR
 
-HOURS_PER_YEAR = 8766.0       # [h] mean year, 365.25 days (IEC TS 62600-100)
-SECONDS_PER_HOUR = 3600.0
 MAX_HM0_BIN = 0.5             # [m] widest Hm0 bin the standard allows
 MAX_TE_BIN = 1.0              # [s] widest Te bin the standard allows
 BIN_DIMS = ("hm0", "te")
@@ -129,13 +128,15 @@ def port_records(hindcast, site: str, *, fmt: str | None = None, sites: SitesCon
 
     The point comes from the site assessment (:func:`oswec_ros.site.assess_file`,
     same QC options); its records are read again and pass the same tests
-    (:func:`oswec_ros.site.qc.qc_codes` and the outlier test on ln H against the
-    point's own statistics). Records without Hm0 (individual heights) are not
+    (:func:`oswec_ros.site.qc.point_qc_codes`: the QC codes and the outlier test on ln H
+    against the point's own statistics). Records without Hm0 (individual heights) are not
     sea states and are dropped. Te = alpha Tp where only Tp is given.
     """
     from ..config import load_sites
     from ..site import assess_file, iter_hindcast
     from ..site.energy import energy_flux, periods
+    from ..site.qc import point_qc_codes, record_height
+    from ..site.synthetic import synthetic_title
 
     sites = sites or load_sites()
     name = sites.site(site).name
@@ -147,7 +148,9 @@ def port_records(hindcast, site: str, *, fmt: str | None = None, sites: SitesCon
         raise AepError(f"{hindcast}: port {name} has {row['note']}")
     point = str(row["point_id"])
     cols = _point_columns(iter_hindcast(hindcast, fmt, columns=None, **opts), point)
-    keep = _qc_keep(cols, sites.g, outlier_sigma) & np.isfinite(cols["hs"])
+    height = record_height(cols["hs"], cols["h"])
+    codes = point_qc_codes(height, cols["tp"], cols["te"], cols["depth"], sites.g, outlier_sigma)
+    keep = (codes == 0) & np.isfinite(cols["hs"])
     if not keep.any():
         raise AepError(f"{hindcast}: point {point} of {name} has no record with Hm0 that passes QC")
     tp, te = periods(cols["tp"][keep], cols["te"][keep], spectrum, gamma)
@@ -157,7 +160,7 @@ def port_records(hindcast, site: str, *, fmt: str | None = None, sites: SitesCon
     flux = energy_flux(hm0, tp, depth, rho=sites.rho, g=sites.g, spectrum=spectrum, gamma=gamma)
     return SeaStateRecords(hm0=hm0, te=te, tp=tp, energy_flux=flux, depth=point_depth, rho=sites.rho,
                            g=sites.g, site=name, point_id=point, source=str(hindcast), spectrum=spectrum,
-                           gamma=gamma, synthetic=_is_synthetic(hindcast),
+                           gamma=gamma, synthetic=bool(synthetic_title(hindcast, fmt)),
                            n_dropped=int(keep.size - np.count_nonzero(keep)))
 
 
@@ -169,29 +172,6 @@ def _point_columns(chunks, point: str) -> dict[str, np.ndarray]:
         for k in names:
             parts[k].append(chunk[k].to_numpy()[sel])
     return {k: np.concatenate(v) for k, v in parts.items()}
-
-
-def _qc_keep(cols: dict[str, np.ndarray], g: float, outlier_sigma: float | None) -> np.ndarray:
-    """Records that pass the site QC, the outlier test against this point's ln H statistics."""
-    from ..site.assess import MIN_RECORDS_FOR_OUTLIERS
-    from ..site.qc import HEIGHT_MAX, log_height, outlier_mask, qc_codes, record_height
-
-    height = record_height(cols["hs"], cols["h"])
-    keep = qc_codes(height, cols["tp"], cols["te"], cols["depth"], g) == 0
-    with np.errstate(invalid="ignore"):
-        valid = (height >= 0) & (height <= HEIGHT_MAX)
-    if outlier_sigma is not None and np.count_nonzero(valid) >= MIN_RECORDS_FOR_OUTLIERS:
-        lh = log_height(height[valid])
-        keep &= ~outlier_mask(np.where(keep, height, 0.0), lh.mean(), lh.std(), outlier_sigma)
-    return keep
-
-
-def _is_synthetic(path) -> bool:
-    try:
-        with xr.open_dataset(path) as ds:
-            return ds.attrs.get("synthetic") == "yes"
-    except (OSError, ValueError):
-        return False  # not NetCDF: no synthetic label
 
 
 # ---------------------------------------------------------------- matrices

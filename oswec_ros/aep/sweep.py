@@ -439,7 +439,7 @@ def _provenance(records: SeaStateRecords, settings: AepSettings, ds: xr.Dataset)
         "hindcast": records.source, "synthetic": int(records.synthetic), "records": int(records.hm0.size),
         "records_dropped_by_qc": records.n_dropped, "rho": records.rho, "g": records.g,
         "spectrum": settings.spectrum, "te_over_tp": settings.te_over_tp,
-        "hours_per_year": 8766.0, "settings": json.dumps(dataclasses.asdict(settings)),
+        "hours_per_year": HOURS_PER_YEAR, "settings": json.dumps(dataclasses.asdict(settings)),
         "occupied_bins": int((ds.record_count > 0).sum()), "empty_bins_skipped": int((ds.record_count == 0).sum()),
         "conventions": "bins [lower, upper); empty bins NaN and skipped; MAEP = 8766 h x sum occurrence x "
                        "capture width x J over the occupied bins; absorbed power > 0",

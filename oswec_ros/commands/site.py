@@ -39,19 +39,6 @@ def _fail(console: Console, message: str) -> None:
     raise typer.Exit(code=1)
 
 
-def _synthetic_title(path: Path, fmt: str | None) -> str | None:
-    """The title of a hindcast labelled synthetic (NetCDF attribute ``synthetic = yes``)."""
-    if fmt not in (None, "netcdf") or path.suffix.lower() not in (".nc", ".nc4"):
-        return None
-    import xarray as xr
-
-    try:
-        with xr.open_dataset(path) as ds:
-            return ds.attrs.get("title", "synthetic data") if ds.attrs.get("synthetic") == "yes" else None
-    except (OSError, ValueError):
-        return None  # the reader reports the real problem
-
-
 def _summary_table(summary, meta: dict) -> Table:
     t = Table(title="Most energetic point per port (IEC TS 62600-101 quantities, record means)")
     for col, just in [("port", "left"), ("point", "left"), ("lon, lat [deg]", "right"),
@@ -89,12 +76,13 @@ def assess_command(
 ) -> None:
     """Read a hindcast, select each port's points, QC them, and report Hm0, Te, Tp and J."""
     from ..site import AssessmentError, HindcastError, assess_file
+    from ..site.synthetic import synthetic_title
 
     console = Console()
     fmt_name = fmt.value if fmt else None
     try:
         site_cfg = load_sites(sites)
-        title = _synthetic_title(hindcast, fmt_name)
+        title = synthetic_title(hindcast, fmt_name)
         if title:
             console.print(f"[bold yellow]{title}[/]")
         options = {"chunk_size": chunk_size, "lon": lon, "lat": lat, "depth": depth, "meta": meta}

@@ -27,9 +27,9 @@ import pandas as pd
 from ..config import SitesConfig
 from ..waves import energy_period_factor
 from .energy import energy_flux, energy_flux_deep, periods
-from .qc import HEIGHT_MAX, REASONS, log_height, outlier_mask, port_index, qc_codes, record_height
+from .qc import (REASONS, log_height, outlier_mask, outlier_statistics, port_index, qc_codes, record_height,
+                 valid_height)
 
-MIN_RECORDS_FOR_OUTLIERS = 30  # fewer valid heights at a point: no outlier test there
 HEIGHT_COLUMNS = ("hs", "h")
 POINT_SUMS = ("n_box", "n_used", *(f"drop_{r}" for r in REASONS), "n_hs", "hs", "h2",
               "te", "tp", "j", "j_deep", "depth", "n_depth", "n_log", "log", "log2")
@@ -128,12 +128,7 @@ def _in_box(chunk: pd.DataFrame, sites: SitesConfig, points: _Points, g: float) 
 
 def _outlier_statistics(points: _Points) -> tuple[np.ndarray, np.ndarray]:
     s = points.sums
-    n = s["n_log"]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean = s["log"] / n
-        std = np.sqrt(np.maximum(s["log2"] / n - mean**2, 0.0))
-    std = np.where(n >= MIN_RECORDS_FOR_OUTLIERS, std, np.inf)
-    return np.nan_to_num(mean), std
+    return outlier_statistics(s["n_log"], s["log"], s["log2"])
 
 
 def _kept(mask: np.ndarray, *arrays):
@@ -291,7 +286,7 @@ def assess(open_chunks: Callable[[], Iterable[pd.DataFrame]], sites: SitesConfig
         # pass 1 needs the heights only (readers that can, load nothing else)
         for chunk in _progress(open_chunks(HEIGHT_COLUMNS), "QC pass 1 (outlier statistics)", progress):
             idx, height = _heights_in_box(chunk, sites, points)
-            ok = (height >= 0) & (height <= HEIGHT_MAX)
+            ok = valid_height(height)
             lh = log_height(height[ok])
             idx = idx[ok]
             points.add("n_log", idx)

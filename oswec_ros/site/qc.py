@@ -14,6 +14,9 @@ outlier        ln H more than ``outlier_sigma`` standard deviations above the
                point's mean of ln H (upper tail only: calm is not an error);
                the point statistics come from a first pass over the file, over
                the point's valid heights (0 <= H <= HEIGHT_MAX)
+
+The site assessment streams these statistics over chunks; :func:`point_qc_codes`
+applies the same tests to one point's records held at once (the AEP's sea states).
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ PERIOD_MAX = 40.0   # [s] longer than any wind-sea or swell peak period
 BREAKING_STEEPNESS = 1.0 / 7.0
 DEPTH_LIMIT = 0.78
 LOG_FLOOR = 0.01    # [m] heights below are taken as 1 cm in ln H (calm records)
+MIN_RECORDS_FOR_OUTLIERS = 30  # fewer valid heights at a point: no outlier test there
 
 
 def port_index(lon, lat, sites: SitesConfig) -> np.ndarray:
@@ -90,3 +94,33 @@ def log_height(height):
 def outlier_mask(height, mean_log, std_log, sigma: float) -> np.ndarray:
     """Records whose ln H exceeds the point's mean + sigma std (per-record mean and std)."""
     return log_height(height) > mean_log + sigma * std_log
+
+
+def valid_height(height) -> np.ndarray:
+    """Heights that enter a point's ln H statistics: 0 <= H <= HEIGHT_MAX [m]."""
+    with np.errstate(invalid="ignore"):
+        return (height >= 0) & (height <= HEIGHT_MAX)
+
+
+def outlier_statistics(n, sum_log, sum_log2) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and standard deviation of ln H [ln m] per point from the count ``n`` of valid heights
+    and the sums of ln H and (ln H)^2; the deviation is infinite (no outlier test) at points with
+    fewer than :data:`MIN_RECORDS_FOR_OUTLIERS` valid heights."""
+    n = np.asarray(n, float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = sum_log / n
+        std = np.sqrt(np.maximum(sum_log2 / n - mean**2, 0.0))
+    std = np.where(n >= MIN_RECORDS_FOR_OUTLIERS, std, np.inf)
+    return np.nan_to_num(mean), std
+
+
+def point_qc_codes(height, tp, te, depth, g: float, outlier_sigma: float | None) -> np.ndarray:
+    """QC code per record of one point (every test, the outlier test against the point's own
+    ln H statistics unless ``outlier_sigma`` is None); arguments as in :func:`qc_codes`."""
+    height = np.asarray(height, float)
+    code = qc_codes(height, tp, te, depth, g)
+    if outlier_sigma is not None:
+        lh = log_height(height[valid_height(height)])
+        mean, std = outlier_statistics(lh.size, lh.sum(), (lh * lh).sum())
+        code[(code == 0) & outlier_mask(height, mean, std, outlier_sigma)] = len(REASONS)
+    return code

@@ -16,12 +16,15 @@ Model, per port (a box of ``sites.yaml``) and point:
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import xarray as xr
 from scipy.signal import lfilter
 
 from ..config import SitesConfig
+from ..power import DAYS_PER_YEAR
 
 # Per-port parameters. Sources: mean Hs about 1 m over most of the Caspian (Giudici,
 # Mannikus & Soomere, Ocean Eng. 2025); more power in the south-west (Anzali) than the
@@ -109,7 +112,7 @@ def synthetic_hindcast(sites: SitesConfig, *, start: str = "2005-01-01", years: 
     point_x = _ar1(rng, time.size, (len(pts),))
     x = 0.6 * sea + 0.65 * port_x[port_of] + 0.45 * point_x
     day = time.dayofyear.to_numpy() + time.hour.to_numpy() / 24.0
-    season = SEASONAL_AMPLITUDE * np.cos(2 * np.pi * (day - PEAK_DAY) / 365.25)
+    season = SEASONAL_AMPLITUDE * np.cos(2 * np.pi * (day - PEAK_DAY) / DAYS_PER_YEAR)
     mean_hs = np.array([PORTS[p]["mean_hs"] for p in ports])
     # exp(mu + sigma x) has mean exp(mu + (sigma^2 + A^2 / 2) / 2): pick mu for the target mean
     mu = np.log(mean_hs * factor) - 0.5 * (SIGMA_LN_HS**2 + SEASONAL_AMPLITUDE**2 / 2)
@@ -159,3 +162,15 @@ def encoding(ds: xr.Dataset, time_chunk: int = 8784) -> dict:
 def write_hindcast(ds: xr.Dataset, path) -> None:
     """Write the synthetic hindcast as compressed NetCDF-4."""
     ds.to_netcdf(path, encoding=encoding(ds), engine="netcdf4")
+
+
+def synthetic_title(path, fmt: str | None = None) -> str | None:
+    """The title of a hindcast labelled synthetic (NetCDF attribute ``synthetic = yes``), else None."""
+    path = Path(path)
+    if fmt not in (None, "netcdf") or path.suffix.lower() not in (".nc", ".nc4"):
+        return None
+    try:
+        with xr.open_dataset(path) as ds:
+            return ds.attrs.get("title", "synthetic data") if ds.attrs.get("synthetic") == "yes" else None
+    except (OSError, ValueError):
+        return None  # the reader reports the real problem

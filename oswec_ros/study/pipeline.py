@@ -82,8 +82,8 @@ class StudyResult:
 # ------------------------------------------------------------- the steps
 def assess_sites(cfg: StudyConfig, out_dir: Path, progress: bool):
     """Site assessment of the configured hindcast into ``out_dir/site`` -> (Assessment, summary.json)."""
-    from ..commands.site import _synthetic_title
     from ..site import AssessmentError, HindcastError, assess_file
+    from ..site.synthetic import synthetic_title
 
     try:
         sites = load_sites(cfg.sites)
@@ -94,7 +94,7 @@ def assess_sites(cfg: StudyConfig, out_dir: Path, progress: bool):
                              progress=progress)
     except (HindcastError, AssessmentError, ConfigError) as e:
         raise StudyError(f"site assessment of {cfg.hindcast}: {e}") from None
-    result.meta["synthetic"] = bool(_synthetic_title(cfg.hindcast, None))
+    result.meta["synthetic"] = bool(synthetic_title(cfg.hindcast))
     paths = result.write(out_dir / "site")
     return result, paths[-1]
 
