@@ -61,7 +61,7 @@ def timed_dask(m, tasks, settings, workers: int):
 
     with Engine(workers=workers) as engine:
         engine.run_on_workers(warm_up)
-        outcome = engine.run(tasks, {m.name: m}, simulate_chunk, args=(settings,), progress=False)
+        outcome = engine.run(tasks, {m.name: m}, simulate_chunk, args=(settings,))
     return outcome.stats
 
 

@@ -30,7 +30,7 @@ from oswec_ros.hydro import get_hydro
 dev = load_device(sys.argv[1])
 dev = dev.model_copy(update={"hydro": dev.hydro.model_copy(update={"panel_size": float(sys.argv[2]),
                                                                    "n_omega": int(sys.argv[3])})})
-h = get_hydro(dev, cache_dir=sys.argv[4], progress=False)
+h = get_hydro(dev, cache_dir=sys.argv[4])
 m = h.meta
 ru = resource.getrusage(resource.RUSAGE_SELF)
 print(json.dumps({"wall_s": time.perf_counter() - t0, "cpu_s": ru.ru_utime + ru.ru_stime, "cache_hit": m["cache_hit"], "panels": m.get("nb_panels"),

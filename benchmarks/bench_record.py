@@ -68,7 +68,7 @@ def report_overhead(where: str, plain: list, recorded: list) -> None:
 
 def replay_rate(bag: Path, device: Path, with_recorder: bool, work: Path) -> float:
     """Messages/s of a --fast replay (the Player `oswec replay` uses), timed over the publishing."""
-    from oswec_ros.record.replay import replay
+    from oswec_ros.nodes.replay import replay
 
     recorder = None
     if with_recorder:

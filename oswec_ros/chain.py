@@ -18,6 +18,7 @@ import xarray as xr
 from .dynamics import OUTPUT_FIELDS, OUTPUT_UNITS, ExcitationSeries, FlapSimulator, RadiationKernel
 from .hydro.coefficients import HingeHydro
 from .power import PowerSummary, energy_flux, running_mean, cumulative_energy, summarize
+from .progress import Progress
 from .pto import PtoModel
 from .waves import WaveField
 
@@ -101,14 +102,14 @@ def simulate(hydro: HingeHydro, wave: WaveField | ExcitationSeries | None, pto_m
              drag: float = 0.0, pitch0: float = 0.0, pitch_rate0: float = 0.0,
              kernel: RadiationKernel | None = None, water_depth: float | None = None,
              rho: float | None = None, g: float | None = None, radiation: str = "convolution",
-             progress: bool = False) -> SimulationResult:
+             progress: Progress | None = None) -> SimulationResult:
     """Run ``duration`` [s] at step ``dt`` [s] under ``pto_model``; see :class:`FlapSimulator`.
 
     ``window_start`` [s]: start of the window for the mean power (default: the
     wave's ramp time, i.e. the steady part). ``rho``/``g`` for the incident energy
     flux default to the hydro data's (the capture factor is then consistent with
-    the loads). ``radiation``: 'convolution' or 'state_space'. ``progress`` shows a
-    rich progress bar.
+    the loads). ``radiation``: 'convolution' or 'state_space'. ``progress``: see
+    :mod:`oswec_ros.progress` (the time steps done).
     """
     n_steps = int(round(duration / dt))
     if n_steps < 1 or abs(n_steps * dt - duration) > 1e-6 * dt:
@@ -154,14 +155,11 @@ def _col(name: str) -> int:
     return OUTPUT_FIELDS.index(name)
 
 
-def _run(sim: FlapSimulator, pto_model, n_steps: int, progress: bool) -> np.ndarray:
-    if not progress:
+def _run(sim: FlapSimulator, pto_model, n_steps: int, progress: Progress | None) -> np.ndarray:
+    if progress is None:
         return sim.run(pto_model, n_steps)
-    from rich.progress import Progress
-
-    with Progress(transient=True) as bar:
-        task = bar.add_task("time stepping", total=n_steps)
-        return sim.run(pto_model, n_steps, progress=lambda done: bar.update(task, completed=done))
+    progress(0, n_steps, "time stepping")
+    return sim.run(pto_model, n_steps, progress=lambda done: progress(done, n_steps, "time stepping"))
 
 
 def _dataset(rows, elevation, summary: RunSummary, hydro: HingeHydro, radiation: str) -> xr.Dataset:

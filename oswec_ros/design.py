@@ -38,6 +38,7 @@ import numpy as np
 import yaml
 
 from .config import CONFIG_DIR, BaseGeometry, DeviceConfig, FlapGeometry, HydroSettings, MassProperties, PtoConfig
+from .progress import Progress
 
 FREEBOARD = 1.0     # [m] flap top above still water (the study)
 HINGE_HEIGHT = 2.0  # [m] hinge above the bed (the study)
@@ -213,12 +214,14 @@ def design_for_site(port: str, assessment, *, widths=(10.0, 14.0, 18.0, 22.0, 26
                     criterion: str = "natural_period", target_period: float = TARGET_PERIOD,
                     panel_size: float = 1.0, n_omega: int = 30, rho: float | None = None,
                     g: float | None = None, hydro_fn: Callable | None = None,
-                    progress: bool = True) -> Design:
+                    progress: Progress | None = None) -> Design:
     """Size the flap of ``port`` from its assessment (a summary.json path or a SeaState).
 
     ``criterion`` one of :data:`CRITERIA`; ``hydro_fn(device) -> HingeHydro``
     (default :func:`oswec_ros.hydro.get_hydro`, cached) gives each width's
-    hydrodynamics; rho, g default to the sites file's.
+    hydrodynamics; rho, g default to the sites file's. With ``progress``
+    (:mod:`oswec_ros.progress`, given to the default ``hydro_fn``'s BEM) each width of the
+    sweep is announced on stdout.
     """
     from .config import load_sites
 
@@ -244,7 +247,7 @@ def design_for_site(port: str, assessment, *, widths=(10.0, 14.0, 18.0, 22.0, 26
 
     sweep = []
     for i, w in enumerate(sorted(widths), start=1):
-        if progress:
+        if progress is not None:
             print(f"width sweep {i}/{len(widths)}: {w:g} m (BEM, cached after the first run)", flush=True)
         sweep.append(evaluate(w))
     notes = []

@@ -58,8 +58,7 @@ def engine2():
 @pytest.fixture(scope="module")
 def reference(engine1):
     """The sweep on one worker, no store."""
-    return run_sweep(sample_records(), WIDTHS, DAMPINGS, engine1, hydro_fn=flap_hydro, settings=SETTINGS,
-                     progress=False)
+    return run_sweep(sample_records(), WIDTHS, DAMPINGS, engine1, hydro_fn=flap_hydro, settings=SETTINGS)
 
 
 # ------------------------------------------------------------------ physics
@@ -82,7 +81,7 @@ def test_maep_of_a_constant_capture_width_device(engine2):
     rec = sample_records()
     settings = AepSettings(seeds=3, duration=600.0, ramp_time=100.0, n_components=300)
     res = run_sweep(rec, [18.0], [c], engine2, hydro_fn=lambda w: constant_width_hydro(cw, c),
-                    settings=settings, progress=False)
+                    settings=settings)
     ds = res.dataset.isel(width=0, damping=0)
     expected = cw * rec.energy_flux.mean() * 8766.0 * 3600.0
     occupied = ds.record_count.values > 0
@@ -119,8 +118,7 @@ def test_a_design_that_blows_up_in_a_sea_state_has_no_time_domain_maep(engine1):
     hm0, te = np.array([1.2, 1.3, 11.2, 11.3]), np.full(4, 6.5)
     rec = SeaStateRecords(hm0=hm0, te=te, tp=te / 0.857, energy_flux=site_flux(hm0, te / 0.857, DEPTH, rho=RHO, g=G),
                           depth=DEPTH, rho=RHO, g=G, site="Anzali")
-    ds = run_sweep(rec, [18.0], [1e6, 1e8], engine1, hydro_fn=flap_hydro, settings=SETTINGS,
-                   progress=False).dataset.isel(width=0)
+    ds = run_sweep(rec, [18.0], [1e6, 1e8], engine1, hydro_fn=flap_hydro, settings=SETTINGS).dataset.isel(width=0)
     weak, strong = ds.sel(damping="1e+06"), ds.sel(damping="1e+08")
     big = dict(hm0=11.25)
     assert int(weak.diverged_runs.sel(big).item()) == SETTINGS.seeds and int(weak.diverged_bins) == 1
@@ -136,16 +134,15 @@ def test_bins_the_model_cannot_simulate_are_refused_before_any_run(engine1):
         return analytic_hydro(flap_width=width, water_depth=DEPTH, omega=np.linspace(0.05, 1.0, 200))
 
     with pytest.raises(AepError, match="Te bin 3.5 s, width 14 m: only .* in the hydro band"):
-        run_sweep(sample_records(), [14.0], ["opt"], engine1, hydro_fn=narrow, settings=SETTINGS, progress=False)
+        run_sweep(sample_records(), [14.0], ["opt"], engine1, hydro_fn=narrow, settings=SETTINGS)
     coarse = dataclasses.replace(SETTINGS, dt=0.25, duration=200.0)
     with pytest.raises(AepError, match="Te bin 3.5 s, width 14 m: dt = 0.25 s is too coarse"):
-        run_sweep(sample_records(), [14.0], ["opt"], engine1, hydro_fn=flap_hydro, settings=coarse, progress=False)
+        run_sweep(sample_records(), [14.0], ["opt"], engine1, hydro_fn=flap_hydro, settings=coarse)
 
 
 # ------------------------------------------------------------------- engine
 def test_one_and_two_workers_give_the_same_bits(reference, engine2):
-    two = run_sweep(sample_records(), WIDTHS, DAMPINGS, engine2, hydro_fn=flap_hydro, settings=SETTINGS,
-                    progress=False)
+    two = run_sweep(sample_records(), WIDTHS, DAMPINGS, engine2, hydro_fn=flap_hydro, settings=SETTINGS)
     assert two.stats.workers == 2 and reference.stats.workers == 1
     xr.testing.assert_identical(two.dataset, reference.dataset)
 
@@ -158,7 +155,7 @@ def test_an_interrupted_run_resumes_from_finished_chunks(reference, engine2, tmp
         if done >= 2 * SETTINGS.chunk_runs:
             raise Interrupted
 
-    kwargs = dict(hydro_fn=flap_hydro, settings=SETTINGS, progress=False, store_dir=tmp_path)
+    kwargs = dict(hydro_fn=flap_hydro, settings=SETTINGS, store_dir=tmp_path)
     with pytest.raises(Interrupted):
         run_sweep(sample_records(), WIDTHS, DAMPINGS, engine2, on_chunk=stop_after_two_chunks, **kwargs)
     stored = len(list(tmp_path.glob("*.npz")))
@@ -251,7 +248,7 @@ def test_a_killed_worker_has_its_tasks_retried(reference, engine2):
             killed.append(pids[0])
 
     res = run_sweep(sample_records(), WIDTHS, DAMPINGS, engine2, hydro_fn=flap_hydro,
-                    settings=dataclasses.replace(SETTINGS, chunk_runs=1), progress=False,
+                    settings=dataclasses.replace(SETTINGS, chunk_runs=1),
                     on_chunk=kill_one)
     assert killed
     xr.testing.assert_equal(res.dataset, reference.dataset)  # values; the attributes hold chunk_runs

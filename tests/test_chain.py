@@ -66,7 +66,7 @@ def cli(monkeypatch):
     """`oswec simulate` registered on a fresh app, with get_hydro replaced by the analytic database."""
     calls = []
 
-    def fake_get_hydro(device, *, cache_dir=None, force=False, progress=True):
+    def fake_get_hydro(device, *, cache_dir=None, force=False, progress=None):
         calls.append(device.name)
         return HYDRO
 

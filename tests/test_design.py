@@ -143,5 +143,5 @@ def test_bem_sweep_natural_period_grows_with_width(tmp_path):
     from oswec_ros.hydro import get_hydro
 
     periods = [get_hydro(D.flap_device(f"w{w}", 8.2, w, rho=1025.0, g=9.81, panel_size=1.0, n_omega=20),
-                         cache_dir=tmp_path, progress=False).natural_period for w in (12.0, 24.0)]
+                         cache_dir=tmp_path).natural_period for w in (12.0, 24.0)]
     assert np.all(np.isfinite(periods)) and periods[1] > periods[0]

@@ -34,7 +34,7 @@ def coarse(dev=None, **hydro):
 def db(tmp_path_factory):
     cache = tmp_path_factory.mktemp("hydro_cache")
     dev = coarse()
-    h = get_hydro(dev, cache_dir=cache, progress=False)
+    h = get_hydro(dev, cache_dir=cache)
     return dev, h, cache
 
 
@@ -48,7 +48,7 @@ def test_reference_figures_without_base():
     dev = dev.model_copy(update={"flap": dev.flap.model_copy(update={"freeboard": 1.0}),
                                  "base": dev.base.model_copy(update={"present": False}),
                                  "hydro": dev.hydro.model_copy(update={"panel_size": 1.0})})
-    ds, hst, info = run_bem(dev, omega=[T8], progress=False)
+    ds, hst, info = run_bem(dev, omega=[T8])
     sel = dict(radiating_dof="Hinge_pitch", influenced_dof="Hinge_pitch")
     a = ds.added_mass.sel(**sel)
     assert float(a.sel(omega=T8)) == pytest.approx(59.2e6, rel=0.04)
@@ -144,7 +144,7 @@ def test_irf_stored_and_round_trip(db):
 
 def test_ogilvie_round_trip_40_frequencies(tmp_path):
     """A(w) and B(w) back from K(t) (Ogilvie) against the BEM values, 40 frequencies 0.05-5 rad/s."""
-    h = get_hydro(coarse(panel_size=1.5, n_omega=40), cache_dir=tmp_path, progress=False)
+    h = get_hydro(coarse(panel_size=1.5, n_omega=40), cache_dir=tmp_path)
     assert h.irf.ogilvie_error_added_mass < 0.015  # 0.6 % at 60 frequencies, see docs/hydro.md
     assert h.irf.ogilvie_error_damping < 0.015
     assert h.meta["ogilvie_error_added_mass"] == h.irf.ogilvie_error_added_mass  # reported in the database
@@ -241,7 +241,7 @@ def test_corrupt_and_mismatched_files(db, tmp_path):
 def test_cache_hit_is_fast_and_equal(db):
     dev, h, cache = db
     t0 = time.perf_counter()
-    h2 = get_hydro(dev, cache_dir=cache, progress=False)
+    h2 = get_hydro(dev, cache_dir=cache)
     assert time.perf_counter() - t0 < 1.0
     assert h2.meta["cache_hit"] is True and h2.meta["hash"] == h.meta["hash"]
     assert np.array_equal(h2.added_mass, h.added_mass)
@@ -285,13 +285,13 @@ def test_cache_dir_from_environment(db, tmp_path, monkeypatch):
 
 def test_corrupt_cache_entry_is_recomputed(tmp_path):
     dev = coarse(n_omega=4, panel_size=1.5)
-    h = get_hydro(dev, cache_dir=tmp_path, progress=False)
+    h = get_hydro(dev, cache_dir=tmp_path)
     with open(h.meta["path"], "r+b") as f:
         f.truncate(200)
-    h2 = get_hydro(dev, cache_dir=tmp_path, progress=False)
+    h2 = get_hydro(dev, cache_dir=tmp_path)
     # recomputed; single-precision Green function with threads: reproducible to ~1e-5, not bit for bit
     assert h2.meta["cache_hit"] is False and np.allclose(h2.added_mass, h.added_mass, rtol=1e-4)
-    h3 = get_hydro(dev, cache_dir=tmp_path, progress=False, force=True)
+    h3 = get_hydro(dev, cache_dir=tmp_path, force=True)
     assert h3.meta["cache_hit"] is False
 
 

@@ -58,7 +58,7 @@ def test_wecsim_stl_bem_vs_wamit():
     dev = dev.model_copy(update={"flap": dev.flap.model_copy(update={"stl": DATA / "flap.stl"}),
                                  "base": dev.base.model_copy(update={"stl": DATA / "base.stl"}),
                                  "hydro": dev.hydro.model_copy(update={"panel_size": 1.0})})
-    ds, _, info = run_bem(dev, omega=[T8], wave_directions=[], radiating=("Hinge_pitch",), progress=False)
+    ds, _, info = run_bem(dev, omega=[T8], wave_directions=[], radiating=("Hinge_pitch",))
     w = read_wamit_1(DATA / "oswec.1")
     sel = dict(radiating_dof="Hinge_pitch", influenced_dof="Hinge_pitch", omega=T8)
     assert float(ds.added_mass.sel(**sel)) == pytest.approx(np.interp(T8, w["omega"], to_hinge(w["A"], 5.0)), rel=0.05)

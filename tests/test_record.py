@@ -32,7 +32,7 @@ def hydro_cache(tmp_path_factory):
     replay tests build it once (a BEM is ~30 s on a loaded CI machine)."""
     from oswec_ros.hydro import get_hydro
     cache = tmp_path_factory.getbasetemp() / "record-hydro"
-    return cache, get_hydro(load_device(DEVICE), cache_dir=cache, progress=False)
+    return cache, get_hydro(load_device(DEVICE), cache_dir=cache)
 
 
 @pytest.fixture(scope="module")

@@ -45,7 +45,7 @@ class Listener:
         from rclpy.executors import SingleThreadedExecutor
 
         from oswec_ros.nodes.base import LATCHED_QOS, STEP_QOS
-        from oswec_ros.record.schema import message_class
+        from oswec_ros.nodes.base import message_class
 
         self.context = rclpy.Context()
         rclpy.init(context=self.context)

@@ -138,7 +138,7 @@ def test_twin_runs_are_the_headless_core_in_the_stated_sea_state(study_run):
     row = next(r for r in study_run["results"]["power"] if r["port"] == "Anzali" and r["case"] == "study")
     live = json.loads((_run_dir(study_run, row) / "summary.json").read_text())["run"]
     device = load_device(study_run["out"] / "devices" / "anzali.yaml")
-    hydro = get_hydro(device, cache_dir=study_run["cache"], progress=False)
+    hydro = get_hydro(device, cache_dir=study_run["cache"])
     ref = simulate(hydro, sea_wave(cfg, sea, device.water_depth), LinearDamper(12000.0),
                    duration=cfg.runs.duration, dt=cfg.runs.dt).summary.power
     assert live["mean_power"] == pytest.approx(ref.mean_power, rel=1e-8)

@@ -27,7 +27,7 @@ def hydro_cache(tmp_path_factory):
     """The coarse device's hydro database, built once for this module."""
     cache = tmp_path_factory.mktemp("hydro")
     from oswec_ros.hydro import get_hydro
-    hydro = get_hydro(load_device(DEVICE), cache_dir=cache, progress=False)
+    hydro = get_hydro(load_device(DEVICE), cache_dir=cache)
     return cache, hydro
 
 

@@ -33,6 +33,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..progress import Progress, report
+
 SCHEDULER_ENV = "OSWEC_DASK_SCHEDULER"
 LOOPBACK = "127.0.0.1"
 
@@ -139,6 +141,7 @@ def _timed(fn: Callable, model, payload, args: tuple):
 
 
 MAX_CHUNK = 50  # tasks per chunk at most: progress and resume stay fine grained
+RUNS_LABEL = "simulations (runs)"
 
 
 def make_chunks(tasks: list[Task], n_workers: int, size: int | None = None) -> list[list[Task]]:
@@ -244,7 +247,7 @@ class Engine:
         self.client.run(fn)
 
     def run(self, tasks: list[Task], models: dict[str, Any], fn: Callable, *, args: tuple = (),
-            chunk_tasks: int | None = None, store: ChunkStore | None = None, progress: bool = True,
+            chunk_tasks: int | None = None, store: ChunkStore | None = None, progress: Progress | None = None,
             on_chunk: Callable[[int, int], None] | None = None) -> RunOutcome:
         """Compute ``fn(models[model], payloads, *args)`` over chunks of the tasks.
 
@@ -252,7 +255,8 @@ class Engine:
         one result row per task. Tasks whose key is in ``store`` are not computed.
         ``chunk_tasks`` tasks per chunk (default: shrinking chunks, :func:`make_chunks`).
         Each chunk is stored as it completes, then ``on_chunk(done, total)`` is
-        called (an exception there stops the run; stored chunks stay). Raises
+        called (an exception there stops the run; stored chunks stay). ``progress``
+        (:mod:`oswec_ros.progress`): the tasks done, the resumed ones included. Raises
         :class:`EngineError` if a task fails.
         """
         if self.client is None:
@@ -266,11 +270,11 @@ class Engine:
                                             resumed=len(outcome.results))
         chunks = make_chunks(todo, stats.workers, chunk_tasks)
         stats.n_chunks = len(chunks)
-        with _Progress(progress, stats.n_tasks, stats.resumed) as bar:
-            self._compute(chunks, models, fn, args, store, outcome, bar, on_chunk)
+        report(progress, stats.resumed, stats.n_tasks, RUNS_LABEL)
+        self._compute(chunks, models, fn, args, store, outcome, progress, on_chunk)
         return outcome
 
-    def _compute(self, chunks, models, fn, args, store, outcome, bar, on_chunk) -> None:
+    def _compute(self, chunks, models, fn, args, store, outcome, progress, on_chunk) -> None:
         from distributed import as_completed
 
         if not chunks:
@@ -293,7 +297,7 @@ class Engine:
                 stats.task_time += seconds
                 stats.task_cpu_time += cpu_seconds
                 done += len(chunk)
-                bar.advance(len(chunk))
+                report(progress, done, stats.n_tasks, RUNS_LABEL)
                 if on_chunk is not None:
                     on_chunk(done, stats.n_tasks)
         finally:
@@ -310,30 +314,3 @@ class Engine:
         if len(values) != len(chunk):
             raise EngineError(f"a chunk of {len(chunk)} tasks returned {len(values)} results")
         return values, seconds, cpu_seconds
-
-
-class _Progress:
-    """Rich progress of the runs: completed / total, elapsed, ETA (or nothing)."""
-
-    def __init__(self, enabled: bool, total: int, completed: int):
-        self.enabled, self.total, self.completed = enabled, total, completed
-        self._bar = self._task = None
-
-    def __enter__(self) -> "_Progress":
-        if self.enabled:
-            from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
-                                       TimeRemainingColumn)
-
-            self._bar = Progress(TextColumn("simulations"), BarColumn(), MofNCompleteColumn(), TextColumn("runs"),
-                                 TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), transient=True)
-            self._bar.start()
-            self._task = self._bar.add_task("runs", total=self.total, completed=self.completed)
-        return self
-
-    def advance(self, n: int) -> None:
-        if self._bar is not None:
-            self._bar.advance(self._task, n)
-
-    def __exit__(self, *exc) -> None:
-        if self._bar is not None:
-            self._bar.stop()

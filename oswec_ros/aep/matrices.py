@@ -30,6 +30,7 @@ import xarray as xr
 
 from ..config import SitesConfig
 from ..power import HOURS_PER_YEAR, SECONDS_PER_HOUR
+from ..progress import Progress
 
 MAX_HM0_BIN = 0.5             # [m] widest Hm0 bin the standard allows
 MAX_TE_BIN = 1.0              # [s] widest Te bin the standard allows
@@ -123,7 +124,7 @@ class SeaStateRecords:
 
 def port_records(hindcast, site: str, *, fmt: str | None = None, sites: SitesConfig | None = None,
                  reader_options: dict | None = None, spectrum: str = "pm", gamma: float = 3.3,
-                 outlier_sigma: float | None = 5.0, progress: bool = False) -> SeaStateRecords:
+                 outlier_sigma: float | None = 5.0, progress: Progress | None = None) -> SeaStateRecords:
     """The QC-passed records of ``site``'s most energetic point in a hindcast file.
 
     The point comes from the site assessment (:func:`oswec_ros.site.assess_file`,

@@ -36,6 +36,7 @@ from ..dynamics import (OUTPUT_FIELDS, DivergenceError, FlapSimulator, Radiation
                         radiation_kernel)
 from ..hydro.coefficients import HingeHydro
 from ..power import energy_flux, summarize
+from ..progress import Progress
 from ..pto import LinearDamper, optimal_passive_damping
 from ..waves import WaveField, energy_period_factor, irregular_wave
 from .engine import ChunkStore, Engine, EngineStats, Task
@@ -164,7 +165,7 @@ def design_model(hydro: HingeHydro, dt: float) -> DesignModel:
 
 
 def study_flap_hydro(records: SeaStateRecords, *, panel_size: float = 1.0, n_omega: int = 30,
-                     cache_dir=None, progress: bool = True) -> Callable[[float], HingeHydro]:
+                     cache_dir=None, progress: Progress | None = None) -> Callable[[float], HingeHydro]:
     """``hydro_fn(width)``: the study's flap at the point's depth, from the cached BEM.
 
     Device names and settings are those of ``oswec design`` (:mod:`oswec_ros.design`),
@@ -322,13 +323,13 @@ class SweepResult:
 
 def run_sweep(records: SeaStateRecords, widths: Sequence[float], dampings: Sequence, engine: Engine, *,
               hydro_fn: Callable[[float], HingeHydro], settings: AepSettings = AepSettings(),
-              store_dir=None, progress: bool = True,
+              store_dir=None, progress: Progress | None = None,
               on_chunk: Callable[[int, int], None] | None = None) -> SweepResult:
     """Power matrices and MAEP of every design (width x damping) over the occupied bins of ``records``.
 
     ``hydro_fn(width)`` gives each width's hydro database (called once per width,
     in this process); ``store_dir`` keeps finished chunks for resuming (None: no
-    resume). ``on_chunk`` as in :meth:`Engine.run`.
+    resume). ``on_chunk`` and ``progress`` as in :meth:`Engine.run`.
     """
     widths, dampings = parse_widths(widths), parse_dampings(dampings)
     bins = Bins.covering(records.hm0, records.te, hm0_width=settings.hm0_bin, te_width=settings.te_bin)

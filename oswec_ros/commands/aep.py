@@ -39,23 +39,25 @@ def run(site: str, out: Path, *, hindcast: Path = DEMO_HINDCAST, fmt: Optional[s
     from ..config import ConfigError, load_sites
     from ..design import DesignError
     from ..site import AssessmentError, HindcastError
+    from .progress import progress_bar
 
     console, err = Console(), Console(stderr=True)
     t0 = time.perf_counter()
     try:
         settings = settings or AepSettings()
         widths, dampings = parse_widths(widths), parse_dampings(dampings)
-        records = port_records(hindcast, site, fmt=fmt, sites=load_sites(sites), spectrum=settings.spectrum,
-                               gamma=settings.gamma, reader_options={"depth": depth} if depth else None,
-                               progress=progress)
+        with progress_bar(enabled=progress) as bars:
+            records = port_records(hindcast, site, fmt=fmt, sites=load_sites(sites), spectrum=settings.spectrum,
+                                   gamma=settings.gamma, reader_options={"depth": depth} if depth else None,
+                                   progress=bars)
         if records.synthetic:
             console.print(f"[bold yellow]{records.source}: SYNTHETIC demonstration hindcast[/]", soft_wrap=True)
-        hydro_fn = study_flap_hydro(records, panel_size=panel_size, cache_dir=cache_dir, progress=progress)
-        with Engine(workers=workers, scheduler=scheduler) as engine:
+        with Engine(workers=workers, scheduler=scheduler) as engine, progress_bar(enabled=progress) as bars:
+            hydro_fn = study_flap_hydro(records, panel_size=panel_size, cache_dir=cache_dir, progress=bars)
             console.print(f"{records.site}: point {records.point_id}, {records.hm0.size:,} records; "
                           f"Dask: {engine.description}", soft_wrap=True)
             result = run_sweep(records, widths, dampings, engine, hydro_fn=hydro_fn, settings=settings,
-                               store_dir=Path(out) / "chunks" if resume else None, progress=progress)
+                               store_dir=Path(out) / "chunks" if resume else None, progress=bars)
     except (AepError, EngineError, ConfigError, DesignError, HindcastError, AssessmentError, ValueError) as e:
         err.print(f"[red]error:[/] {e}", soft_wrap=True)
         return 2

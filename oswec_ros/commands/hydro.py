@@ -58,6 +58,7 @@ def run(device: Path, out: Optional[Path] = None, force: bool = False, cache_dir
 
     from ..config import ConfigError, load_device
     from ..hydro import GeometryError, HydroFileError, get_hydro
+    from .progress import progress_bar
 
     err = Console(stderr=True)
     try:
@@ -67,7 +68,8 @@ def run(device: Path, out: Optional[Path] = None, force: bool = False, cache_dir
 
             paths = build_geometry(dev).export_stl(stl)
             err.print(f"STL written: {', '.join(str(p) for p in paths.values())}")
-        h = get_hydro(dev, cache_dir=cache_dir, force=force, progress=progress)
+        with progress_bar(err, enabled=progress) as bars:
+            h = get_hydro(dev, cache_dir=cache_dir, force=force, progress=bars)
     except (ConfigError, GeometryError, HydroFileError) as e:
         err.print(f"[red]error:[/] {e}")
         return 2

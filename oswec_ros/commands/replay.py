@@ -114,36 +114,26 @@ def _replay(console, bag, *, rate, topics, wait_for, rerun, rerun_url, rrd, doma
     import os
 
     from .. import viz
+    from ..nodes.replay import open_player  # the ROS 2 side, imported only to publish
+    from .progress import progress_bar
 
     if domain_id is not None:
         os.environ["ROS_DOMAIN_ID"] = str(domain_id)
-    from rich.progress import Progress
-
-    from ..record.replay import Player, rclpy
-
     target = viz.RerunTarget.parse(rerun, rerun_url) if rerun else None
-    rclpy.init()
-    player = None
-    try:
-        player = Player(bag, topics=topics or None)
+    with open_player(bag, topics=topics or None) as player:
         watcher = _rerun_watcher(console, bag, target, rrd) if target is not None else None
         if wait_for:
             player.wait_for(wait_for)
         console.print(f"replaying {bag.path} ({'as fast as possible' if rate is None else f'rate {rate}'}, "
                       f"ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')})")
-        with Progress(console=console, transient=True) as bar:
-            task = bar.add_task("replay", total=sum(bag.message_counts()[t] for t in player.topics))
-            stats = player.play(rate, progress=lambda n: bar.update(task, completed=n), observer=watcher)
+        with progress_bar(console) as progress:
+            stats = player.play(rate, progress=progress, observer=watcher)
         if watcher is not None:
             watcher.close()
         console.print(stats.text())
         if watcher is not None and watcher.viewer is not None and watcher.viewer.web_url:
             console.print(f"serving the Rerun web viewer at {watcher.viewer.web_url} (Ctrl-C to stop)")
             watcher.viewer.wait()
-    finally:
-        if player is not None:
-            player.destroy()
-        rclpy.try_shutdown()
 
 
 class _RerunWatcher:

@@ -108,6 +108,7 @@ def run(device: Path, *, wave: WaveKind = WaveKind.regular, height=None, period=
     from ..chain import simulate
     from ..config import ConfigError, load_device
     from ..dynamics import DivergenceError
+    from .progress import progress_bar
 
     err = Console(stderr=True)
     t0 = time.perf_counter()
@@ -115,10 +116,11 @@ def run(device: Path, *, wave: WaveKind = WaveKind.regular, height=None, period=
         dev = load_device(device)
         sea = make_wave(wave, height=height, period=period, hs=hs, tp=tp, spectrum=spectrum, seed=seed,
                         ramp=ramp, water_depth=dev.water_depth)
-        h = hydro_pkg.get_hydro(dev, cache_dir=cache_dir, progress=progress)
-        law = make_pto(dev, h, pto, damping, stiffness)
-        result = simulate(h, sea, law, duration, dt, drag=drag, water_depth=dev.water_depth,
-                          radiation=radiation.value, progress=progress)
+        with progress_bar(err, enabled=progress) as bars:
+            h = hydro_pkg.get_hydro(dev, cache_dir=cache_dir, progress=bars)
+            law = make_pto(dev, h, pto, damping, stiffness)
+            result = simulate(h, sea, law, duration, dt, drag=drag, water_depth=dev.water_depth,
+                              radiation=radiation.value, progress=bars)
     except (ConfigError, ValueError, DivergenceError) as e:  # HydroError is a ValueError
         err.print(f"[red]error:[/] {e}")
         return 2

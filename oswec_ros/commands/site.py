@@ -11,6 +11,7 @@ from rich.console import Console
 from rich.table import Table
 
 from ..config import CONFIG_DIR, REPO_ROOT, ConfigError, load_sites
+from .progress import progress_bar
 
 DEMO_HINDCAST = REPO_ROOT / "data" / "demo" / "caspian_demo_hindcast.nc"
 DEFAULT_OUT = REPO_ROOT / "reports" / "site"
@@ -87,9 +88,10 @@ def assess_command(
             console.print(f"[bold yellow]{title}[/]")
         options = {"chunk_size": chunk_size, "lon": lon, "lat": lat, "depth": depth, "meta": meta}
         t0 = time.perf_counter()
-        result = assess_file(hindcast, fmt_name, site_cfg, reader_options=options,
-                             spectrum=spectrum.value, gamma=gamma,
-                             outlier_sigma=outlier_sigma or None, progress=progress)
+        with progress_bar(enabled=progress) as bars:
+            result = assess_file(hindcast, fmt_name, site_cfg, reader_options=options,
+                                 spectrum=spectrum.value, gamma=gamma,
+                                 outlier_sigma=outlier_sigma or None, progress=bars)
         elapsed = time.perf_counter() - t0
     except (HindcastError, AssessmentError, ConfigError) as e:
         _fail(console, str(e))
@@ -132,11 +134,13 @@ def design_command(
         if not assessment.is_file():
             console.print(f"no assessment at {assessment}: assessing the default (SYNTHETIC demo) "
                           "hindcast first", soft_wrap=True)
-            result = assess_file(DEMO_HINDCAST, sites=site_cfg, progress=progress)
+            with progress_bar(enabled=progress) as bars:
+                result = assess_file(DEMO_HINDCAST, sites=site_cfg, progress=bars)
             result.meta["synthetic"] = True
             assessment = result.write(assessment.parent)[-1]
-        design = design_for_site(name, assessment, widths=width_list, criterion=criterion.value,
-                                 target_period=target_period, panel_size=panel_size, progress=progress)
+        with progress_bar(enabled=progress) as bars:
+            design = design_for_site(name, assessment, widths=width_list, criterion=criterion.value,
+                                     target_period=target_period, panel_size=panel_size, progress=bars)
     except (DesignError, ConfigError, ValueError) as e:
         _fail(console, str(e))
     path = write_design(design, out)

@@ -35,6 +35,7 @@ def study(
 
     from ..study import DEFAULT_CONFIG, StudyError, load_study_config, run_study, write_report
     from ..study.tables import to_markdown
+    from .progress import progress_bar
 
     console = Console(stderr=True)
     try:
@@ -48,8 +49,9 @@ def study(
         console.print(f"[red]error:[/] --hindcast {hindcast}: no such file", soft_wrap=True)
         raise typer.Exit(2)
     try:
-        result = run_study(cfg, out, hydro_cache=hydro_cache, hindcast=hindcast, domain_id=domain_id,
-                           progress=progress, console=console)
+        with progress_bar(console, enabled=progress) as bars:
+            result = run_study(cfg, out, hydro_cache=hydro_cache, hindcast=hindcast, domain_id=domain_id,
+                               progress=bars, console=console)
         report = write_report(result)
     except StudyError as e:
         console.print(f"[red]error:[/] {e}", soft_wrap=True)

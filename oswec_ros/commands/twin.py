@@ -21,6 +21,7 @@ from pathlib import Path
 import typer
 
 from ..config import CONFIG_DIR
+from .progress import progress_bar
 
 DEFAULT_CONFIG = CONFIG_DIR / "twin" / "default.yaml"
 
@@ -76,7 +77,8 @@ def twin(
     try:
         params = cfg.node_params(cfg.parameters(), "flap_dynamics")
         console.print(f"[bold]hydro database[/] for {params.get('device')}")
-        launch.prepare_hydro(params)
+        with progress_bar() as progress:
+            launch.prepare_hydro(params, progress)
         if target is not None:
             viewer, url = _start_viewer(target, work_dir)
             rrd = (bag_dir if record else Path.cwd()) / f"{name}.rrd"

@@ -39,6 +39,7 @@ import time
 
 import numpy as np
 
+from ..progress import Progress, report
 from .geometry import HingeGeometry, build_geometry
 
 LOG = logging.getLogger(__name__)
@@ -130,10 +131,11 @@ def _solve_frequency(solvers, problems):
     raise RuntimeError(f"BEM failed at omega = {problems[0].omega} rad/s with every Green function: {last_error}")
 
 
-def run_bem(device, geometry: HingeGeometry | None = None, *, progress: bool = True,
+def run_bem(device, geometry: HingeGeometry | None = None, *, progress: Progress | None = None,
             omega: np.ndarray | None = None, wave_directions=None, radiating=ALL_DOFS):
     """Radiation (``radiating`` dofs, plus ``omega = inf``) and diffraction sweep.
 
+    ``progress`` (:mod:`oswec_ros.progress`): the frequencies solved.
     Returns ``(dataset, hydrostatics, info)``: the capytaine dataset
     (``e^{-i w t}``), the dict of :func:`hydrostatics`, and a dict of timings,
     panel counts and the Green function used at each frequency.
@@ -156,17 +158,10 @@ def run_bem(device, geometry: HingeGeometry | None = None, *, progress: bool = T
     freqs = [np.inf] + list(w)
     results, gf_used = [], []
     t1 = time.perf_counter()
-    prog = None
-    if progress:
-        from rich.console import Console
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-        prog = Progress(TextColumn("[bold]BEM[/] {task.description}"), BarColumn(), MofNCompleteColumn(),
-                        TimeRemainingColumn(), console=Console(stderr=True), transient=False)
-        task = prog.add_task(f"{geometry.nb_panels} panels", total=len(freqs))
-        prog.start()
+    label = f"[bold]BEM[/] {geometry.nb_panels} panels"
+    report(progress, 0, len(freqs), label)
     try:
-        for om in freqs:
+        for done, om in enumerate(freqs, start=1):
             pbs = [cpt.RadiationProblem(body=body, radiating_dof=d, omega=om, **common) for d in radiating]
             if np.isfinite(om):
                 pbs += [cpt.DiffractionProblem(body=body, wave_direction=float(b), omega=om, **common) for b in dirs]
@@ -175,11 +170,8 @@ def run_bem(device, geometry: HingeGeometry | None = None, *, progress: bool = T
             results.extend(res)
             gf_used.append(name)
             clear_capytaine_caches()
-            if prog is not None:
-                prog.advance(task)
+            report(progress, done, len(freqs), label)
     finally:
-        if prog is not None:
-            prog.stop()
         clear_capytaine_caches()
     t_solve = time.perf_counter() - t1
 

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..progress import Progress
 from .coefficients import HingeHydro, HingeIrf
 from .irf import excitation_irf, fine_damping, fit_state_space, ogilvie_round_trip, radiation_irf
 
@@ -206,7 +207,7 @@ def compute_irf(h: HingeHydro, *, state_space: bool = True, t_end: float = IRF_T
 
 
 # -------------------------------------------------------------- building
-def build_dataset(device, *, progress: bool = True, geometry=None):
+def build_dataset(device, *, progress: Progress | None = None, geometry=None):
     """Run the BEM and attach to its dataset what the readers need (JSON attrs)."""
     from .bem import run_bem
     from .geometry import build_geometry
@@ -240,12 +241,12 @@ def build_dataset(device, *, progress: bool = True, geometry=None):
     return ds
 
 
-def get_hydro(device, *, cache_dir=None, force: bool = False, progress: bool = True) -> HingeHydro:
+def get_hydro(device, *, cache_dir=None, force: bool = False, progress: Progress | None = None) -> HingeHydro:
     """Hinge hydrodynamics of ``device``, from the cache or a fresh BEM sweep.
 
     ``meta`` of the result carries ``hash``, ``path`` (HDF5), ``netcdf_path``,
     ``nb_panels``, timings (``time_total_s``, ``time_solve_s``, ...),
-    ``cache_hit`` and the natural period.
+    ``cache_hit`` and the natural period. ``progress`` (:mod:`oswec_ros.progress`): the BEM's.
     """
     from .bemio import read_hinge_h5, write_bemio_h5, write_netcdf
 

@@ -61,7 +61,7 @@ def wamit_comparison(panel_size: float = 0.5, omega=None, *, device=None) -> dic
     omega = np.linspace(0.2, 3.0, 15) if omega is None else np.asarray(omega, float)
     geom = build_geometry(dev, flap_bottom_z=WECSIM_FLAP_BOTTOM_Z)
     t0 = time.perf_counter()
-    ds, _, info = run_bem(dev, geom, omega=omega, wave_directions=[], radiating=("Hinge_pitch",), progress=False)
+    ds, _, info = run_bem(dev, geom, omega=omega, wave_directions=[], radiating=("Hinge_pitch",))
     elapsed = time.perf_counter() - t0
     wam = read_wamit_1(data_dir() / "oswec.1", rho=dev.hydro.rho)
     lever = dev.mass.cog_z - dev.hinge_z
@@ -90,7 +90,7 @@ def mesh_convergence(panel_sizes=(1.0, 0.7, 0.5), omega=None, *, device=None) ->
         dev = device_with(device, panel_size=ps)
         geom = build_geometry(dev)
         t0 = time.perf_counter()
-        ds, _, _ = run_bem(dev, geom, omega=omega, radiating=("Hinge_pitch",), progress=False)
+        ds, _, _ = run_bem(dev, geom, omega=omega, radiating=("Hinge_pitch",))
         x = np.abs(np.asarray(ds.excitation_force.sel(influenced_dof="Hinge_pitch", omega=omega).values)).ravel()
         out.append({"panel_size": ps, "nb_panels": geom.nb_panels, "omega": omega,
                     "A": _hinge(ds, "added_mass", omega=omega), "B": _hinge(ds, "radiation_damping", omega=omega),
@@ -145,7 +145,7 @@ def haskind(panel_size: float = 1.0, omega=None, n_dirs: int = 7, *, device=None
     dev = device_with(device, panel_size=panel_size)
     omega = np.array([0.5, 0.785, 1.2, 2.0]) if omega is None else np.asarray(omega, float)
     betas = np.linspace(0.0, np.pi / 2, n_dirs)
-    ds, _, _ = run_bem(dev, omega=omega, wave_directions=betas, radiating=("Hinge_pitch",), progress=False)
+    ds, _, _ = run_bem(dev, omega=omega, wave_directions=betas, radiating=("Hinge_pitch",))
     b = _hinge(ds, "radiation_damping", omega=omega)
     x = np.asarray(ds.excitation_force.sel(influenced_dof="Hinge_pitch", omega=omega)
                    .transpose("omega", "wave_direction").values)
@@ -207,7 +207,7 @@ def main(argv=None) -> int:
 
     dev = device_with(panel_size=1.0 if quick else 0.6)
     with tempfile.TemporaryDirectory() as tmp:
-        h = get_hydro(dev, cache_dir=tmp, progress=False)
+        h = get_hydro(dev, cache_dir=tmp)
     print(f"panels {h.meta['nb_panels']}: A from K within {100 * h.irf.ogilvie_error_added_mass:.2f} % of max A, "
           f"B within {100 * h.irf.ogilvie_error_damping:.3f} % of max B; T_n = {h.meta['natural_period_s']:.2f} s; "
           f"state-space order {h.irf.state_space['order'] if h.irf.state_space else '-'} "

@@ -8,6 +8,7 @@ naming the parameter, before anything runs.
 
 from __future__ import annotations
 
+import importlib
 import math
 import os
 import signal
@@ -15,14 +16,28 @@ import sys
 from dataclasses import dataclass
 from typing import Any, Callable
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-import rclpy  # noqa: E402
-from rcl_interfaces.msg import ParameterDescriptor  # noqa: E402
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy  # noqa: E402
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from ..record.schema import SchemaError, split_type
+
+# What every process of the twin runs with unless the user set it: DDS discovery on this machine
+# (widen ROS_AUTOMATIC_DISCOVERY_RANGE for a real multi-host deployment).
+ROS_ENV_DEFAULTS = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+
+def set_ros_defaults(env=None):
+    """Put :data:`ROS_ENV_DEFAULTS` into ``env`` (default: this process's environment, which
+    rclpy.init reads) where not set; returns ``env``. Called before rclpy.init, not at import:
+    importing a node module changes nothing."""
+    env = os.environ if env is None else env
+    for key, value in ROS_ENV_DEFAULTS.items():
+        env.setdefault(key, value)
+    return env
+
 
 # Every step's messages: reliable, deep enough that a slow subscriber never drops one in a run.
 STEP_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
@@ -156,6 +171,16 @@ def not_yet_listening(node: Node, publishers: dict, names) -> list[str]:
     return [f"node {n}" for n in names if n not in listening] + missing
 
 
+def message_class(msgtype: str):
+    """The generated Python class of ``pkg/msg/Type`` (what a raw subscription or a replay publisher
+    needs)."""
+    package, name = split_type(msgtype)
+    try:
+        return getattr(importlib.import_module(f"{package}.msg"), name)
+    except (ImportError, AttributeError) as e:
+        raise SchemaError(f"{msgtype}: no Python message class installed ({e})") from None
+
+
 def make_executor():
     """rclpy's EventsExecutor (Jazzy, experimental): several times less overhead per callback
     than the SingleThreadedExecutor, which is what lets the lockstep loop reach 1000s of steps/s."""
@@ -199,6 +224,7 @@ def run(node_name: str, cls: type[TwinNode], args: list[str] | None = None) -> i
         print_help(node_name, cls, cls.__doc__ or "")
         return 0
     die_with_launcher()
+    set_ros_defaults()
     rclpy.init(args=argv)
     node = None
     try:

@@ -25,7 +25,8 @@ import yaml
 
 from ..config import ConfigError, load_device, read_yaml
 from ..domain import reserve_domain_id
-from .base import LAUNCHER_PID
+from ..progress import Progress
+from .base import LAUNCHER_PID, set_ros_defaults
 from .params import resolve_path
 
 NODES = ("sea_state", "pto_controller", "flap_dynamics")  # start order: the simulator last
@@ -79,8 +80,7 @@ def _apply_override(data: dict, item: str) -> None:
 
 def ros_environment(domain_id: int | None = None, log_dir: str | None = None) -> dict:
     """The nodes' environment: discovery on this machine unless the user widened it."""
-    env = dict(os.environ)
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env = set_ros_defaults(dict(os.environ))
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)
     if "ROS_DOMAIN_ID" not in env:  # a domain no other twin run on this machine uses
@@ -90,8 +90,9 @@ def ros_environment(domain_id: int | None = None, log_dir: str | None = None) ->
     return env
 
 
-def prepare_hydro(params: dict, progress: bool = True):
-    """Build (or find in the cache) the device's hydro database before any node starts."""
+def prepare_hydro(params: dict, progress: Progress | None = None):
+    """Build (or find in the cache) the device's hydro database before any node starts
+    (``progress``: the BEM's, :mod:`oswec_ros.progress`)."""
     from ..hydro import get_hydro
     device_path = params.get("device")
     if not device_path:
@@ -224,6 +225,7 @@ def run_in_process(cfg: TwinConfig, *, work_dir: Path, extra_nodes: tuple[str, .
     from .base import make_executor
 
     params_file, summary_path = _write_params(cfg, work_dir, extra_nodes)
+    set_ros_defaults()
     rclpy.init(args=["oswec-twin", "--ros-args", "--params-file", str(params_file)])
     nodes = []
     try:

@@ -31,4 +31,4 @@ def load_hydro_param(device: DeviceConfig, cache: str):
     (empty = the default cache), built there if missing: ``oswec twin`` builds it before any node
     starts, so for its nodes this is a cache hit."""
     from ..hydro import get_hydro
-    return get_hydro(device, cache_dir=cache or None, progress=False)
+    return get_hydro(device, cache_dir=cache or None)

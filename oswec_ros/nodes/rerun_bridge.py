@@ -16,7 +16,7 @@ from oswec_interfaces.msg import FlapState, PowerReport, SeaState
 from .. import viz
 from .base import Param, ParameterError, TwinNode, one_of, positive, run
 from .params import DEVICE_PARAM, load_device_param
-from .recorder import FOLLOW_PARAMS, FOLLOW_QOS, FollowsRun
+from .follow import FOLLOW_PARAMS, FOLLOW_QOS, FollowsRun
 
 NAME = "rerun_bridge"
 TOPICS = {"/flap_state": FlapState, "/sea_state": SeaState, "/power": PowerReport}

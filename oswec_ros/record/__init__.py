@@ -1,7 +1,8 @@
 """Recorded twin runs: bags in the rosbag2 MCAP layout, reading, recovery, summary, provenance.
 
-Everything here but :mod:`oswec_ros.record.replay` (which republishes a bag over
-ROS 2) works without ROS: a bag is read with the schemas stored in it.
+Pure MCAP, no ROS import: a bag is read with the schemas stored in it, written with the
+definitions installed by the message package. The ROS 2 side lives in ``oswec_ros.nodes``:
+the ``recorder`` node writes bags, :mod:`oswec_ros.nodes.replay` republishes one.
 """
 
 from .bag import PROVENANCE, BagExistsError, BagWriter, stamp_ns

@@ -4,8 +4,9 @@ The twin's topics and their types are fixed (:data:`TWIN_TOPICS`). A message
 definition is written the way rosbag2 writes it (schema encoding ``ros2msg``):
 the ``.msg`` text of the type as installed (``share/<pkg>/msg/<Type>.msg``,
 found through the ament index), then every type it depends on, each after a
-line of 80 ``=`` and ``MSG: pkg/Type``. The type hash (RIHS01) is the one
-rosidl generated (``share/<pkg>/msg/<Type>.json``).
+line of 80 ``=`` and ``MSG: pkg/Type``. The type hash (RIHS01) and the
+nested field types come from the type description rosidl generated
+(``share/<pkg>/msg/<Type>.json``): neither rclpy nor rosidl is imported here.
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ def _share_dir(package: str) -> Path:
         raise SchemaError(f"message package {package!r} is not installed (ament index): {e}") from None
 
 
-def _split(msgtype: str) -> tuple[str, str]:
+def split_type(msgtype: str) -> tuple[str, str]:
     """'pkg/msg/Type' or 'pkg/Type' -> ('pkg', 'Type')."""
     parts = msgtype.split("/")
     if len(parts) not in (2, 3) or (len(parts) == 3 and parts[1] != "msg"):
@@ -63,7 +64,7 @@ def _split(msgtype: str) -> tuple[str, str]:
 @cache
 def msg_text(msgtype: str) -> str:
     """The installed ``.msg`` text of ``pkg/msg/Type``."""
-    package, name = _split(msgtype)
+    package, name = split_type(msgtype)
     path = _share_dir(package) / "msg" / f"{name}.msg"
     if not path.is_file():
         raise SchemaError(f"{msgtype}: no message definition at {path}")
@@ -71,12 +72,10 @@ def msg_text(msgtype: str) -> str:
 
 
 def _dependencies(msgtype: str) -> list[str]:
-    """Non-primitive field types of ``msgtype`` (rosidl's own .msg parser), as 'pkg/msg/Type'."""
-    from rosidl_adapter.parser import parse_message_string
-
-    package, name = _split(msgtype)
-    spec = parse_message_string(package, name, msg_text(msgtype))
-    return [f"{f.type.pkg_name}/msg/{f.type.type}" for f in spec.fields if not f.type.is_primitive_type()]
+    """Non-primitive field types of ``msgtype``, in field order, as 'pkg/msg/Type' (from the type
+    description rosidl generated, so no .msg parser is needed)."""
+    fields = _type_description(msgtype)["type_description_msg"]["type_description"]["fields"]
+    return [f["type"]["nested_type_name"] for f in fields if f["type"]["nested_type_name"]]
 
 
 @cache
@@ -93,21 +92,31 @@ def message_definition(msgtype: str) -> str:
     visit(msgtype)
     parts = [msg_text(msgtype).rstrip("\n")]
     for dep in seen:
-        package, name = _split(dep)
+        package, name = split_type(dep)
         parts.append(f"{SEPARATOR}\nMSG: {package}/{name}\n{msg_text(dep).rstrip(chr(10))}")
     return "\n".join(parts) + "\n"
 
 
 @cache
-def type_hash(msgtype: str) -> str:
-    """The RIHS01 type description hash rosidl generated for ``msgtype``."""
-    package, name = _split(msgtype)
+def _type_description(msgtype: str) -> dict:
+    """The type description rosidl generated for ``msgtype`` (``share/<pkg>/msg/<Type>.json``)."""
+    package, name = split_type(msgtype)
     path = _share_dir(package) / "msg" / f"{name}.json"
     try:
-        hashes = json.loads(path.read_text())["type_hashes"]
-    except (OSError, KeyError, json.JSONDecodeError) as e:
-        raise SchemaError(f"{msgtype}: no type hash in {path}: {e}") from None
-    return next(h["hash_string"] for h in hashes if h["type_name"] == f"{package}/msg/{name}")
+        return json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise SchemaError(f"{msgtype}: no type description at {path}: {e}") from None
+
+
+@cache
+def type_hash(msgtype: str) -> str:
+    """The RIHS01 type description hash rosidl generated for ``msgtype``."""
+    package, name = split_type(msgtype)
+    try:
+        hashes = _type_description(msgtype)["type_hashes"]
+        return next(h["hash_string"] for h in hashes if h["type_name"] == f"{package}/msg/{name}")
+    except (KeyError, StopIteration) as e:
+        raise SchemaError(f"{msgtype}: no type hash in its type description: {e!r}") from None
 
 
 @dataclass(frozen=True)
@@ -126,14 +135,3 @@ class TopicInfo:
             raise SchemaError(f"{topic!r} is not a twin topic; twin topics: {', '.join(TWIN_TOPICS)}")
         msgtype = TWIN_TOPICS[topic]
         return cls(topic, msgtype, message_definition(msgtype), type_hash(msgtype), qos_profile(topic))
-
-
-def message_class(msgtype: str):
-    """The generated Python class of ``pkg/msg/Type`` (e.g. for a raw subscription)."""
-    import importlib
-
-    package, name = _split(msgtype)
-    try:
-        return getattr(importlib.import_module(f"{package}.msg"), name)
-    except (ImportError, AttributeError) as e:
-        raise SchemaError(f"{msgtype}: no Python message class installed ({e})") from None

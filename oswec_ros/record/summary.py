@@ -10,6 +10,9 @@ summary's to round-off (:func:`compare_with_live`).
 What a bag cannot know: the live fault counters (fallback, late, stale,
 rejected). The bag summary counts instead ``no_command``: steps for which no
 ``/pto_command`` was recorded.
+
+The messages decoded from the bag are read by :mod:`oswec_ros.messages`, the very
+readers the live nodes use (nothing of ``nodes/`` is imported: no ROS here).
 """
 
 from __future__ import annotations
@@ -19,8 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..dynamics import StepOutput
-from ..power import absorbed_power
+from ..messages import from_time, step_output, wave_from_msg
 from ..run import RunRecord, TwinSummary
 from .provenance import HYDRO_SCALARS
 from .reader import Bag, BagError
@@ -59,14 +61,6 @@ def _float(bag: Bag, key: str) -> float | None:
         return None
 
 
-def step_output(msg, t: float) -> StepOutput:
-    """A recorded FlapState as the core's StepOutput (power recomputed exactly as the core does)."""
-    from ..nodes.convert import FLAP_FIELDS
-    values = {src: getattr(msg, dst) for src, dst in FLAP_FIELDS.items()}
-    return StepOutput(t=t, step=msg.step, **values,
-                      power=float(absorbed_power(msg.torque_pto, msg.pitch_rate)))
-
-
 @dataclass
 class BagRun:
     """The parts of a recorded run that a summary needs."""
@@ -79,8 +73,6 @@ class BagRun:
 
 def load_run(bag: Bag) -> BagRun:
     """Read /wave_spectrum, /flap_state and /pto_command into a RunRecord."""
-    from ..nodes.convert import from_time, wave_from_msg
-
     wave_msg = bag.first("/wave_spectrum")
     if wave_msg is None:
         raise BagError(f"{bag.mcap_path}: no /wave_spectrum message: the sea of the run is unknown")

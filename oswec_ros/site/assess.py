@@ -25,6 +25,7 @@ import numpy as np
 import pandas as pd
 
 from ..config import SitesConfig
+from ..progress import Progress, report
 from ..waves import energy_period_factor
 from .energy import energy_flux, energy_flux_deep, periods
 from .qc import (REASONS, log_height, outlier_mask, outlier_statistics, port_index, qc_codes, record_height,
@@ -221,19 +222,14 @@ def _port_summary(table: pd.DataFrame, sites: SitesConfig) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _progress(chunks: Iterable[pd.DataFrame], description: str, enabled: bool) -> Iterator[pd.DataFrame]:
-    if not enabled:
-        yield from chunks
-        return
-    from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
-
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
-                  TextColumn("{task.completed:,.0f} records"), TimeElapsedColumn(),
-                  transient=True) as bar:
-        task = bar.add_task(description, total=None)
-        for chunk in chunks:
-            yield chunk
-            bar.advance(task, len(chunk))
+def _progress(chunks: Iterable[pd.DataFrame], label: str, progress: Progress | None) -> Iterator[pd.DataFrame]:
+    """The chunks, reporting the records read (total unknown) to ``progress``."""
+    done = 0
+    report(progress, done, None, label)
+    for chunk in chunks:
+        yield chunk
+        done += len(chunk)
+        report(progress, done, None, label)
 
 
 @dataclass
@@ -269,7 +265,7 @@ class Assessment:
 
 def assess(open_chunks: Callable[[], Iterable[pd.DataFrame]], sites: SitesConfig, *,
            spectrum: str = "pm", gamma: float = 3.3, outlier_sigma: float | None = 5.0,
-           progress: bool = False, source: str = "") -> Assessment:
+           progress: Progress | None = None, source: str = "") -> Assessment:
     """Assess a hindcast for the ports of ``sites`` (rho, g from the sites file).
 
     ``open_chunks(columns)`` returns a fresh iterator of tidy chunks; ``columns``
@@ -277,7 +273,8 @@ def assess(open_chunks: Callable[[], Iterable[pd.DataFrame]], sites: SitesConfig
     called twice when ``outlier_sigma`` is set: pass 1 gathers each point's mean
     and spread of ln H over its valid heights (0 <= H <= HEIGHT_MAX), pass 2
     does the rest. ``spectrum``/``gamma``: the shape used for J
-    and Te/Tp. Raises :class:`AssessmentError` when no record lies in any box.
+    and Te/Tp. ``progress`` (:mod:`oswec_ros.progress`): the records read in each pass.
+    Raises :class:`AssessmentError` when no record lies in any box.
     """
     rho, g = sites.rho, sites.g
     points = _Points()

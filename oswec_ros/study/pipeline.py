@@ -10,7 +10,8 @@ summary.json, each design's device YAML and hydro database (HDF5), each twin
 run's bag (or, without a recorder, the flap_dynamics node's NetCDF and
 summary JSON).
 
-Nothing here imports rclpy: the nodes run in their own processes.
+Nothing here imports rclpy: the nodes run in their own processes. Progress goes to a
+callback (:mod:`oswec_ros.progress`); ``oswec study`` draws it.
 """
 
 from __future__ import annotations
@@ -22,9 +23,9 @@ from pathlib import Path
 
 import pandas as pd
 from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from ..config import ConfigError, HydroSettings, WaveSpec, load_sites
+from ..progress import Progress, report
 from .config import PtoCase, StudyConfig
 
 
@@ -80,7 +81,7 @@ class StudyResult:
 
 
 # ------------------------------------------------------------- the steps
-def assess_sites(cfg: StudyConfig, out_dir: Path, progress: bool):
+def assess_sites(cfg: StudyConfig, out_dir: Path, progress: Progress | None):
     """Site assessment of the configured hindcast into ``out_dir/site`` -> (Assessment, summary.json)."""
     from ..site import AssessmentError, HindcastError, assess_file
     from ..site.synthetic import synthetic_title
@@ -109,7 +110,7 @@ def chosen_sea_states(cfg: StudyConfig, assessment_json: Path) -> dict:
         raise StudyError(f"chosen points: {e}") from None
 
 
-def _cached_hydro(cache: Path, progress: bool):
+def _cached_hydro(cache: Path, progress: Progress | None):
     from ..hydro import get_hydro
 
     def hydro_fn(device):
@@ -123,7 +124,7 @@ def with_bem(device, bem, name: str | None = None):
     return device.model_copy(update={"hydro": hydro, **({"name": name} if name else {})})
 
 
-def design_ports(cfg: StudyConfig, seas: dict, out_dir: Path, cache: Path, progress: bool):
+def design_ports(cfg: StudyConfig, seas: dict, out_dir: Path, cache: Path, progress: Progress | None):
     """Flap design per port -> (designs, device files); the devices get the study's BEM settings."""
     from ..design import DesignError, design_for_site, write_design
 
@@ -214,27 +215,21 @@ def bag_problem(bag: Path, n_steps: int) -> str | None:
     return None
 
 
-def _progress(enabled: bool, console: Console) -> Progress:
-    return Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-                    TimeElapsedColumn(), console=console, disable=not enabled)
-
-
 def run_twin_cases(cfg: StudyConfig, seas: dict, device_files: dict, out_dir: Path, cache: Path, *,
-                   stamp: str, env: dict, progress: bool, console: Console) -> list[TwinCase]:
+                   stamp: str, env: dict, progress: Progress | None, console: Console) -> list[TwinCase]:
     """Every port x PTO case through the twin; bags in ``cfg.bags_dir/<study>-<stamp>-<port>-<case>``."""
     record = recorder_installed()
     if not record:
         console.print("[yellow]note:[/] the twin's recorder node is not installed: no bags; the study "
                       "reads the flap_dynamics node's NetCDF and summary instead", soft_wrap=True)
     runs = []
-    with _progress(progress, console) as bar:
-        task = bar.add_task("twin runs (ROS 2 nodes)", total=len(seas) * len(cfg.pto_cases))
-        for port, sea in seas.items():
-            for case in cfg.pto_cases:
-                bar.update(task, description=f"twin run {port} / {case.name}")
-                runs.append(_recorded_run(cfg, port, case, device_files[port], sea, out_dir, cache, env,
-                                          f"{cfg.name}-{stamp}-{port.lower()}-{case.name}", record, console))
-                bar.advance(task)
+    total = len(seas) * len(cfg.pto_cases)
+    for port, sea in seas.items():
+        for case in cfg.pto_cases:
+            report(progress, len(runs), total, f"twin run {port} / {case.name}")
+            runs.append(_recorded_run(cfg, port, case, device_files[port], sea, out_dir, cache, env,
+                                      f"{cfg.name}-{stamp}-{port.lower()}-{case.name}", record, console))
+    report(progress, len(runs), total, "twin runs (ROS 2 nodes)")
     return runs
 
 
@@ -278,8 +273,8 @@ def sea_wave(cfg: StudyConfig, sea, water_depth: float):
     return spec.build(water_depth=water_depth)
 
 
-def width_sweep(cfg: StudyConfig, seas: dict, designs: dict, cache: Path, *, progress: bool,
-                console: Console) -> pd.DataFrame:
+def width_sweep(cfg: StudyConfig, seas: dict, designs: dict, cache: Path, *,
+                progress: Progress | None = None) -> pd.DataFrame:
     """Capture factor against flap width at each port: headless chain runs (no ROS), same sea and PTO cases."""
     from ..chain import simulate
     from ..design import flap_device
@@ -288,36 +283,37 @@ def width_sweep(cfg: StudyConfig, seas: dict, designs: dict, cache: Path, *, pro
     sites = load_sites(cfg.sites)
     rows = []
     widths = sorted(cfg.width_sweep.widths)
-    with _progress(progress, console) as bar:
-        task = bar.add_task("width sweep (headless)", total=len(seas) * len(widths))
-        for port, sea in seas.items():
-            depth = designs[port].device.water_depth
-            wave = sea_wave(cfg, sea, depth)
-            for w in widths:
-                bar.update(task, description=f"width sweep {port} {w:g} m")
-                dev = with_bem(flap_device(f"{port.lower()}_w{w:g}", depth, w, rho=sites.rho, g=sites.g),
-                               cfg.width_sweep.bem)
-                hydro = get_hydro(dev, cache_dir=cache, progress=False)
-                for case in cfg.pto_cases:
-                    model = _pto_model(case, hydro)
-                    res = simulate(hydro, wave, model, duration=cfg.runs.duration, dt=cfg.runs.dt)
-                    p = res.summary.power
-                    rows.append({"port": port, "width": w, "case": case.name,
-                                 "damping": res.summary.pto_gains["damping"],
-                                 "natural_period": hydro.natural_period, "mean_power": p.mean_power,
-                                 "incident_power": p.incident_power, "energy_flux": p.energy_flux,
-                                 "capture_factor": p.capture_factor, "hydro_file": hydro.meta["path"]})
-                bar.advance(task)
+    total, done = len(seas) * len(widths), 0
+    for port, sea in seas.items():
+        depth = designs[port].device.water_depth
+        wave = sea_wave(cfg, sea, depth)
+        for w in widths:
+            report(progress, done, total, f"width sweep {port} {w:g} m")
+            dev = with_bem(flap_device(f"{port.lower()}_w{w:g}", depth, w, rho=sites.rho, g=sites.g),
+                           cfg.width_sweep.bem)
+            hydro = get_hydro(dev, cache_dir=cache)
+            for case in cfg.pto_cases:
+                model = _pto_model(case, hydro)
+                res = simulate(hydro, wave, model, duration=cfg.runs.duration, dt=cfg.runs.dt)
+                p = res.summary.power
+                rows.append({"port": port, "width": w, "case": case.name,
+                             "damping": res.summary.pto_gains["damping"],
+                             "natural_period": hydro.natural_period, "mean_power": p.mean_power,
+                             "incident_power": p.incident_power, "energy_flux": p.energy_flux,
+                             "capture_factor": p.capture_factor, "hydro_file": hydro.meta["path"]})
+            done += 1
+    report(progress, done, total, "width sweep (headless)")
     return pd.DataFrame(rows)
 
 
 # ------------------------------------------------------------ the whole
 def run_study(cfg: StudyConfig, out_dir, *, hydro_cache=None, hindcast=None, domain_id: int | None = None,
-              progress: bool = True, console: Console | None = None) -> StudyResult:
+              progress: Progress | None = None, console: Console | None = None) -> StudyResult:
     """Run the whole study into ``out_dir`` and return its :class:`StudyResult` (no report yet).
 
     ``hindcast`` overrides the configuration's file; ``hydro_cache`` the hydro cache folder
-    (default: :func:`oswec_ros.hydro.default_cache_dir`); ``domain_id`` the nodes' ROS_DOMAIN_ID.
+    (default: :func:`oswec_ros.hydro.default_cache_dir`); ``domain_id`` the nodes' ROS_DOMAIN_ID;
+    ``progress`` (:mod:`oswec_ros.progress`) follows each step in turn.
     """
     from ..hydro import default_cache_dir, get_hydro
     from ..nodes import launch
@@ -359,7 +355,7 @@ def run_study(cfg: StudyConfig, out_dir, *, hydro_cache=None, hindcast=None, dom
                           console=console)
     done("4/5 twin runs through the ROS 2 nodes")
     step("5/5 width sweep (headless chain)")
-    sweep = width_sweep(cfg, seas, designs, cache, progress=progress, console=console)
+    sweep = width_sweep(cfg, seas, designs, cache, progress=progress)
     done("5/5 width sweep (headless chain)")
     return StudyResult(config=cfg, out_dir=out_dir, hydro_cache=cache, assessment_json=assessment_json,
                        synthetic=bool(assessment.meta["synthetic"]), site_summary=assessment.summary,

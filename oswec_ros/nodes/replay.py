@@ -1,4 +1,6 @@
-"""Republish a recorded bag over ROS 2, with /clock (the one module of record/ that uses rclpy).
+"""Republish a recorded bag over ROS 2, with /clock: the ROS 2 side of ``oswec replay``.
+
+The bag is read by :mod:`oswec_ros.record` (pure MCAP); this module only publishes.
 
 Messages go out in log-time (simulation-time) order as recorded (the CDR bytes
 unchanged), each topic with its recorded QoS (``/wave_spectrum``
@@ -11,20 +13,21 @@ or left out of ``topics``) one is made at each new message time, so nodes with
 
 from __future__ import annotations
 
-import os
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import Iterator
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+import rclpy
+from builtin_interfaces.msg import Time
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
 
-import rclpy  # noqa: E402
-from rclpy.duration import Duration  # noqa: E402
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from rclpy.serialization import serialize_message  # noqa: E402
-
-from ..nodes.base import not_yet_listening  # noqa: E402
-from .reader import Bag, BagError  # noqa: E402
-from .schema import message_class  # noqa: E402
+from ..progress import Progress, report
+from ..record import Bag, BagError
+from .base import message_class, not_yet_listening, set_ros_defaults
 
 WAIT_TIMEOUT = 30.0  # [s] for the nodes of ``wait_for``
 ACK_TIMEOUT = 5.0    # [s] at the end, for reliable subscribers to acknowledge the last messages
@@ -78,7 +81,7 @@ class Player:
         self.publishers = {t: self.node.create_publisher(message_class(types[t]), t, _qos(metadata[t]))
                            for t in self.topics}
         self.clock_pub = None if "/clock" in self.publishers else self.node.create_publisher(
-            message_class("rosgraph_msgs/msg/Clock"), "/clock", _qos(metadata.get("/clock", {})))
+            Clock, "/clock", _qos(metadata.get("/clock", {})))
 
     def wait_for(self, nodes, timeout: float = WAIT_TIMEOUT) -> None:
         """Block until every node in ``nodes`` listens, as flap_dynamics waits for its followers
@@ -92,11 +95,14 @@ class Player:
                 raise TimeoutError(f"replay: still waiting after {timeout} s for {', '.join(missing)}")
             time.sleep(0.05)
 
-    def play(self, rate: float | None = 1.0, progress=None, observer=None) -> ReplayStats:
+    def play(self, rate: float | None = 1.0, progress: Progress | None = None, observer=None) -> ReplayStats:
         """Publish every message; ``rate`` None = as fast as possible. ``observer(raw)`` sees each
-        message once published, ``progress(n)`` is called every 1000 messages. Ctrl-C stops it
-        (``interrupted``)."""
+        message once published; ``progress`` (:mod:`oswec_ros.progress`) hears of every 1000th.
+        Ctrl-C stops it (``interrupted``)."""
         stats = ReplayStats(counts=dict.fromkeys(self.topics, 0))
+        counts = self.bag.message_counts()
+        total = sum(counts[t] for t in self.topics)
+        report(progress, 0, total, "replay")
         wall0, sim0, last_clock = time.perf_counter(), None, None
         try:
             for m in self.bag.messages(self.topics):
@@ -112,8 +118,8 @@ class Player:
                 stats.counts[m.topic] += 1
                 stats.messages += 1
                 stats.sim_end = m.log_time * 1e-9
-                if progress is not None and stats.messages % 1000 == 0:
-                    progress(stats.messages)
+                if stats.messages % 1000 == 0:
+                    report(progress, stats.messages, total, "replay")
         except KeyboardInterrupt:
             stats.interrupted = True
         stats.sim_start = (sim0 or 0) * 1e-9
@@ -127,9 +133,7 @@ class Player:
         self.node.destroy_node()
 
 
-def _clock(ns: int):
-    from builtin_interfaces.msg import Time
-    Clock = message_class("rosgraph_msgs/msg/Clock")
+def _clock(ns: int) -> bytes:
     return serialize_message(Clock(clock=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)))
 
 
@@ -139,16 +143,25 @@ def _sleep_until(t: float) -> None:
         time.sleep(delay)
 
 
-def replay(bag: Bag, *, rate: float | None = 1.0, topics=None, wait_for=(), progress=None) -> ReplayStats:
-    """Init ROS 2, republish ``bag``, shut down (see :class:`Player`)."""
+@contextmanager
+def open_player(bag: Bag, *, topics=None) -> Iterator[Player]:
+    """ROS 2 initialised (discovery on this machine unless set otherwise), a :class:`Player` of
+    ``bag``; the player destroyed and ROS 2 shut down on the way out."""
+    set_ros_defaults()
     rclpy.init()
     player = None
     try:
         player = Player(bag, topics=topics)
-        if wait_for:
-            player.wait_for(wait_for)
-        return player.play(rate, progress)
+        yield player
     finally:
         if player is not None:
             player.destroy()
         rclpy.try_shutdown()
+
+
+def replay(bag: Bag, *, rate: float | None = 1.0, topics=None, wait_for=(), progress=None) -> ReplayStats:
+    """Init ROS 2, republish ``bag``, shut down (see :class:`Player`)."""
+    with open_player(bag, topics=topics) as player:
+        if wait_for:
+            player.wait_for(wait_for)
+        return player.play(rate, progress)
