@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..progress import Progress
 from .adapter import hinge_from_dataset
 from .bem import GF_SETTINGS, run_bem
 from .bemio import HydroFileError, read_hinge_h5, write_bemio_h5, write_netcdf
@@ -89,7 +90,7 @@ def cache_paths(device, cache_dir=None) -> tuple[str, Path, Path]:
 
 
 # -------------------------------------------------------------- building
-def build_dataset(device, *, progress: bool = True, geometry=None):
+def build_dataset(device, *, progress: Progress | None = None, geometry=None):
     """Run the BEM and attach to its dataset what the readers need (JSON attrs)."""
     t0 = time.perf_counter()
     geometry = geometry or build_geometry(device)
@@ -120,12 +121,12 @@ def build_dataset(device, *, progress: bool = True, geometry=None):
     return ds
 
 
-def get_hydro(device, *, cache_dir=None, force: bool = False, progress: bool = True) -> HingeHydro:
+def get_hydro(device, *, cache_dir=None, force: bool = False, progress: Progress | None = None) -> HingeHydro:
     """Hinge hydrodynamics of ``device``, from the cache or a fresh BEM sweep.
 
     ``meta`` of the result carries ``hash``, ``path`` (HDF5), ``netcdf_path``,
     ``nb_panels``, timings (``time_total_s``, ``time_solve_s``, ...),
-    ``cache_hit`` and the natural period.
+    ``cache_hit`` and the natural period. ``progress`` (:mod:`oswec_ros.progress`): the BEM's.
     """
     t0 = time.perf_counter()
     key, h5_path, nc_path = cache_paths(device, cache_dir)
