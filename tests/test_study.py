@@ -42,7 +42,7 @@ def study_run(tmp_path_factory):
     out, bags = root / "report", root / "bags"
     result = CliRunner().invoke(_app(), ["study", "--config", str(CI_CONFIG), "--out", str(out),
                                          "--hydro-cache", str(root / "hydro"), "--bags", str(bags),
-                                         "--domain-id", "77", "--no-progress"])
+                                         "--no-progress"])
     assert result.exit_code == 0, result.output + repr(result.exception)
     return {"out": out, "bags": bags, "cache": root / "hydro", "output": result.output,
             "results": json.loads((out / "results.json").read_text()),
