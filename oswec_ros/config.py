@@ -5,6 +5,13 @@ unless a field says otherwise. Vertical coordinates ``z`` are measured upwards
 from the still-water level (z = 0 at the surface, z = -depth at the seabed),
 as in Capytaine and WEC-Sim.
 
+Each model is the one definition of its concept: the node parameters
+(:func:`oswec_ros.nodes.params.declare_model`) and the command-line options are
+made from it. Every field's description ends with its unit in brackets (``[-]``
+when it has none) and its range is a pydantic constraint; a field that names
+something from a registry (PTO laws, spectra) is a ``Literal`` of that registry's
+names, so a law or spectrum added there is accepted here.
+
 Errors from :func:`load_yaml` name the file, the key path and what was
 expected, e.g. ``config/devices/x.yaml: flap.width: Input should be greater
 than 0 (got -3)``.
@@ -18,9 +25,17 @@ from typing import Literal, TypeVar
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from .pto import PTO_KINDS
+from .waves import DISCRETISATIONS, SPECTRA
+
 PACKAGE_ROOT = Path(__file__).resolve().parent
 REPO_ROOT = PACKAGE_ROOT.parent
 CONFIG_DIR = REPO_ROOT / "config"
+
+#: the names of the registries, as the types of the fields that choose from them
+PtoKind = Literal[tuple(PTO_KINDS)]
+SpectrumKind = Literal[tuple(SPECTRA)]
+DiscretisationKind = Literal[tuple(DISCRETISATIONS)]
 
 
 class ConfigError(ValueError):
@@ -82,53 +97,53 @@ class SitesConfig(_Strict):
 class FlapGeometry(_Strict):
     """The flap: a box hinged at its bottom edge, pitching about the y axis."""
 
-    width: float = Field(gt=0, description="along the crest (y) [m]")
-    thickness: float = Field(1.8, gt=0, description="in the wave direction (x) [m]")
+    width: float = Field(gt=0, description="flap width along the crest (y) [m]")
+    thickness: float = Field(1.8, gt=0, description="flap thickness in the wave direction (x) [m]")
     freeboard: float = Field(1.0, gt=0, description="flap top above still water [m]")
     hinge_height: float = Field(2.0, gt=0, description="hinge above the seabed [m]")
-    stl: Path | None = Field(None, description="mesh file used instead of the generated box")
+    stl: Path | None = Field(None, description="mesh file used instead of the generated box [-]")
 
 
 class BaseGeometry(_Strict):
     """The fixed base under the hinge (a box resting on the seabed)."""
 
-    width: float = Field(18.0, gt=0, description="along y [m]")
-    length: float = Field(1.8, gt=0, description="along x [m]")
-    height: float = Field(1.8, gt=0, description="above the seabed [m]")
-    stl: Path | None = None
-    present: bool = True
+    width: float = Field(18.0, gt=0, description="base width along y [m]")
+    length: float = Field(1.8, gt=0, description="base length along x [m]")
+    height: float = Field(1.8, gt=0, description="base height above the seabed [m]")
+    stl: Path | None = Field(None, description="mesh file used instead of the generated box [-]")
+    present: bool = Field(True, description="whether the base is in the BEM model [-]")
 
 
 class MassProperties(_Strict):
     """Rigid-body properties of the flap."""
 
-    mass: float = Field(gt=0, description="[kg]")
+    mass: float = Field(gt=0, description="flap mass [kg]")
     cog_z: float = Field(description="centre of gravity z [m] (z up, 0 at still water)")
     pitch_inertia_cog: float = Field(gt=0, description="pitch inertia about the centre of gravity [kg m^2]")
 
 
 class PtoConfig(_Strict):
-    """Power take-off at the hinge."""
+    """Power take-off at the hinge: a law of :data:`oswec_ros.pto.PTO_KINDS` and its limits."""
 
-    kind: Literal["damper", "spring_damper", "optimal_passive"] = "damper"
-    damping: float = Field(12000.0, ge=0, description="[N m s/rad]")
-    stiffness: float = Field(0.0, description="[N m/rad]")
-    torque_limit: float | None = Field(None, gt=0, description="[N m]")
-    stroke_limit: float | None = Field(None, gt=0, description="pitch limit [rad]")
+    kind: PtoKind = Field("damper", description="control law [-]")
+    damping: float = Field(12000.0, ge=0, description="damping c [N m s/rad]")
+    stiffness: float = Field(0.0, description="stiffness k (spring_damper) [N m/rad]")
+    torque_limit: float | None = Field(None, gt=0, description="saturation of the PTO torque [N m]")
+    stroke_limit: float | None = Field(None, gt=0, description="pitch end stop [rad]")
 
 
 class HydroSettings(_Strict):
     """BEM settings: everything that changes the hydro database."""
 
     rho: float = Field(1000.0, gt=0, description="water density [kg/m^3]")
-    g: float = Field(9.81, gt=0, description="[m/s^2]")
-    omega_min: float = Field(0.05, gt=0, description="[rad/s]")
-    omega_max: float = Field(5.0, gt=0, description="[rad/s]")
-    n_omega: int = Field(60, ge=4)
-    wave_directions: list[float] = Field(default_factory=lambda: [0.0], description="[rad]")
+    g: float = Field(9.81, gt=0, description="gravity [m/s^2]")
+    omega_min: float = Field(0.05, gt=0, description="lowest BEM frequency [rad/s]")
+    omega_max: float = Field(5.0, gt=0, description="highest BEM frequency [rad/s]")
+    n_omega: int = Field(60, ge=4, description="number of BEM frequencies [-]")
+    wave_directions: list[float] = Field(default_factory=lambda: [0.0], description="BEM wave directions [rad]")
     panel_size: float = Field(0.5, gt=0, description="target panel edge [m]")
-    lid: bool = True
-    symmetry: bool = True
+    lid: bool = Field(True, description="lid on the free surface against irregular frequencies [-]")
+    symmetry: bool = Field(True, description="use the y-symmetry of the flap [-]")
 
     @model_validator(mode="after")
     def _range(self) -> "HydroSettings":
@@ -140,12 +155,12 @@ class HydroSettings(_Strict):
 class DeviceConfig(_Strict):
     """``config/devices/<name>.yaml``: one flap design at one water depth."""
 
-    name: str
-    water_depth: float = Field(gt=0, description="[m]")
+    name: str = Field(description="device name [-]")
+    water_depth: float = Field(gt=0, description="water depth at the device [m]")
     flap: FlapGeometry
     base: BaseGeometry = BaseGeometry()
     mass: MassProperties
-    pto: PtoConfig = PtoConfig()
+    pto: PtoConfig = Field(PtoConfig(), description="the device's own PTO: what the twin and `oswec simulate` run [-]")
     hydro: HydroSettings = HydroSettings()
 
     @property
@@ -192,18 +207,18 @@ class WaveSpec(_Strict):
     the same parameters always give the same wave field.
     """
 
-    kind: Literal["regular", "irregular"] = "irregular"
+    kind: Literal["regular", "irregular"] = Field("irregular", description="wave kind [-]")
     height: float = Field(2.5, gt=0, description="regular wave height H [m]")
     period: float = Field(8.0, gt=0, description="regular wave period T [s]")
     hs: float = Field(2.5, gt=0, description="significant wave height [m]")
     tp: float = Field(8.0, gt=0, description="peak period [s]")
-    spectrum: Literal["pm", "jonswap"] = "pm"
+    spectrum: SpectrumKind = Field("pm", description="spectrum shape [-]")
     gamma: float = Field(3.3, ge=1, description="JONSWAP peak enhancement [-]")
-    seed: int = Field(0, ge=0)
-    n_components: int = Field(500, ge=1)
-    discretisation: Literal["fixed", "equal_energy"] = "fixed"
-    ramp_time: float = Field(100.0, ge=0, description="[s]")
-    direction: float = Field(0.0, description="[rad]")
+    seed: int = Field(0, ge=0, description="seed of the random phases [-]")
+    n_components: int = Field(500, ge=1, description="number of wave components [-]")
+    discretisation: DiscretisationKind = Field("fixed", description="frequency bins of the spectrum [-]")
+    ramp_time: float = Field(100.0, ge=0, description="ramp-up time of the wave [s]")
+    direction: float = Field(0.0, description="wave direction, 0 = head seas [rad]")
 
     def build(self, water_depth: float = float("inf")):
         """The :class:`oswec_ros.waves.WaveField` of this sea state in ``water_depth`` [m]."""

@@ -26,9 +26,6 @@ flap_dynamics:
     fallback: zero         # zero | hold: torque applied when no command came in time
     startup_timeout: 60.0  # wall time to wait for the other nodes [s]
 
-pto_controller:
-  ros__parameters:
-    law: damper            # damper | spring_damper | optimal_passive
-    damping: 12000.0       # [N m s/rad] (the study's value)
-    stiffness: 0.0         # [N m/rad]
-    torque_limit: 0.0      # [N m]; 0 = none
+# pto_controller: the PTO is the device file's own `pto` block (the wecsim device's is the
+# study's 12000 N m s/rad damper). Override a field with its `pto.*` parameter, e.g.
+# `oswec twin --set pto_controller.pto.kind=optimal_passive` (pto.torque_limit: 0 = none).

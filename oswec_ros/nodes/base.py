@@ -93,6 +93,11 @@ class TwinNode(Node):
             value = self.declare_parameter(spec.name, spec.default, descriptor).value
             self.p[spec.name] = spec.validate(name, value)
 
+    @classmethod
+    def help_params(cls) -> tuple[Param, ...]:
+        """What ``--help`` lists: PARAMS, and in a subclass the parameters it declares from a model."""
+        return cls.PARAMS
+
     def finish(self) -> None:
         """Called once on the way out (end of run, Ctrl-C, shutdown): print summaries here."""
 
@@ -170,7 +175,7 @@ def print_help(node_name: str, cls: type[TwinNode], doc: str) -> None:
     print(f"{node_name}: {doc.strip().splitlines()[0]}\n")
     print(f"usage: ros2 run oswec_ros {node_name} [--ros-args -p NAME:=VALUE "
           f"| --params-file FILE]\n\nparameters:")
-    for spec in cls.PARAMS:
+    for spec in cls.help_params():
         print(f"  {spec.name:<24} {spec.default!r:<14} {spec.help}")
 
 

@@ -2,9 +2,14 @@
 
 Subscribes to ``/flap_state`` (and ``/wave_spectrum`` for laws tuned to the
 sea); answers every flap state with a ``/pto_command`` (PtoCommand) from the
-control law chosen by the ``law`` parameter (the core's laws in
-:mod:`oswec_ros.pto`), and publishes the power meter's ``/power``
-(PowerReport). A flap state with NaN fields is rejected and counted.
+control law of its :class:`oswec_ros.config.PtoConfig`, and publishes the power
+meter's ``/power`` (PowerReport). A flap state with NaN fields is rejected and
+counted.
+
+The PtoConfig's fields are the node's ``pto.*`` parameters (``pto.kind``,
+``pto.damping``, ``pto.stiffness``, ``pto.torque_limit``, ``pto.stroke_limit``;
+0 = no limit) and their defaults are the device file's ``pto`` block: the twin
+runs a device's own PTO unless a parameter overrides it.
 
 The command publisher is created only once the law has what it needs (the sea
 state for ``optimal_passive``): ``flap_dynamics`` starts when it sees it.
@@ -17,31 +22,28 @@ from oswec_interfaces.msg import FlapState, PowerReport, PtoCommand, WaveSpectru
 from ..config import PtoConfig
 from ..power import PowerMeter, absorbed_power, capture_factor, capture_width
 from ..pto import fixed_command, pto_from_config
-from .base import LATCHED_QOS, STEP_QOS, Param, TwinNode, non_negative, one_of, run
+from .base import LATCHED_QOS, STEP_QOS, TwinNode, run
 from .convert import from_time, invalid_flap_state, pto_command_msg, wave_from_msg
-from .params import DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, load_device_param, load_hydro_param
+from .params import (DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, declare_model, load_device_param,
+                     load_hydro_param, model_params)
 
 NAME = "pto_controller"
-LAWS = ("damper", "spring_damper", "optimal_passive")
 
 
 class PtoControllerNode(TwinNode):
     """Answers each /flap_state with a /pto_command and publishes /power."""
 
-    PARAMS = (
-        DEVICE_PARAM, DT_PARAM,
-        Param("law", "damper", " | ".join(LAWS), one_of(*LAWS), " or ".join(repr(x) for x in LAWS)),
-        Param("damping", 12000.0, "damping [N m s/rad]", non_negative, ">= 0 [N m s/rad]"),
-        Param("stiffness", 0.0, "stiffness [N m/rad] (spring_damper)"),
-        Param("torque_limit", 0.0, "torque saturation [N m]; 0 = none", non_negative, ">= 0 [N m]"),
-        Param("stroke_limit", 0.0, "pitch end stop [rad]; 0 = none", non_negative, ">= 0 [rad]"),
-        HYDRO_CACHE_PARAM,
-    )
+    PARAMS = (DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM)
+    PTO_PREFIX = "pto."  # the PtoConfig fields, defaults from the device file
+
+    @classmethod
+    def help_params(cls):
+        return cls.PARAMS + model_params(PtoConfig, cls.PTO_PREFIX)
 
     def __init__(self):
         super().__init__(NAME)
         self.device = load_device_param(self.p["device"])
-        self.cfg = self._pto_config()
+        self.cfg = declare_model(self, PtoConfig, self.PTO_PREFIX, self.device.pto)
         needs_hydro = self.cfg.kind == "optimal_passive" or self.cfg.stroke_limit is not None
         hydro = load_hydro_param(self.device, self.p["hydro_cache"]) if needs_hydro else None
         self.law = pto_from_config(self.cfg, hydro)
@@ -56,11 +58,6 @@ class PtoControllerNode(TwinNode):
         if not self.needs_sea:
             self.cmd_pub = self.create_publisher(PtoCommand, "/pto_command", STEP_QOS)
         self.get_logger().info(f"control law {self.law.name} {self.law.gains or ''}")
-
-    def _pto_config(self) -> PtoConfig:
-        p = self.p
-        return PtoConfig(kind=p["law"], damping=p["damping"], stiffness=p["stiffness"],
-                         torque_limit=p["torque_limit"] or None, stroke_limit=p["stroke_limit"] or None)
 
     def on_wave(self, msg: WaveSpectrum) -> None:
         self.wave = wave_from_msg(msg)

@@ -1,5 +1,8 @@
 """sea_state node: builds the wave field and publishes it.
 
+The sea state is a :class:`oswec_ros.config.WaveSpec`: its fields are the node's
+``wave.*`` parameters (``wave.kind``, ``wave.hs``, ``wave.tp``, ...; see ``--help``).
+
 Publishes ``/wave_spectrum`` (WaveSpectrum) once, transient-local, so late
 joiners get it; then ``/sea_state`` (SeaState) at every step of ``/clock``,
 the simulation time owned by ``flap_dynamics``. It takes ``/clock`` in batches
@@ -16,9 +19,9 @@ from oswec_interfaces.msg import SeaState, WaveSpectrum
 
 from ..config import WaveSpec
 from ..power import energy_flux
-from .base import LATCHED_QOS, STEP_QOS, BatchReader, Param, TwinNode, non_negative, one_of, positive, run
+from .base import LATCHED_QOS, STEP_QOS, BatchReader, TwinNode, run
 from .convert import from_time, sea_state_msgs, wave_to_msg
-from .params import DEVICE_PARAM, DT_PARAM, load_device_param
+from .params import DEVICE_PARAM, DT_PARAM, declare_model, load_device_param, model_params
 
 NAME = "sea_state"
 
@@ -26,26 +29,17 @@ NAME = "sea_state"
 class SeaStateNode(TwinNode):
     """Publishes the wave field (/wave_spectrum, once) and the sea at the flap (/sea_state)."""
 
-    PARAMS = (
-        DEVICE_PARAM, DT_PARAM,
-        Param("wave.kind", "irregular", "regular | irregular", one_of("regular", "irregular"),
-              "'regular' or 'irregular'"),
-        Param("wave.height", 2.5, "regular wave height H [m]", positive, "> 0 [m]"),
-        Param("wave.period", 8.0, "regular wave period T [s]", positive, "> 0 [s]"),
-        Param("wave.hs", 2.5, "significant wave height [m]", positive, "> 0 [m]"),
-        Param("wave.tp", 8.0, "peak period [s]", positive, "> 0 [s]"),
-        Param("wave.spectrum", "pm", "pm | jonswap", one_of("pm", "jonswap"), "'pm' or 'jonswap'"),
-        Param("wave.gamma", 3.3, "JONSWAP peak enhancement [-]", lambda v: v >= 1, ">= 1"),
-        Param("wave.seed", 0, "seed of the random phases", non_negative, ">= 0"),
-        Param("wave.n_components", 500, "number of wave components", positive, "> 0"),
-        Param("wave.ramp_time", 100.0, "ramp duration [s]", non_negative, ">= 0 [s]"),
-        Param("wave.direction", 0.0, "direction [rad], 0 = head seas"),
-    )
+    PARAMS = (DEVICE_PARAM, DT_PARAM)
+    WAVE_PREFIX = "wave."  # the WaveSpec fields: wave.kind, wave.hs, ...
+
+    @classmethod
+    def help_params(cls):
+        return cls.PARAMS + model_params(WaveSpec, cls.WAVE_PREFIX)
 
     def __init__(self):
         super().__init__(NAME)
         device = load_device_param(self.p["device"])
-        spec = WaveSpec(**{k.split(".", 1)[1]: v for k, v in self.p.items() if k.startswith("wave.")})
+        spec = declare_model(self, WaveSpec, self.WAVE_PREFIX)
         self.wave = spec.build(water_depth=device.water_depth)
         self.dt = self.p["dt"]
         self.last_step, self.missed, self.published = None, 0, 0
