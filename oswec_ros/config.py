@@ -19,8 +19,10 @@ than 0 (got -3)``.
 
 from __future__ import annotations
 
+import re
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal, TypeVar
+from typing import Any, Literal, Mapping, TypeVar, get_args, get_origin
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -230,6 +232,73 @@ class WaveSpec(_Strict):
                                     seed=self.seed, n_components=self.n_components,
                                     discretisation=self.discretisation, ramp_time=self.ramp_time,
                                     direction=self.direction, water_depth=water_depth)
+
+
+# ------------------------------------------------------- fields as parameters
+@dataclass(frozen=True)
+class FieldSchema:
+    """What a field of a flat model accepts: what node parameters and command-line options are made of."""
+
+    name: str
+    kind: type  # of the value: float, int, str or bool
+    default: Any
+    description: str  # ends with the unit in brackets
+    optional: bool = False  # None (off) allowed
+    choices: tuple = ()  # of a Literal
+    bounds: tuple = ()  # ((operator, value), ...), e.g. ((">", 0),)
+
+    @property
+    def unit(self) -> str:
+        found = re.search(r"\[([^\]]*)\]\s*$", self.description)
+        return found.group(1) if found else ""
+
+    @property
+    def expected(self) -> str:
+        """What a value must be, as errors say it: "> 0 [m]", "'pm' or 'jonswap'"; "" if anything goes."""
+        if self.choices:
+            quoted = [repr(c) for c in self.choices]
+            return " or ".join(quoted) if len(quoted) < 3 else f"{', '.join(quoted[:-1])} or {quoted[-1]}"
+        return " and ".join(f"{op} {v:g}" for op, v in self.bounds) + f" [{self.unit}]" if self.bounds else ""
+
+
+#: an optional field's None (off) as a node parameter or a command-line option: ``torque_limit: 0``
+OFF = 0
+
+_BOUNDS = (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<="))
+
+
+def field_schemas(model: type[BaseModel], values: BaseModel | None = None) -> tuple[FieldSchema, ...]:
+    """The fields of a flat ``model``; defaults from ``values`` (an instance) else the model's."""
+    defaults = (values if values is not None else model()).model_dump()
+    return tuple(_field_schema(name, info, defaults[name]) for name, info in model.model_fields.items())
+
+
+def _field_schema(name: str, info, default) -> FieldSchema:
+    annotation = info.annotation
+    optional = get_origin(annotation) is not Literal and type(None) in get_args(annotation)
+    if optional:  # X | None
+        annotation = next(a for a in get_args(annotation) if a is not type(None))
+    choices = get_args(annotation) if get_origin(annotation) is Literal else ()
+    bounds = tuple((op, getattr(m, attr)) for m in info.metadata for attr, op in _BOUNDS if hasattr(m, attr))
+    return FieldSchema(name, type(choices[0]) if choices else annotation, default, info.description or name,
+                       optional, choices, bounds)
+
+
+def field_errors(model: type[BaseModel], err: ValidationError, names: Mapping[str, str]) -> str:
+    """One line for the errors of ``model`` built from user inputs; ``names`` maps a field to
+    what the user calls it (``parameter 'wave.hs'``, ``--hs``)."""
+    schemas = {f.name: f for f in field_schemas(model)}
+    problems = []
+    for e in err.errors():
+        field = schemas.get(e["loc"][0]) if e["loc"] else None
+        if field is None:  # a check across fields
+            problems.append(e["msg"].removeprefix("Value error, "))
+        elif field.expected:
+            none = f" or {OFF} (none)" if field.optional else ""
+            problems.append(f"{names[field.name]} must be {field.expected}{none} (got {e['input']!r})")
+        else:
+            problems.append(f"{names[field.name]}: {e['msg']} (got {e['input']!r})")
+    return "; ".join(problems)
 
 
 # ------------------------------------------------------------------ loading
