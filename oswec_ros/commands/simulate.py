@@ -6,7 +6,11 @@
         [--pto damper --damping 12000] [--radiation convolution|state_space]
         [--out run.nc] [--json summary.json]
 
-Coefficients come from :func:`oswec_ros.hydro.get_hydro` (cached BEM). Writes
+The sea is a :class:`oswec_ros.config.WaveSpec` and the PTO a
+:class:`oswec_ros.config.PtoConfig` (the device's ``pto`` block, overridden by the
+PTO options), the models the twin's nodes are made from: the same options give
+the same run in both. Choices (PTO laws, spectra, radiation models) are the names
+of their registries. Coefficients come from :func:`oswec_ros.hydro.get_hydro` (cached BEM). Writes
 the time series (NetCDF, units on every variable) and a JSON summary when
 asked, and prints a short summary. Exit status 2 on bad input.
 """
@@ -17,59 +21,62 @@ import json
 import math
 import sys
 import time
-from enum import Enum
 from pathlib import Path
-from typing import Optional
+from typing import Literal, Optional
 
 import typer
+from pydantic import ValidationError
+from rich.markup import escape
 
-from .site import Shape
+from ..config import OFF, DiscretisationKind, PtoConfig, PtoKind, SpectrumKind, WaveSpec, field_errors, field_schemas
+from ..dynamics import RADIATION_MODELS
+
+WaveKind = WaveSpec.model_fields["kind"].annotation
+RadiationKind = Literal[tuple(RADIATION_MODELS)]
 
 HELP = "Headless Cummins time-domain run of a device in regular or irregular waves."
 
-
-class WaveKind(str, Enum):
-    regular = "regular"
-    irregular = "irregular"
-
-
-class RadiationKind(str, Enum):
-    convolution = "convolution"
-    state_space = "state_space"
-
-
-class PtoKind(str, Enum):
-    damper = "damper"
-    spring_damper = "spring_damper"
-    optimal_passive = "optimal_passive"
+# The options of the models' fields: what the errors name.
+WAVE_FLAGS = {"kind": "--wave", "height": "--height", "period": "--period", "hs": "--hs", "tp": "--tp",
+              "spectrum": "--spectrum", "gamma": "--gamma", "seed": "--seed", "n_components": "--n-components",
+              "discretisation": "--discretisation", "ramp_time": "--ramp", "direction": "--direction"}
+PTO_FLAGS = {"kind": "--pto", "damping": "--damping", "stiffness": "--stiffness",
+             "torque_limit": "--torque-limit", "stroke_limit": "--stroke-limit"}
+# The wave options a kind of wave cannot do without (the model's defaults are for the twin's sea).
+NEEDED = {"regular": ("height", "period"), "irregular": ("hs", "tp")}
 
 
-def make_wave(kind: WaveKind, *, height, period, hs, tp, spectrum, seed, ramp, water_depth):
-    """The WaveField the options describe; ValueError naming the missing option."""
-    from ..waves import irregular_wave, regular_wave
-
-    if kind is WaveKind.regular:
-        if height is None or period is None:
-            raise ValueError("--wave regular needs --height H [m] and --period T [s]")
-        return regular_wave(height, period, ramp_time=ramp, water_depth=water_depth)
-    if hs is None or tp is None:
-        raise ValueError("--wave irregular needs --hs HS [m] and --tp TP [s]")
-    return irregular_wave(hs, tp, spectrum=spectrum.value, seed=seed, ramp_time=ramp, water_depth=water_depth)
-
-
-def make_pto(device, hydro, kind: Optional[PtoKind], damping, stiffness):
-    """The device's PTO law, with the options overriding its config."""
-    from pydantic import ValidationError
-
-    from ..pto import pto_from_config
-
-    update = {k: v for k, v in (("kind", kind.value if kind else None), ("damping", damping),
-                                ("stiffness", stiffness)) if v is not None}
+def _build(model, flags: dict, values: dict):
     try:
-        cfg = type(device.pto).model_validate({**device.pto.model_dump(), **update})
+        return model(**values)
     except ValidationError as e:
-        raise ValueError("; ".join(f"--{'-'.join(map(str, x['loc']))}: {x['msg']}" for x in e.errors())) from None
-    return pto_from_config(cfg, hydro)
+        raise ValueError(field_errors(model, e, flags)) from None
+
+
+def wave_spec(kind: str = "regular", **options) -> WaveSpec:
+    """The :class:`WaveSpec` of the wave options (``None``: the model's default); ValueError naming
+    the option."""
+    missing = [f for f in NEEDED[kind] if options.get(f) is None]
+    if missing:
+        units = {f.name: f.unit for f in field_schemas(WaveSpec)}
+        needs = " and ".join(f"{WAVE_FLAGS[f]} {f.upper()} [{units[f]}]" for f in NEEDED[kind])
+        raise ValueError(f"--wave {kind} needs {needs}")
+    return _build(WaveSpec, WAVE_FLAGS, {"kind": kind, **{k: v for k, v in options.items() if v is not None}})
+
+
+def pto_config(device, **options) -> PtoConfig:
+    """The device's :class:`PtoConfig` with the PTO options given (not ``None``) overriding it;
+    an optional field's ``OFF`` (0) is none. ValueError naming the option."""
+    optional = {f.name for f in field_schemas(PtoConfig) if f.optional}
+    given = {k: None if k in optional and v == OFF else v for k, v in options.items() if v is not None}
+    return _build(PtoConfig, PTO_FLAGS, {**device.pto.model_dump(), **given})
+
+
+def _help(model, field: str, default: str = "") -> str:
+    """An option's help: the field's description (with its unit) and its default."""
+    f = next(f for f in field_schemas(model) if f.name == field)
+    off = f"; {OFF} = none" if f.optional else ""
+    return escape(f"{f.description}{off} ({default or f'default: {f.default!r}'})")  # [m] is no markup
 
 
 def summary_rows(device_name: str, result, wall_time: float) -> list[tuple[str, str]]:
@@ -95,12 +102,14 @@ def summary_rows(device_name: str, result, wall_time: float) -> list[tuple[str, 
     ]
 
 
-def run(device: Path, *, wave: WaveKind = WaveKind.regular, height=None, period=None, hs=None, tp=None,
-        spectrum: Shape = Shape.pm, seed: int = 0, duration: float = 400.0, dt: float = 0.1,
-        ramp: float = 100.0, pto: Optional[PtoKind] = None, damping=None, stiffness=None,
-        drag: float = 0.0, radiation: RadiationKind = RadiationKind.convolution, out: Optional[Path] = None, json_path: Optional[Path] = None,
-        cache_dir: Optional[Path] = None, progress: bool = True) -> int:
-    """Do the work of the command; returns the exit code."""
+def run(device: Path, *, wave: str = "regular", height=None, period=None, hs=None, tp=None, spectrum=None,
+        gamma=None, seed=None, n_components=None, discretisation=None, ramp=None, direction=None,
+        duration: float = 400.0, dt: float = 0.1, pto: Optional[str] = None, damping=None, stiffness=None,
+        torque_limit=None, stroke_limit=None, drag: float = 0.0, radiation: str = "convolution",
+        out: Optional[Path] = None, json_path: Optional[Path] = None, cache_dir: Optional[Path] = None,
+        progress: bool = True) -> int:
+    """Do the work of the command; returns the exit code. The wave and PTO options are the
+    fields of :class:`WaveSpec` and :class:`PtoConfig` (None: the model's or the device's value)."""
     from rich.console import Console
     from rich.table import Table
 
@@ -108,19 +117,22 @@ def run(device: Path, *, wave: WaveKind = WaveKind.regular, height=None, period=
     from ..chain import simulate
     from ..config import ConfigError, load_device
     from ..dynamics import DivergenceError
+    from ..pto import pto_from_config
 
     err = Console(stderr=True)
     t0 = time.perf_counter()
     try:
         dev = load_device(device)
-        sea = make_wave(wave, height=height, period=period, hs=hs, tp=tp, spectrum=spectrum, seed=seed,
-                        ramp=ramp, water_depth=dev.water_depth)
+        sea = wave_spec(wave, height=height, period=period, hs=hs, tp=tp, spectrum=spectrum, gamma=gamma,
+                        seed=seed, n_components=n_components, discretisation=discretisation,
+                        ramp_time=ramp, direction=direction).build(water_depth=dev.water_depth)
+        pto_cfg = pto_config(dev, kind=pto, damping=damping, stiffness=stiffness, torque_limit=torque_limit,
+                             stroke_limit=stroke_limit)
         h = hydro_pkg.get_hydro(dev, cache_dir=cache_dir, progress=progress)
-        law = make_pto(dev, h, pto, damping, stiffness)
-        result = simulate(h, sea, law, duration, dt, drag=drag, water_depth=dev.water_depth,
-                          radiation=radiation.value, progress=progress)
+        result = simulate(h, sea, pto_from_config(pto_cfg, h), duration, dt, drag=drag,
+                          water_depth=dev.water_depth, radiation=radiation, progress=progress)
     except (ConfigError, ValueError, DivergenceError) as e:  # HydroError is a ValueError
-        err.print(f"[red]error:[/] {e}")
+        err.print(f"[red]error:[/] {escape(str(e))}")
         return 2
     wall = time.perf_counter() - t0
     table = Table(title=f"oswec simulate: {dev.name}", show_header=False)
@@ -143,21 +155,31 @@ def run(device: Path, *, wave: WaveKind = WaveKind.regular, height=None, period=
 
 def command(
     device: Path = typer.Option(..., "--device", "-d", help="device YAML, e.g. config/devices/wecsim_oswec.yaml"),
-    wave: WaveKind = typer.Option(WaveKind.regular, "--wave", help="regular or irregular waves"),
-    height: Optional[float] = typer.Option(None, "--height", help="regular wave height H [m]"),
-    period: Optional[float] = typer.Option(None, "--period", help="regular wave period T [s]"),
-    hs: Optional[float] = typer.Option(None, "--hs", help="significant wave height Hs [m]"),
-    tp: Optional[float] = typer.Option(None, "--tp", help="peak period Tp [s]"),
-    spectrum: Shape = typer.Option(Shape.pm, "--spectrum", help="irregular spectrum shape"),
-    seed: int = typer.Option(0, "--seed", help="random seed of the wave phases"),
+    wave: WaveKind = typer.Option("regular", "--wave", help="regular or irregular waves"),
+    height: Optional[float] = typer.Option(None, "--height", help=_help(WaveSpec, "height", "needed by --wave regular")),
+    period: Optional[float] = typer.Option(None, "--period", help=_help(WaveSpec, "period", "needed by --wave regular")),
+    hs: Optional[float] = typer.Option(None, "--hs", help=_help(WaveSpec, "hs", "needed by --wave irregular")),
+    tp: Optional[float] = typer.Option(None, "--tp", help=_help(WaveSpec, "tp", "needed by --wave irregular")),
+    spectrum: Optional[SpectrumKind] = typer.Option(None, "--spectrum", help=_help(WaveSpec, "spectrum")),
+    gamma: Optional[float] = typer.Option(None, "--gamma", help=_help(WaveSpec, "gamma")),
+    seed: Optional[int] = typer.Option(None, "--seed", help=_help(WaveSpec, "seed")),
+    n_components: Optional[int] = typer.Option(None, "--n-components", help=_help(WaveSpec, "n_components")),
+    discretisation: Optional[DiscretisationKind] = typer.Option(None, "--discretisation",
+                                                                help=_help(WaveSpec, "discretisation")),
+    ramp: Optional[float] = typer.Option(None, "--ramp", help=_help(WaveSpec, "ramp_time")
+                                         + "; the power window starts there"),
+    direction: Optional[float] = typer.Option(None, "--direction", help=_help(WaveSpec, "direction")),
     duration: float = typer.Option(400.0, "--duration", help="simulated time [s]"),
     dt: float = typer.Option(0.1, "--dt", help="time step [s]"),
-    ramp: float = typer.Option(100.0, "--ramp", help="wave ramp-up time [s]; the power window starts there"),
-    pto: Optional[PtoKind] = typer.Option(None, "--pto", help="PTO law (default: the device's pto.kind)"),
-    damping: Optional[float] = typer.Option(None, "--damping", help="PTO damping [N m s/rad]"),
-    stiffness: Optional[float] = typer.Option(None, "--stiffness", help="PTO stiffness [N m/rad] (spring_damper)"),
+    pto: Optional[PtoKind] = typer.Option(None, "--pto", help=_help(PtoConfig, "kind", "default: the device's pto.kind")),
+    damping: Optional[float] = typer.Option(None, "--damping", help=_help(PtoConfig, "damping", "default: the device's")),
+    stiffness: Optional[float] = typer.Option(None, "--stiffness", help=_help(PtoConfig, "stiffness", "default: the device's")),
+    torque_limit: Optional[float] = typer.Option(None, "--torque-limit",
+                                                 help=_help(PtoConfig, "torque_limit", "default: the device's")),
+    stroke_limit: Optional[float] = typer.Option(None, "--stroke-limit",
+                                                 help=_help(PtoConfig, "stroke_limit", "default: the device's")),
     drag: float = typer.Option(0.0, "--drag", help="quadratic drag coefficient [N m s^2/rad^2] (0 = off)"),
-    radiation: RadiationKind = typer.Option(RadiationKind.convolution, "--radiation",
+    radiation: RadiationKind = typer.Option("convolution", "--radiation",
                                             help="radiation memory: kernel convolution or a state-space fit"),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="write the time series to this NetCDF file"),
     json_path: Optional[Path] = typer.Option(None, "--json", help="write the summary to this JSON file"),
@@ -165,9 +187,11 @@ def command(
     no_progress: bool = typer.Option(False, "--no-progress", help="no progress bars"),
 ) -> None:
     """Headless Cummins time-domain run of a device in regular or irregular waves."""
-    code = run(device, wave=wave, height=height, period=period, hs=hs, tp=tp, spectrum=spectrum, seed=seed,
-               duration=duration, dt=dt, ramp=ramp, pto=pto, damping=damping, stiffness=stiffness, drag=drag,
-               radiation=radiation, out=out, json_path=json_path, cache_dir=cache_dir, progress=not no_progress)
+    code = run(device, wave=wave, height=height, period=period, hs=hs, tp=tp, spectrum=spectrum, gamma=gamma,
+               seed=seed, n_components=n_components, discretisation=discretisation, ramp=ramp,
+               direction=direction, duration=duration, dt=dt, pto=pto, damping=damping, stiffness=stiffness,
+               torque_limit=torque_limit, stroke_limit=stroke_limit, drag=drag, radiation=radiation, out=out,
+               json_path=json_path, cache_dir=cache_dir, progress=not no_progress)
     if code:
         raise typer.Exit(code)
 
