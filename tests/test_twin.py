@@ -117,7 +117,8 @@ def test_realtime_keeps_the_step(tmp_path, hydro_cache):
 @pytest.mark.parametrize("node,param,value,expect", [
     ("sea_state", "wave.hs", "-1.0", "parameter 'wave.hs' must be > 0 [m] (got -1.0)"),
     ("flap_dynamics", "mode", "fast", "parameter 'mode' must be 'lockstep' or 'realtime'"),
-    ("pto_controller", "damping", "lots", "parameter 'damping' must be float, got 'lots'"),
+    ("pto_controller", "pto.damping", "lots", "parameter 'pto.damping' must be float, got 'lots'"),
+    ("pto_controller", "pto.kind", "magic", "parameter 'pto.kind' must be 'damper', 'spring_damper' or 'optimal_passive'"),
     ("sea_state", "device", "/nonexistent.yaml", "parameter 'device': /nonexistent.yaml: no such"),
 ])
 def test_invalid_parameter_is_named(tmp_path, node, param, value, expect):

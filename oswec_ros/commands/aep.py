@@ -15,8 +15,8 @@ from typing import Optional
 
 import typer
 
-from ..config import CONFIG_DIR
-from .site import DEMO_HINDCAST, Format, Shape
+from ..config import CONFIG_DIR, SpectrumKind
+from .site import DEMO_HINDCAST, HindcastFormat
 
 HELP = "Power matrices and annual energy per port (IEC TS 62600-100) on Dask."
 DEFAULT_WIDTHS = "14,18,22,26"
@@ -74,7 +74,7 @@ def command(
     site: str = typer.Option(..., "--site", help="Port name from the sites file."),
     out: Path = typer.Option(..., "--out", help="Output folder (NetCDF, CSV, PNG; chunks/ for resuming)."),
     hindcast: Path = typer.Option(DEMO_HINDCAST, "--hindcast", help="Hindcast file (default: the SYNTHETIC demo)."),
-    fmt: Format = typer.Option(None, "--format", help="Hindcast format (default: guessed)."),
+    fmt: HindcastFormat = typer.Option(None, "--format", help="Hindcast format (default: guessed)."),
     sites: Path = typer.Option(CONFIG_DIR / "sites.yaml", "--sites", help="Ports and their boxes."),
     widths: str = typer.Option(DEFAULT_WIDTHS, "--widths", help="Flap widths \\[m], comma separated."),
     dampings: str = typer.Option(DEFAULT_DAMPINGS, "--dampings",
@@ -83,7 +83,7 @@ def command(
     duration: float = typer.Option(600.0, "--duration", help="Simulated time per run \\[s]."),
     dt: float = typer.Option(0.1, "--dt", help="Time step \\[s]."),
     ramp: float = typer.Option(100.0, "--ramp", help="Wave ramp \\[s]; power is averaged after it."),
-    spectrum: Shape = typer.Option(Shape.pm, "--spectrum", help="Spectral shape of the bins' seas."),
+    spectrum: SpectrumKind = typer.Option("pm", "--spectrum", help="Spectral shape of the bins' seas."),
     gamma: float = typer.Option(3.3, "--gamma", help="JONSWAP peak enhancement."),
     hm0_bin: float = typer.Option(0.5, "--hm0-bin", help="Hm0 bin width \\[m] (at most 0.5)."),
     te_bin: float = typer.Option(1.0, "--te-bin", help="Te bin width \\[s] (at most 1.0)."),
@@ -108,13 +108,13 @@ def command(
         Console(stderr=True).print("[red]error:[/] give --workers or --scheduler, not both")
         raise typer.Exit(2)
     try:
-        settings = AepSettings(seeds=seeds, duration=duration, dt=dt, ramp_time=ramp, spectrum=spectrum.value,
+        settings = AepSettings(seeds=seeds, duration=duration, dt=dt, ramp_time=ramp, spectrum=spectrum,
                                gamma=gamma, hm0_bin=hm0_bin, te_bin=te_bin, base_seed=base_seed,
                                chunk_runs=chunk_runs)
     except AepError as e:
         Console(stderr=True).print(f"[red]error:[/] {e}", soft_wrap=True)
         raise typer.Exit(2)
-    code = run(site, out, hindcast=hindcast, fmt=fmt.value if fmt else None, sites=sites, widths=widths,
+    code = run(site, out, hindcast=hindcast, fmt=fmt, sites=sites, widths=widths,
                dampings=dampings, settings=settings, workers=workers, scheduler=scheduler, panel_size=panel_size,
                cache_dir=cache_dir, depth=depth, resume=resume, progress=progress)
     if code:

@@ -3,35 +3,23 @@
 from __future__ import annotations
 
 import time
-from enum import Enum
 from pathlib import Path
+from typing import Literal
 
 import typer
 from rich.console import Console
 from rich.table import Table
 
-from ..config import CONFIG_DIR, REPO_ROOT, ConfigError, load_sites
+from ..config import CONFIG_DIR, REPO_ROOT, ConfigError, SpectrumKind, load_sites
+from ..design import CRITERIA
+from ..site.readers import READERS
 
 DEMO_HINDCAST = REPO_ROOT / "data" / "demo" / "caspian_demo_hindcast.nc"
 DEFAULT_OUT = REPO_ROOT / "reports" / "site"
 
 
-class Format(str, Enum):
-    swan = "swan"
-    ndbc = "ndbc"
-    wpto = "wpto"
-    csv = "csv"
-    netcdf = "netcdf"
-
-
-class Shape(str, Enum):
-    pm = "pm"
-    jonswap = "jonswap"
-
-
-class Criterion(str, Enum):
-    natural_period = "natural_period"
-    capture_factor = "capture_factor"
+HindcastFormat = Literal[tuple(READERS)]
+Criterion = Literal[CRITERIA]
 
 
 def _fail(console: Console, message: str) -> None:
@@ -74,10 +62,10 @@ def _summary_table(summary, meta: dict) -> Table:
 
 def assess_command(
     hindcast: Path = typer.Option(DEMO_HINDCAST, "--hindcast", help="Hindcast file (default: the SYNTHETIC demo)."),
-    fmt: Format = typer.Option(None, "--format", help="File format (default: guessed from the file)."),
+    fmt: HindcastFormat = typer.Option(None, "--format", help="File format (default: guessed from the file)."),
     sites: Path = typer.Option(CONFIG_DIR / "sites.yaml", "--sites", help="Ports and their boxes."),
     out: Path = typer.Option(DEFAULT_OUT, "--out", help="Output folder for the CSV and JSON files."),
-    spectrum: Shape = typer.Option(Shape.pm, help="Spectral shape for J and Te/Tp."),
+    spectrum: SpectrumKind = typer.Option("pm", help="Spectral shape for J and Te/Tp."),
     gamma: float = typer.Option(3.3, help="JONSWAP peak enhancement."),
     outlier_sigma: float = typer.Option(5.0, help="Outlier test on ln H in standard deviations (0: off)."),
     chunk_size: int = typer.Option(500_000, min=1000, help="Records per chunk (memory bound)."),
@@ -91,16 +79,15 @@ def assess_command(
     from ..site import AssessmentError, HindcastError, assess_file
 
     console = Console()
-    fmt_name = fmt.value if fmt else None
     try:
         site_cfg = load_sites(sites)
-        title = _synthetic_title(hindcast, fmt_name)
+        title = _synthetic_title(hindcast, fmt)
         if title:
             console.print(f"[bold yellow]{title}[/]")
         options = {"chunk_size": chunk_size, "lon": lon, "lat": lat, "depth": depth, "meta": meta}
         t0 = time.perf_counter()
-        result = assess_file(hindcast, fmt_name, site_cfg, reader_options=options,
-                             spectrum=spectrum.value, gamma=gamma,
+        result = assess_file(hindcast, fmt, site_cfg, reader_options=options,
+                             spectrum=spectrum, gamma=gamma,
                              outlier_sigma=outlier_sigma or None, progress=progress)
         elapsed = time.perf_counter() - t0
     except (HindcastError, AssessmentError, ConfigError) as e:
@@ -125,7 +112,7 @@ def design_command(
     assessment: Path = typer.Option(DEFAULT_OUT / "summary.json", "--assessment",
                                     help="summary.json of `oswec site assess` (depth, sea state)."),
     widths: str = typer.Option("10,14,18,22,26,30", help="Flap widths to sweep with the BEM [m]."),
-    criterion: Criterion = typer.Option(Criterion.natural_period, help="How the width is chosen."),
+    criterion: Criterion = typer.Option("natural_period", help="How the width is chosen."),
     target_period: float = typer.Option(15.0, help="Natural pitch period for --criterion natural_period [s]."),
     panel_size: float = typer.Option(1.0, help="BEM panel size for the sweep [m] (coarse)."),
     out: Path = typer.Option(None, help="Device file to write (default config/devices/<port>.yaml)."),
@@ -147,7 +134,7 @@ def design_command(
             result = assess_file(DEMO_HINDCAST, sites=site_cfg, progress=progress)
             result.meta["synthetic"] = True
             assessment = result.write(assessment.parent)[-1]
-        design = design_for_site(name, assessment, widths=width_list, criterion=criterion.value,
+        design = design_for_site(name, assessment, widths=width_list, criterion=criterion,
                                  target_period=target_period, panel_size=panel_size, progress=progress)
     except (DesignError, ConfigError, ValueError) as e:
         _fail(console, str(e))

@@ -1,12 +1,14 @@
 """``oswec twin``: run the ROS 2 digital twin, record it, show it in Rerun, print its summary.
 
-    oswec twin [--config FILE] [--set NODE.PARAM=VALUE ...] [--mode lockstep|realtime]
+    oswec twin [--config FILE] [--device FILE] [--set NODE.PARAM=VALUE ...] [--mode lockstep|realtime]
                [--duration S] [--name RUN] [--bags DIR] [--no-record]
                [--rerun spawn|web|save|connect|URL] [--rerun-url URL] [--in-process]
 
 By default the recorder node writes the run to ``<bags>/<name>/`` (rosbag2
 layout, MCAP) with the live summary beside it (``summary.json``); ``--rerun``
 adds the rerun_bridge node (``save``: ``<bags>/<name>/<name>.rrd``).
+``--device FILE`` (the nodes' shared ``device`` parameter) runs FILE's hydro and its
+``pto`` block; ``--set pto_controller.pto.damping=...`` overrides a field of it.
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ class Mode(str, Enum):
 
 def twin(
     config: Path = typer.Option(DEFAULT_CONFIG, "--config", "-c", help="ROS params file of the twin's nodes."),
+    device: Path = typer.Option(None, "--device", "-d", help="Device YAML: its hydro and its PTO "
+                                "(default: the config's device)."),
     mode: Mode = typer.Option(None, help="Stepping mode (default: the config's, lockstep)."),
     duration: float = typer.Option(None, help="Simulated time [s] (default: the config's)."),
     json_out: Path = typer.Option(None, "--json", help="Write the run summary here (JSON)."),
@@ -64,7 +68,7 @@ def twin(
     if record and bag_dir.exists():
         console.print(f"[red]error:[/] bag folder {bag_dir} exists already: choose another --name")
         raise typer.Exit(2)
-    overrides = _overrides(set_, mode, duration, output)
+    overrides = _overrides(set_, device, mode, duration, output)
     extra = []
     if record:
         extra.append("recorder")
@@ -117,8 +121,10 @@ def _start_viewer(target, work_dir: Path):
         raise TwinError(f"Rerun viewer: {e}") from None
 
 
-def _overrides(set_, mode, duration, output) -> list[str]:
+def _overrides(set_, device, mode, duration, output) -> list[str]:
     overrides = list(set_)
+    if device is not None:
+        overrides.append(f"/**.device={device.resolve()}")
     if mode is not None:
         overrides.append(f"flap_dynamics.mode={mode.value}")
     if duration is not None:

@@ -12,7 +12,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from ..config import CONFIG_DIR, REPO_ROOT, HydroSettings, load_yaml
+from ..config import CONFIG_DIR, REPO_ROOT, HydroSettings, SpectrumKind, load_yaml
+from ..design import CRITERIA
 
 DEFAULT_CONFIG = CONFIG_DIR / "study" / "caspian.yaml"
 
@@ -24,7 +25,7 @@ class _Strict(BaseModel):
 class AssessmentSettings(_Strict):
     """How the hindcast is assessed (:func:`oswec_ros.site.assess_file`)."""
 
-    spectrum: Literal["pm", "jonswap"] = "pm"
+    spectrum: SpectrumKind = "pm"
     gamma: float = Field(3.3, ge=1, description="JONSWAP peak enhancement [-]")
     outlier_sigma: float | None = Field(5.0, gt=0, description="outlier test on ln H [std]; null = off")
 
@@ -37,7 +38,7 @@ class SeaStateSettings(_Strict):
     """
 
     choice: Literal["point_mean"] = "point_mean"
-    spectrum: Literal["pm", "jonswap"] = "pm"
+    spectrum: SpectrumKind = "pm"
     gamma: float = Field(3.3, ge=1)
     seed: int = Field(1, ge=0)
     n_components: int = Field(300, ge=10)
@@ -46,7 +47,7 @@ class SeaStateSettings(_Strict):
 class DesignSettings(_Strict):
     """Flap sizing per port (:func:`oswec_ros.design.design_for_site`)."""
 
-    criterion: Literal["natural_period", "capture_factor"] = "natural_period"
+    criterion: Literal[CRITERIA] = "natural_period"
     target_period: float = Field(15.0, gt=0, description="[s]")
     widths: list[float] = Field(default_factory=lambda: [10.0, 14.0, 18.0, 22.0, 26.0, 30.0],
                                 min_length=2, description="BEM sweep [m]")

@@ -165,10 +165,10 @@ def twin_overrides(cfg: StudyConfig, device_file: Path, sea, case: PtoCase, cach
         f"sea_state.wave.ramp_time={r.ramp_time}",
         f"flap_dynamics.duration={r.duration}", f"flap_dynamics.mode={r.mode}",
         f"flap_dynamics.output_path={files['netcdf']}", f"flap_dynamics.summary_path={files['summary']}",
-        f"pto_controller.law={case.law}",
+        f"pto_controller.pto.kind={case.law}",
     ]
     if case.law == "damper":
-        items.append(f"pto_controller.damping={case.damping}")
+        items.append(f"pto_controller.pto.damping={case.damping}")
     if files.get("bag") is not None:
         items.append(f"recorder.{RECORDER_BAG_PARAM}={files['bag']}")
     return items
