@@ -120,7 +120,7 @@ class MassProperties(_Strict):
     """Rigid-body properties of the flap."""
 
     mass: float = Field(gt=0, description="flap mass [kg]")
-    cog_z: float = Field(description="centre of gravity z [m] (z up, 0 at still water)")
+    cog_z: float = Field(description="centre of gravity z (up, 0 at still water) [m]")
     pitch_inertia_cog: float = Field(gt=0, description="pitch inertia about the centre of gravity [kg m^2]")
 
 

@@ -3,13 +3,16 @@ the registries define the choices, and the twin runs a device file's own PTO."""
 
 import json
 import math
+import re
 from pathlib import Path
 from typing import Literal, get_args, get_origin, get_type_hints
 
 import pytest
+from pydantic import BaseModel
 from typer.testing import CliRunner
 
-from oswec_ros.config import CONFIG_DIR, PtoConfig, WaveSpec, field_schemas, load_device
+from oswec_ros.config import (CONFIG_DIR, BaseGeometry, DeviceConfig, FlapGeometry, HydroSettings, MassProperties,
+                              PtoConfig, WaveSpec, field_schemas, load_device)
 from oswec_ros.dynamics import RADIATION_MODELS
 from oswec_ros.pto import PTO_KINDS
 from oswec_ros.site.readers import READERS
@@ -40,6 +43,15 @@ def test_choices_are_the_registries():
     assert _option_choices(site.assess_command, "fmt") == tuple(READERS)
     assert _option_choices(aep.command, "fmt") == tuple(READERS)
     assert _option_choices(aep.command, "spectrum") == tuple(SPECTRA)
+
+
+@pytest.mark.parametrize("model", [WaveSpec, PtoConfig, DeviceConfig, FlapGeometry, BaseGeometry, MassProperties,
+                                   HydroSettings])
+def test_every_field_states_its_unit(model):
+    for name, info in model.model_fields.items():
+        if isinstance(info.annotation, type) and issubclass(info.annotation, BaseModel):
+            continue  # a section: its own fields say
+        assert re.search(r"\[[^\]]*\]$", info.description or ""), f"{model.__name__}.{name}"
 
 
 # ---------------------------------------------------------- generated parameters
