@@ -1,14 +1,38 @@
-"""Parameters that several nodes share (same name, default and meaning everywhere)."""
+"""Node parameters: those several nodes share, and those made from the configuration models.
 
+A model of :mod:`oswec_ros.config` (``WaveSpec``, ``PtoConfig``) is the one definition of its
+parameters. :func:`model_params` turns its fields into node parameters under a prefix
+(``wave.hs``, ``pto.damping``): the field's type and default, its description (unit
+included) and its range in the ROS ParameterDescriptor (``floating_point_range`` /
+``integer_range``; the choices of a ``Literal`` in ``additional_constraints``).
+:func:`declare_model` declares them on a node and builds the model from their values, so a
+bad value is reported, in one line naming the parameter, against the model's own constraint.
+
+An optional field (``None`` = off, e.g. ``PtoConfig.torque_limit``) is a ROS double whose
+``0`` (:data:`oswec_ros.config.OFF`) means None: ``pto.torque_limit: 0`` is "no torque limit".
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
 from pathlib import Path
 
-from ..config import CONFIG_DIR, REPO_ROOT, ConfigError, DeviceConfig, load_device
+from pydantic import BaseModel, ValidationError
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.parameter import Parameter
+
+from ..config import (CONFIG_DIR, OFF, REPO_ROOT, ConfigError, DeviceConfig, FieldSchema, field_errors, field_schemas,
+                      load_device)
 from .base import Param, ParameterError, positive
 
 DEVICE_PARAM = Param("device", str(CONFIG_DIR / "devices" / "wecsim_oswec.yaml"),
-                     "device YAML (geometry, mass, hydro settings)")
+                     "device YAML (geometry, mass, hydro settings, PTO)")
 DT_PARAM = Param("dt", 0.1, "simulation time step [s]", positive, "> 0 [s]")
 HYDRO_CACHE_PARAM = Param("hydro_cache", "", "hydro database cache folder; empty = the default")
+
+INT64_MAX = 2**63 - 1  # the end of a ROS IntegerRange open upwards
 
 
 def resolve_path(value: str) -> Path:
@@ -32,3 +56,71 @@ def load_hydro_param(device: DeviceConfig, cache: str):
     starts, so for its nodes this is a cache hit."""
     from ..hydro import get_hydro
     return get_hydro(device, cache_dir=cache or None)
+
+
+# ------------------------------------------------------------ parameters from a model
+@dataclass(frozen=True)
+class FieldParam(Param):
+    """A node parameter made from one field of a configuration model."""
+
+    schema: FieldSchema | None = None
+
+    def descriptor(self, ranged: bool = True) -> ParameterDescriptor:
+        """The ROS descriptor: description with unit, choices, and the range unless ``ranged`` is off."""
+        f = self.schema
+        constraints = [f"one of: {', '.join(f.choices)}"] if f.choices else []
+        constraints += [f"{OFF} = none"] if f.optional else []
+        d = ParameterDescriptor(type=Parameter.Type.from_parameter_value(self.default).value,
+                                description=self.help, dynamic_typing=True,
+                                additional_constraints="; ".join(constraints))
+        low = max((v for op, v in f.bounds if op in (">", ">=")), default=None)
+        high = min((v for op, v in f.bounds if op in ("<", "<=")), default=None)
+        if f.optional and low is not None:
+            low = min(low, OFF)
+        if ranged and (low, high) != (None, None):
+            if f.kind is int:
+                d.integer_range = [IntegerRange(from_value=int(-INT64_MAX if low is None else low),
+                                                to_value=int(INT64_MAX if high is None else high), step=1)]
+            else:
+                d.floating_point_range = [FloatingPointRange(from_value=-math.inf if low is None else float(low),
+                                                             to_value=math.inf if high is None else float(high))]
+        return d
+
+    def to_model(self, value):
+        """The model's value of the ROS ``value`` (an optional field's OFF is None)."""
+        return None if self.schema.optional and value == OFF else value
+
+
+def model_params(model: type[BaseModel], prefix: str, values: BaseModel | None = None) -> tuple[FieldParam, ...]:
+    """One node parameter per field of ``model``, named ``prefix + field``; defaults from
+    ``values`` (an instance, e.g. a device's ``pto``) else the model's own."""
+    return tuple(FieldParam(prefix + f.name, f.kind(OFF if f.default is None else f.default),
+                            f"{f.description}; {OFF} = none" if f.optional else f.description, schema=f)
+                 for f in field_schemas(model, values))
+
+
+def _declare(node, spec: FieldParam):
+    """Declare one parameter; its value, type-checked (the model checks the range)."""
+    try:
+        value = node.declare_parameter(spec.name, spec.default, spec.descriptor()).value
+    except InvalidParameterValueException:
+        # outside the descriptor's range: declared without it, so that the model says what is expected
+        value = node.declare_parameter(spec.name, spec.default, spec.descriptor(ranged=False)).value
+    return spec.validate(node.get_name(), value)
+
+
+def build_model(model: type[BaseModel], params: tuple[FieldParam, ...], values: dict, node_name: str):
+    """``model`` from the parameters' values (name -> ROS value); ParameterError names the parameter."""
+    try:
+        return model(**{p.schema.name: p.to_model(values[p.name]) for p in params})
+    except ValidationError as e:
+        names = {p.schema.name: f"parameter '{p.name}'" for p in params}
+        raise ParameterError(f"{node_name}: {field_errors(model, e, names)}") from None
+
+
+def declare_model(node, model: type[BaseModel], prefix: str, values: BaseModel | None = None):
+    """Declare ``model``'s parameters on ``node`` (see :func:`model_params`) and return the model
+    their values describe; ParameterError names the bad parameter and what it must be."""
+    params = model_params(model, prefix, values)
+    declared = {p.name: _declare(node, p) for p in params}
+    return build_model(model, params, declared, node.get_name())
