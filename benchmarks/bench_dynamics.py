@@ -25,7 +25,7 @@ from scipy.integrate import solve_ivp
 from oswec_ros.chain import simulate
 from oswec_ros.dynamics import FlapSimulator, radiation_kernel
 from oswec_ros.hydro.analytic import analytic_hydro
-from oswec_ros.pto import LinearDamper, PtoCommand
+from oswec_ros.pto import LinearDamper, ImpedanceCommand
 from oswec_ros.waves import irregular_wave, ramp
 
 N_STEPS, DT, DAMPING = 4000, 0.1, 8.0e6
@@ -77,7 +77,7 @@ def solve_ivp_run(hydro, wave, rtol):
 
 def step_api(hydro, wave, with_law: bool, n=4000):
     sim = FlapSimulator(hydro, wave, DT)
-    law, cmd = LinearDamper(DAMPING), PtoCommand(damping=DAMPING)
+    law, cmd = LinearDamper(DAMPING), ImpedanceCommand(damping=DAMPING)
     t0 = time.perf_counter()
     if with_law:
         for _ in range(n):
@@ -132,7 +132,7 @@ def main(repeat: int) -> None:
     table.add_row("max |pitch - solve_ivp| / max |pitch|", f"{100 * accuracy:.3f} %", "")
     accuracy_ss = np.max(np.abs(rows_ss[:, 1] - ivp.y[0])) / np.max(np.abs(ivp.y[0]))
     table.add_row("same, state-space radiation", f"{100 * accuracy_ss:.3f} %", "")
-    table.add_row("step API, fixed PtoCommand", f"{us_step:.1f} us/step ({1e6 / us_step:.0f} steps/s)",
+    table.add_row("step API, fixed ImpedanceCommand", f"{us_step:.1f} us/step ({1e6 / us_step:.0f} steps/s)",
                   ">= 2000 steps/s")
     table.add_row("step API + law.command() per step", f"{us_step_law:.1f} us/step", "")
     table.add_row("FlapSimulator setup (kernel + first excitation chunk)", f"{1e3 * t_setup:.0f} ms", "")

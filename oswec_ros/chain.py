@@ -17,7 +17,7 @@ import xarray as xr
 
 from .dynamics import OUTPUT_FIELDS, OUTPUT_UNITS, ExcitationSeries, FlapSimulator, RadiationKernel
 from .hydro.coefficients import HingeHydro
-from .power import PowerSummary, energy_flux, running_mean, cumulative_energy, summarize
+from .power import PowerSummary, incident_energy_flux, running_mean, cumulative_energy, summarize
 from .progress import Progress
 from .pto import PtoModel
 from .waves import WaveField
@@ -135,7 +135,7 @@ def result_from_rows(rows: np.ndarray, hydro: HingeHydro, wave: WaveField | Exci
     g = hydro.g if g is None else g
     t = rows[:, 0]
     duration = float(t[-1] - t[0])
-    flux = energy_flux(wave, water_depth=hydro.water_depth, rho=rho, g=g) if isinstance(wave, WaveField) else math.nan
+    flux = incident_energy_flux(wave, water_depth=hydro.water_depth, rho=rho, g=g) if isinstance(wave, WaveField) else math.nan
     if window_start is None:
         window_start = min(wave.ramp_time, duration / 2) if isinstance(wave, WaveField) else 0.0
     power = rows[:, _col("power")]

@@ -144,7 +144,7 @@ class WidthResult:
 def evaluate_width(hydro, sea: SeaState, *, n_components: int = 200) -> WidthResult:
     """Frequency-domain mean power of a flap with the optimal passive PTO in the sea state."""
     from .frequency import frequency_response
-    from .power import capture_factor, capture_width, energy_flux
+    from .power import capture_factor, capture_width, incident_energy_flux
     from .pto import optimal_passive_damping
     from .waves import irregular_wave
 
@@ -152,7 +152,7 @@ def evaluate_width(hydro, sea: SeaState, *, n_components: int = 200) -> WidthRes
     c = optimal_passive_damping(hydro, wave)
     response = frequency_response(hydro, wave.omega, damping=c)
     power = float(np.sum(0.5 * c * (wave.omega * np.abs(response) * wave.amplitude) ** 2))
-    flux = energy_flux(wave, water_depth=sea.depth, rho=hydro.rho, g=hydro.g)
+    flux = incident_energy_flux(wave, water_depth=sea.depth, rho=hydro.rho, g=hydro.g)
     return WidthResult(width=hydro.flap_width, natural_period=hydro.natural_period, damping=c,
                        power=power, capture_width=capture_width(power, flux),
                        capture_factor=capture_factor(power, flux, hydro.flap_width))

@@ -15,7 +15,7 @@ import numpy as np
 
 from .dynamics import StepOutput
 from .power import absorbed_power
-from .pto import PtoCommand
+from .pto import ImpedanceCommand
 from .waves import WaveField
 
 TERMS = ("excitation", "radiation", "added_mass", "hydrostatic", "drag", "pto", "total")
@@ -50,9 +50,9 @@ def step_output(msg, t: float) -> StepOutput:
                       power=float(absorbed_power(msg.torque_pto, msg.pitch_rate)))
 
 
-def command_from_msg(msg) -> PtoCommand:
-    """The core command of a PtoCommand message; ValueError (NaN, infinite gains, limit <= 0) when invalid."""
-    return PtoCommand(damping=msg.damping, stiffness=msg.stiffness,
+def command_from_msg(msg) -> ImpedanceCommand:
+    """The core command of a ImpedanceCommand message; ValueError (NaN, infinite gains, limit <= 0) when invalid."""
+    return ImpedanceCommand(damping=msg.damping, stiffness=msg.stiffness,
                       torque_offset=msg.torque_offset, torque_limit=msg.torque_limit)
 
 

@@ -38,7 +38,7 @@ def absorbed_power(torque_pto, pitch_rate):
     return -np.asarray(torque_pto) * np.asarray(pitch_rate)
 
 
-def energy_flux(wave: WaveField, *, water_depth: float, rho: float, g: float) -> float:
+def incident_energy_flux(wave: WaveField, *, water_depth: float, rho: float, g: float) -> float:
     """Incident energy flux per metre of crest J [W/m] in ``water_depth`` [m].
 
     ``rho`` [kg/m^3], ``g`` [m/s^2]: give the values the hydro data were computed with.

@@ -1,7 +1,7 @@
 """Power take-off (PTO) control laws at the hinge: pure classes, no ROS.
 
 A control law turns the flap state (and, when it needs it, the sea state) into
-an *impedance command* for the coming time step, :class:`PtoCommand`. Inside
+an *impedance command* for the coming time step, :class:`ImpedanceCommand`. Inside
 the step the simulator applies the torque on the flap
 
     M_pto(t) = clip(-(c theta'(t) + k theta(t)) + u0, -limit, +limit)   [N m]
@@ -16,7 +16,7 @@ top moves towards +x; absorbed power is ``P = -M_pto theta'`` (see
 Every law has ``name`` (the ROS message's ``control_law``), ``gains`` (name ->
 SI value) and ``command(flap_state, sea_state=None)``. ``flap_state`` is any
 object with ``pitch`` [rad] and ``pitch_rate`` [rad/s] attributes (a
-:class:`oswec_ros.dynamics.FlapState`, a ``StepOutput`` or a message);
+:class:`oswec_ros.dynamics.FlapMotion`, a ``StepOutput`` or a message);
 ``sea_state`` is a :class:`oswec_ros.waves.WaveField`. ``fixed_command(sea_state)``
 returns the command when it does not depend on the flap state (linear laws),
 else None; with a fixed command the batch run stays in compiled code.
@@ -39,7 +39,7 @@ if TYPE_CHECKING:
 
 
 @dataclass(frozen=True, slots=True)
-class PtoCommand:
+class ImpedanceCommand:
     """Impedance command for one step.
 
     damping : c [N m s/rad]; stiffness : k [N m/rad]; torque_offset : u0 [N m];
@@ -54,9 +54,9 @@ class PtoCommand:
     def __post_init__(self):
         for name in ("damping", "stiffness", "torque_offset"):
             if not math.isfinite(getattr(self, name)):
-                raise ValueError(f"PtoCommand.{name} must be a finite number, got {getattr(self, name)!r}")
+                raise ValueError(f"ImpedanceCommand.{name} must be a finite number, got {getattr(self, name)!r}")
         if not self.torque_limit > 0:  # also rejects NaN
-            raise ValueError(f"PtoCommand.torque_limit must be > 0 [N m] (inf for none), got {self.torque_limit!r}")
+            raise ValueError(f"ImpedanceCommand.torque_limit must be > 0 [N m] (inf for none), got {self.torque_limit!r}")
 
     def torque(self, pitch: float, pitch_rate: float) -> float:
         """PTO torque on the flap [N m] at ``pitch`` [rad], ``pitch_rate`` [rad/s]."""
@@ -73,9 +73,9 @@ class PtoModel(Protocol):
     @property
     def gains(self) -> dict[str, float]: ...
 
-    def command(self, flap_state: Any, sea_state: WaveField | None = None) -> PtoCommand: ...
+    def command(self, flap_state: Any, sea_state: WaveField | None = None) -> ImpedanceCommand: ...
 
-    def fixed_command(self, sea_state: WaveField | None = None) -> PtoCommand | None: ...
+    def fixed_command(self, sea_state: WaveField | None = None) -> ImpedanceCommand | None: ...
 
 
 # ------------------------------------------------------------------ linear laws
@@ -94,10 +94,10 @@ class LinearDamper:
     def gains(self) -> dict[str, float]:
         return {"damping": self.damping}
 
-    def fixed_command(self, sea_state=None) -> PtoCommand:
-        return PtoCommand(damping=self.damping)
+    def fixed_command(self, sea_state=None) -> ImpedanceCommand:
+        return ImpedanceCommand(damping=self.damping)
 
-    def command(self, flap_state, sea_state=None) -> PtoCommand:
+    def command(self, flap_state, sea_state=None) -> ImpedanceCommand:
         return self.fixed_command(sea_state)
 
 
@@ -119,10 +119,10 @@ class SpringDamper:
     def gains(self) -> dict[str, float]:
         return {"damping": self.damping, "stiffness": self.stiffness}
 
-    def fixed_command(self, sea_state=None) -> PtoCommand:
-        return PtoCommand(damping=self.damping, stiffness=self.stiffness)
+    def fixed_command(self, sea_state=None) -> ImpedanceCommand:
+        return ImpedanceCommand(damping=self.damping, stiffness=self.stiffness)
 
-    def command(self, flap_state, sea_state=None) -> PtoCommand:
+    def command(self, flap_state, sea_state=None) -> ImpedanceCommand:
         return self.fixed_command(sea_state)
 
 
@@ -187,10 +187,10 @@ class OptimalPassiveDamper:
     def gains(self) -> dict[str, float]:
         return {"damping": self._tuned[1]} if self._tuned else {}
 
-    def fixed_command(self, sea_state=None) -> PtoCommand:
-        return PtoCommand(damping=self.damping_for(sea_state))
+    def fixed_command(self, sea_state=None) -> ImpedanceCommand:
+        return ImpedanceCommand(damping=self.damping_for(sea_state))
 
-    def command(self, flap_state, sea_state=None) -> PtoCommand:
+    def command(self, flap_state, sea_state=None) -> ImpedanceCommand:
         return self.fixed_command(sea_state)
 
 
@@ -208,13 +208,13 @@ class TorqueLimit:
     def gains(self) -> dict[str, float]:
         return {**self.inner.gains, "torque_limit": self.limit}
 
-    def _limited(self, cmd: PtoCommand | None) -> PtoCommand | None:
+    def _limited(self, cmd: ImpedanceCommand | None) -> ImpedanceCommand | None:
         return None if cmd is None else replace(cmd, torque_limit=min(cmd.torque_limit, self.limit))
 
-    def fixed_command(self, sea_state=None) -> PtoCommand | None:
+    def fixed_command(self, sea_state=None) -> ImpedanceCommand | None:
         return self._limited(fixed_command(self.inner, sea_state))
 
-    def command(self, flap_state, sea_state=None) -> PtoCommand:
+    def command(self, flap_state, sea_state=None) -> ImpedanceCommand:
         return self._limited(self.inner.command(flap_state, sea_state))
 
 
@@ -247,7 +247,7 @@ class StrokeLimit:
     def fixed_command(self, sea_state=None) -> None:
         return None
 
-    def command(self, flap_state, sea_state=None) -> PtoCommand:
+    def command(self, flap_state, sea_state=None) -> ImpedanceCommand:
         cmd = self.inner.command(flap_state, sea_state)
         pitch = flap_state.pitch
         if abs(pitch) <= self.stroke:
@@ -257,7 +257,7 @@ class StrokeLimit:
                        torque_offset=cmd.torque_offset + ks * math.copysign(self.stroke, pitch))
 
 
-def fixed_command(model: PtoModel, sea_state=None) -> PtoCommand | None:
+def fixed_command(model: PtoModel, sea_state=None) -> ImpedanceCommand | None:
     """The model's state-independent command, or None (also for laws without ``fixed_command``)."""
     method = getattr(model, "fixed_command", None)
     return None if method is None else method(sea_state)

@@ -33,7 +33,7 @@ import numpy as np
 from .chain import SimulationResult
 from .dynamics import FlapSimulator, StepOutput
 from .hydro.coefficients import HingeHydro
-from .pto import PtoCommand
+from .pto import ImpedanceCommand
 from .run import RunRecord, TwinSummary
 from .waves import WaveField
 
@@ -50,7 +50,7 @@ class Advance:
     ``last``: this was the run's final step (publish it, then finish).
     """
 
-    command: PtoCommand
+    command: ImpedanceCommand
     output: StepOutput
     fallback: str | None = None
     last: bool = False
@@ -75,8 +75,8 @@ class SteppingPolicy:
         self.n_steps, self.mode = n_steps, mode
         self.command_timeout, self.fallback_kind = command_timeout, fallback
         self.finished = False
-        self.last_command = PtoCommand()
-        self.pending: dict[int, PtoCommand] = {}  # realtime: the command waiting for its tick
+        self.last_command = ImpedanceCommand()
+        self.pending: dict[int, ImpedanceCommand] = {}  # realtime: the command waiting for its tick
         self.waiting_since = now                  # lockstep: when the last state went out [s]
         self.last_heard = now                     # realtime: when a command was last used [s]
         self.tick_times: list[float] = []         # realtime: wall time of each step [s]
@@ -92,7 +92,7 @@ class SteppingPolicy:
         return FALLBACK_BURST if self.mode == "lockstep" else 1
 
     # ------------------------------------------------------------ inputs
-    def on_command(self, step: int, command: PtoCommand | str, now: float, law: str = "unknown",
+    def on_command(self, step: int, command: ImpedanceCommand | str, now: float, law: str = "unknown",
                    gains: dict | None = None) -> Advance | None:
         """A command for ``step`` arrived at ``now`` [s]: the core command, or why it was invalid (str).
 
@@ -146,10 +146,10 @@ class SteppingPolicy:
 
     def _fallback(self, detail: str, now: float) -> Advance:
         self.record.count("fallback", detail)
-        command = self.last_command if self.fallback_kind == "hold" else PtoCommand()
+        command = self.last_command if self.fallback_kind == "hold" else ImpedanceCommand()
         return self._advance(command, now, f"{detail}: applying the {self.fallback_kind} fallback torque")
 
-    def _advance(self, command: PtoCommand, now: float, fallback: str | None = None) -> Advance:
+    def _advance(self, command: ImpedanceCommand, now: float, fallback: str | None = None) -> Advance:
         out = self.sim.step(command)
         self.last_command = command
         self.record.append(out)  # the final state too: the node publishes every step

@@ -6,8 +6,11 @@ from pathlib import Path
 
 import pytest
 
+from oswec_ros.rosenv import apply_defaults
+
 # Must be set before rclpy is imported anywhere in the session.
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+apply_defaults(os.environ)  # LOCALHOST discovery, DDS on the loopback interface only
 os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="oswec-roslog-"))
 # A domain no other test session or twin run on this machine holds, so parallel runs do not mix.
 if "ROS_DOMAIN_ID" not in os.environ:

@@ -9,7 +9,7 @@ import pytest
 from oswec_ros.dynamics import OUTPUT_FIELDS, FlapSimulator, excitation_from_elevation, radiation_kernel
 from oswec_ros.frequency import frequency_response
 from oswec_ros.hydro.analytic import analytic_hydro, analytic_kernel
-from oswec_ros.pto import LinearDamper, PtoCommand, SpringDamper, StrokeLimit, TorqueLimit
+from oswec_ros.pto import LinearDamper, ImpedanceCommand, SpringDamper, StrokeLimit, TorqueLimit
 from oswec_ros.waves import regular_wave, wave_from_elevation, wave_from_spectrum, pierson_moskowitz
 
 PARAMS = dict(inertia=5.0e6, added_mass_inf=17.0e6, stiffness=6.44e6, radiation_gain=40.0e6,
@@ -102,7 +102,7 @@ def test_frequency_response_matches_closed_form():
 def test_step_and_batch_agree(radiation):
     wave = regular_wave(2.0, 7.0, ramp_time=20.0, water_depth=10.9)
     sim = FlapSimulator(HYDRO, wave, 0.1, radiation=radiation)
-    outputs = [sim.step(PtoCommand(damping=2e6)) for _ in range(2500)]  # crosses a chunk boundary
+    outputs = [sim.step(ImpedanceCommand(damping=2e6)) for _ in range(2500)]  # crosses a chunk boundary
     stepped = np.array([[getattr(out, f) for f in OUTPUT_FIELDS] for out in outputs])
     batch = FlapSimulator(HYDRO, wave, 0.1, radiation=radiation).run(LinearDamper(2e6), 2500)
     scale = np.max(np.abs(batch), axis=0) + 1e-300
@@ -135,7 +135,7 @@ def test_free_decay_period_and_damping_match_the_characteristic_roots():
     poly = np.polyadd(np.polymul([m, 0.0, p["stiffness"]], [1.0, 2 * b, w0**2]), [p["radiation_gain"], 0.0, 0.0])
     roots = np.roots(poly)
     flap = max((r for r in roots if r.imag > 0), key=lambda r: r.real)  # the slowest oscillatory mode
-    rows = run(None, PtoCommandLaw(PtoCommand()), 3000, dt=0.05, pitch0=0.1)
+    rows = run(None, PtoCommandLaw(ImpedanceCommand()), 3000, dt=0.05, pitch0=0.1)
     t, theta = rows[:, 0], rows[:, COL["pitch"]]
     # zero crossings by linear interpolation, after the fast radiation mode has died out
     i = np.flatnonzero((theta[:-1] > 0) != (theta[1:] > 0))

@@ -8,7 +8,7 @@ import pytest
 
 from oswec_ros.dynamics import DivergenceError, ExcitationSeries, FlapSimulator, HydroError, radiation_kernel
 from oswec_ros.hydro.analytic import analytic_hydro
-from oswec_ros.pto import LinearDamper, PtoCommand, SpringDamper
+from oswec_ros.pto import LinearDamper, ImpedanceCommand, SpringDamper
 from oswec_ros.waves import regular_wave
 
 HYDRO = analytic_hydro()
@@ -26,7 +26,7 @@ def test_unstable_pto_diverges_with_step_and_cause():
 
 def test_step_api_reports_the_same_divergence():
     sim = FlapSimulator(HYDRO, WAVE, 0.1)
-    cmd = PtoCommand(stiffness=-3.0 * HYDRO.hydrostatic_stiffness)
+    cmd = ImpedanceCommand(stiffness=-3.0 * HYDRO.hydrostatic_stiffness)
     with pytest.raises(DivergenceError) as e:
         for _ in range(4000):
             sim.step(cmd)
@@ -41,7 +41,7 @@ def test_singular_command():
     # a stiffness so negative that it cancels the inertia of the step equation
     sim = FlapSimulator(HYDRO, WAVE, 0.1)
     with pytest.raises(DivergenceError, match="singular"):
-        sim.step(PtoCommand(stiffness=-1e12))
+        sim.step(ImpedanceCommand(stiffness=-1e12))
 
 
 def test_nan_excitation_series_stops_at_its_step():
@@ -111,7 +111,7 @@ def test_bad_arguments():
         FlapSimulator(HYDRO, WAVE, 0.1, pitch0=math.nan)
     with pytest.raises(ValueError, match="sampled at dt = 0.05 s"):
         FlapSimulator(HYDRO, WAVE, 0.1, kernel=radiation_kernel(HYDRO, 0.05))
-    with pytest.raises(TypeError, match="PtoCommand"):
+    with pytest.raises(TypeError, match="ImpedanceCommand"):
         FlapSimulator(HYDRO, WAVE, 0.1).step(12000.0)
     with pytest.raises(ValueError, match="unknown radiation model"):
         FlapSimulator(HYDRO, WAVE, 0.1, radiation="prony")

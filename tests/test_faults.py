@@ -1,6 +1,7 @@
 """The fault suite: one test per defect a fault campaign found (issue 15), each a failure that
 must be loud, named and counted instead of silent."""
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -122,3 +123,49 @@ def test_a_bag_whose_metadata_points_outside_its_folder_is_refused(tmp_path, ent
     meta_file.write_text(yaml.safe_dump(meta))
     with pytest.raises(BagError, match="not a file name inside the bag folder"):
         Bag(path)
+
+
+# ------------------------------------------------------------------ DDS
+def _udp_addresses(pid: int) -> set[str]:
+    """Local IPv4 addresses of the UDP sockets process ``pid`` holds (what `ss -ulpn` shows)."""
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        try:
+            link = os.readlink(fd)
+        except OSError:
+            continue
+        if link.startswith("socket:["):
+            inodes.add(link[8:-1])
+    addresses = set()
+    for line in Path("/proc/net/udp").read_text().splitlines()[1:]:
+        fields = line.split()
+        if fields[9] in inodes:
+            hex_ip = fields[1].split(":")[0]
+            addresses.add(".".join(str(int(hex_ip[i:i + 2], 16)) for i in (6, 4, 2, 0)))
+    return addresses
+
+
+@pytest.mark.ros
+def test_dds_binds_only_the_loopback_interface_when_discovery_is_localhost(tmp_path):
+    """rmw_fastrtps adds a UDP transport on every interface for LOCALHOST discovery; the
+    project's loopback profile (oswec_ros/rosenv.py) keeps every socket on 127.0.0.1."""
+    import subprocess
+    import sys
+    import time
+
+    from oswec_ros.nodes.launch import ros_environment
+
+    env = ros_environment()
+    assert env["OSWEC_DDS_LOOPBACK"] == "1"
+    node = subprocess.Popen([sys.executable, "-m", "oswec_ros.nodes.sea_state"], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 30
+        while not (addresses := _udp_addresses(node.pid)) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        time.sleep(1.0)  # every transport is up
+        addresses = _udp_addresses(node.pid)
+    finally:
+        node.terminate()
+        node.wait(timeout=20)
+    assert addresses == {"127.0.0.1"}

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from oswec_ros.power import (PowerMeter, absorbed_power, capture_factor, capture_width, cumulative_energy,
-                             energy_flux, running_mean, summarize)
+                             incident_energy_flux, running_mean, summarize)
 from oswec_ros.waves import WaveField, regular_wave
 
 
@@ -14,21 +14,21 @@ def test_absorbed_power_sign():
     assert absorbed_power(-3.0, 2.0) == 6.0  # a damper torque opposing the motion absorbs
 
 
-def test_energy_flux_deep_and_shallow_water():
+def test_incident_energy_flux_deep_and_shallow_water():
     rho, g, h, t = 1025.0, 9.81, 2.0, 8.0
-    deep = energy_flux(regular_wave(h, t), water_depth=math.inf, rho=rho, g=g)
+    deep = incident_energy_flux(regular_wave(h, t), water_depth=math.inf, rho=rho, g=g)
     assert deep == pytest.approx(rho * g**2 * h**2 * t / (32 * math.pi), rel=1e-9)
     # shallow water: c_g -> sqrt(g d)
     long_wave = regular_wave(0.5, 200.0)
-    shallow = energy_flux(long_wave, water_depth=2.0, rho=rho, g=g)
+    shallow = incident_energy_flux(long_wave, water_depth=2.0, rho=rho, g=g)
     assert shallow == pytest.approx(0.5 * rho * g * 0.25**2 * math.sqrt(g * 2.0), rel=1e-3)
 
 
-def test_energy_flux_of_components_adds_up():
+def test_incident_energy_flux_of_components_adds_up():
     wave = WaveField(omega=np.array([0.6, 0.9]), amplitude=np.array([0.5, 0.3]), phase=np.zeros(2))
-    parts = [energy_flux(regular_wave(2 * a, 2 * math.pi / w), water_depth=10.9, rho=1000.0, g=9.81)
+    parts = [incident_energy_flux(regular_wave(2 * a, 2 * math.pi / w), water_depth=10.9, rho=1000.0, g=9.81)
              for w, a in zip(wave.omega, wave.amplitude)]
-    assert energy_flux(wave, water_depth=10.9, rho=1000.0, g=9.81) == pytest.approx(sum(parts))
+    assert incident_energy_flux(wave, water_depth=10.9, rho=1000.0, g=9.81) == pytest.approx(sum(parts))
 
 
 def test_summary_of_a_sinusoidal_power():

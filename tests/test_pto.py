@@ -7,36 +7,36 @@ import pytest
 
 from oswec_ros.chain import simulate
 from oswec_ros.config import PtoConfig
-from oswec_ros.dynamics import FlapState
+from oswec_ros.dynamics import FlapMotion
 from oswec_ros.hydro.analytic import analytic_hydro
-from oswec_ros.pto import (LinearDamper, OptimalPassiveDamper, PtoCommand, PtoModel, SpringDamper,
+from oswec_ros.pto import (LinearDamper, OptimalPassiveDamper, ImpedanceCommand, PtoModel, SpringDamper,
                            StrokeLimit, TorqueLimit, fixed_command, optimal_passive_damping,
                            pto_from_config)
 from oswec_ros.waves import irregular_wave, regular_wave
 
 HYDRO = analytic_hydro()
-STATE = FlapState(t=1.0, step=10, pitch=0.1, pitch_rate=-0.2, pitch_acc=0.0)
+STATE = FlapMotion(t=1.0, step=10, pitch=0.1, pitch_rate=-0.2, pitch_acc=0.0)
 
 
 def test_command_torque_is_the_clipped_impedance_law():
-    cmd = PtoCommand(damping=1e6, stiffness=2e6, torque_offset=5e4, torque_limit=1e5)
+    cmd = ImpedanceCommand(damping=1e6, stiffness=2e6, torque_offset=5e4, torque_limit=1e5)
     assert cmd.torque(0.01, 0.02) == pytest.approx(-(1e6 * 0.02 + 2e6 * 0.01) + 5e4)
     assert cmd.torque(0.1, 0.2) == -1e5
     assert cmd.torque(-0.1, -0.2) == 1e5
-    assert PtoCommand().torque(1.0, 1.0) == 0.0
+    assert ImpedanceCommand().torque(1.0, 1.0) == 0.0
 
 
 @pytest.mark.parametrize("kwargs", [dict(damping=math.nan), dict(stiffness=math.inf),
                                     dict(torque_offset=math.nan), dict(torque_limit=0.0),
                                     dict(torque_limit=math.nan)])
 def test_command_rejects_garbage(kwargs):
-    with pytest.raises(ValueError, match="PtoCommand"):
-        PtoCommand(**kwargs)
+    with pytest.raises(ValueError, match="ImpedanceCommand"):
+        ImpedanceCommand(**kwargs)
 
 
 def test_linear_laws():
-    assert LinearDamper().command(STATE) == PtoCommand(damping=12000.0)  # the study's damper
-    assert SpringDamper(3e6, -1e6).command(STATE) == PtoCommand(damping=3e6, stiffness=-1e6)
+    assert LinearDamper().command(STATE) == ImpedanceCommand(damping=12000.0)  # the study's damper
+    assert SpringDamper(3e6, -1e6).command(STATE) == ImpedanceCommand(damping=3e6, stiffness=-1e6)
     for law in (LinearDamper(), SpringDamper(1.0, 2.0), OptimalPassiveDamper(HYDRO)):
         assert isinstance(law, PtoModel)
     with pytest.raises(ValueError, match="damping must be >= 0"):
@@ -80,8 +80,8 @@ def test_optimal_damper_needs_a_sea_state():
 
 def test_torque_limit_wraps_the_command():
     law = TorqueLimit(LinearDamper(1e6), 5e4)
-    assert law.command(STATE) == PtoCommand(damping=1e6, torque_limit=5e4)
-    assert fixed_command(law) == PtoCommand(damping=1e6, torque_limit=5e4)
+    assert law.command(STATE) == ImpedanceCommand(damping=1e6, torque_limit=5e4)
+    assert fixed_command(law) == ImpedanceCommand(damping=1e6, torque_limit=5e4)
     assert law.gains == {"damping": 1e6, "torque_limit": 5e4}
     with pytest.raises(ValueError):
         TorqueLimit(LinearDamper(), 0.0)
@@ -90,9 +90,9 @@ def test_torque_limit_wraps_the_command():
 def test_stroke_limit_adds_an_end_stop_beyond_the_stroke():
     law = StrokeLimit(LinearDamper(1e6), stroke=0.05, stop_stiffness=1e9, stop_damping=1e8)
     assert fixed_command(law) is None  # depends on the state: the batch asks every step
-    inside = FlapState(0.0, 0, 0.04, 0.3, 0.0)
-    assert law.command(inside) == PtoCommand(damping=1e6)
-    beyond = FlapState(0.0, 0, -0.06, -0.3, 0.0)
+    inside = FlapMotion(0.0, 0, 0.04, 0.3, 0.0)
+    assert law.command(inside) == ImpedanceCommand(damping=1e6)
+    beyond = FlapMotion(0.0, 0, -0.06, -0.3, 0.0)
     cmd = law.command(beyond)
     # stop torque: -k_s (theta + stroke) - c_s theta', restoring towards the stroke
     assert cmd.torque(-0.06, -0.3) == pytest.approx(-1e9 * (-0.06 + 0.05) - (1e6 + 1e8) * (-0.3))
@@ -114,7 +114,7 @@ def test_custom_law_without_fixed_command_is_asked_every_step():
         name, gains = "bang", {}
 
         def command(self, flap_state, sea_state=None):
-            return PtoCommand(torque_offset=-2e5 * np.sign(flap_state.pitch_rate))
+            return ImpedanceCommand(torque_offset=-2e5 * np.sign(flap_state.pitch_rate))
 
     assert fixed_command(Bang()) is None
     result = simulate(HYDRO, regular_wave(2.0, 8.0, ramp_time=20.0, water_depth=10.9), Bang(), 100.0)

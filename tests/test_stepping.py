@@ -9,7 +9,7 @@ import pytest
 from oswec_ros.chain import simulate
 from oswec_ros.dynamics import FlapSimulator
 from oswec_ros.hydro.analytic import analytic_hydro
-from oswec_ros.pto import LinearDamper, PtoCommand
+from oswec_ros.pto import LinearDamper, ImpedanceCommand
 from oswec_ros.stepping import FALLBACK_BURST, SteppingPolicy
 from oswec_ros.waves import regular_wave
 
@@ -17,8 +17,8 @@ HYDRO = analytic_hydro()
 WAVE = regular_wave(2.0, 8.0, ramp_time=20.0, water_depth=HYDRO.water_depth)
 DT = 0.1  # [s]
 DAMPER = LinearDamper(4.0e6)
-GOOD = PtoCommand(damping=4.0e6)
-ZERO = PtoCommand()
+GOOD = ImpedanceCommand(damping=4.0e6)
+ZERO = ImpedanceCommand()
 
 
 def ms(t_ms: float) -> float:
@@ -39,7 +39,7 @@ def faults(p: SteppingPolicy) -> dict:
 def invalid(**fields) -> str:
     """Why a command with these fields is rejected (as the node passes it on)."""
     with pytest.raises(ValueError) as e:
-        PtoCommand(**fields)
+        ImpedanceCommand(**fields)
     return str(e.value)
 
 
@@ -109,9 +109,9 @@ def test_command_for_another_step_is_ignored_as_stale(mode):
 
 
 @pytest.mark.parametrize("fields,message", [
-    (dict(damping=math.nan), "PtoCommand.damping must be a finite number"),
-    (dict(stiffness=math.inf), "PtoCommand.stiffness must be a finite number"),
-    (dict(torque_limit=0.0), "PtoCommand.torque_limit must be > 0"),
+    (dict(damping=math.nan), "ImpedanceCommand.damping must be a finite number"),
+    (dict(stiffness=math.inf), "ImpedanceCommand.stiffness must be a finite number"),
+    (dict(torque_limit=0.0), "ImpedanceCommand.torque_limit must be > 0"),
 ])
 def test_invalid_command_is_rejected(fields, message):
     p = policy()

@@ -35,7 +35,7 @@ import xarray as xr
 from ..dynamics import OUTPUT_FIELDS, DivergenceError, FlapSimulator, RadiationKernel, check_time_step, radiation_kernel
 from ..frequency import frequency_response
 from ..hydro.coefficients import HingeHydro
-from ..power import energy_flux, summarize
+from ..power import incident_energy_flux, summarize
 from ..progress import Progress
 from ..pto import LinearDamper, optimal_passive_damping
 from ..waves import WaveField, energy_period_factor, irregular_wave
@@ -213,10 +213,10 @@ def simulate_run(model: DesignModel, hm0: float, tp: float, seed: int, damping: 
     """
     h = model.hydro
     wave = bin_wave(h, hm0, tp, seed, settings)
-    flux = energy_flux(wave, water_depth=h.water_depth, rho=h.rho, g=h.g)
+    flux = incident_energy_flux(wave, water_depth=h.water_depth, rho=h.rho, g=h.g)
     sea = within_band(wave, h)
     c = optimal_passive_damping(h, sea) if math.isnan(damping) else float(damping)
-    in_band = energy_flux(sea, water_depth=h.water_depth, rho=h.rho, g=h.g) / flux
+    in_band = incident_energy_flux(sea, water_depth=h.water_depth, rho=h.rho, g=h.g) / flux
     fd_power = frequency_domain_power(h, sea, c)
     sim = FlapSimulator(h, sea, settings.dt, kernel=model.kernel)
     try:
@@ -298,8 +298,8 @@ def check_bins(models: list[DesignModel], occupied: np.ndarray, bins: Bins, sett
         for j in np.flatnonzero(occupied.any(axis=0)):
             wave = bin_wave(h, 1.0, tp[j], 0, settings)  # share and band do not depend on Hm0 or the seed
             sea = within_band(wave, h)
-            share = energy_flux(sea, water_depth=h.water_depth, rho=h.rho, g=h.g) / \
-                energy_flux(wave, water_depth=h.water_depth, rho=h.rho, g=h.g)
+            share = incident_energy_flux(sea, water_depth=h.water_depth, rho=h.rho, g=h.g) / \
+                incident_energy_flux(wave, water_depth=h.water_depth, rho=h.rho, g=h.g)
             where = f"Te bin {bins.te[j]:g} s, width {h.flap_width:g} m"
             if not share >= MIN_FLUX_IN_BAND:
                 raise AepError(f"{where}: only {100 * share:.0f} % of the simulated flux lies in the hydro band "

@@ -56,6 +56,7 @@ def twin(
     from rich.console import Console
 
     from .. import viz
+    from ..rosenv import discovery_range
     from ..nodes import launch
 
     console = Console(stderr=True)
@@ -92,7 +93,7 @@ def twin(
                 console.print(f"Rerun web viewer: {viewer.web_url}")
         env = launch.ros_environment(domain_id)
         console.print(f"starting the twin ({'one process' if in_process else 'one process per node'}, "
-                      f"ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}, discovery {env['ROS_AUTOMATIC_DISCOVERY_RANGE']})"
+                      f"ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}, discovery {discovery_range(env)})"
                       + (f", recording to {bag_dir}" if record else ""))
         result = (launch.run_in_process(cfg, work_dir=work_dir, extra_nodes=tuple(extra)) if in_process
                   else launch.run_processes(cfg, work_dir=work_dir, env=env, extra_nodes=tuple(extra)))

@@ -14,7 +14,7 @@ Scheme (one step t_k -> t_{k+1}, fixed dt): the trapezoidal rule (Newmark
 average acceleration) for theta and theta', and the trapezoidal rule on the
 step grid for the convolution, with the unknown end velocity's own term
 ``dt K(0) theta'_{k+1} / 2`` kept implicit. With the impedance PTO command
-(:class:`oswec_ros.pto.PtoCommand`) applied at both ends of the step, the step
+(:class:`oswec_ros.pto.ImpedanceCommand`) applied at both ends of the step, the step
 is one scalar equation in ``theta'_{k+1}`` solved in closed form (also with
 the torque limit and the quadratic drag), so linear laws act without a sample
 delay. The scheme is second order, unconditionally stable for a passive
@@ -40,9 +40,9 @@ One module per concern: :mod:`.kernels` (the compiled step), :mod:`.radiation`
 from .checks import HydroError, check_hydro, check_wave_band
 from .excitation import ExcitationSeries, excitation_from_elevation, pto_lever_arm
 from .radiation import RADIATION_MODELS, RadiationKernel, check_time_step, kernel_aliasing_error, radiation_kernel
-from .simulator import OUTPUT_FIELDS, OUTPUT_UNITS, DivergenceError, FlapSimulator, FlapState, StepOutput
+from .simulator import OUTPUT_FIELDS, OUTPUT_UNITS, DivergenceError, FlapSimulator, FlapMotion, StepOutput
 
-__all__ = ["FlapSimulator", "FlapState", "StepOutput", "OUTPUT_FIELDS", "OUTPUT_UNITS", "DivergenceError",
+__all__ = ["FlapSimulator", "FlapMotion", "StepOutput", "OUTPUT_FIELDS", "OUTPUT_UNITS", "DivergenceError",
            "HydroError", "check_hydro", "check_wave_band", "ExcitationSeries", "excitation_from_elevation",
            "pto_lever_arm", "RadiationKernel", "radiation_kernel", "kernel_aliasing_error", "check_time_step",
            "RADIATION_MODELS"]

@@ -16,7 +16,7 @@ from typing import Callable
 import numpy as np
 
 from ..hydro.coefficients import HingeHydro
-from ..pto import PtoCommand, PtoModel, fixed_command
+from ..pto import ImpedanceCommand, PtoModel, fixed_command
 from ..waves import WaveField
 from .checks import check_hydro, check_wave_band
 from .excitation import CHUNK, ExcitationSeries, excitation_source, pto_lever_arm
@@ -34,7 +34,7 @@ class DivergenceError(RuntimeError):
 
 
 @dataclass(frozen=True, slots=True)
-class FlapState:
+class FlapMotion:
     """The flap at step ``step``: t [s], pitch [rad], pitch_rate [rad/s], pitch_acc [rad/s^2]."""
 
     t: float
@@ -121,7 +121,7 @@ class FlapSimulator:
 
     ``step(cmd)`` advances t_k -> t_{k+1} with the PTO command for step k and
     returns the :class:`StepOutput` at t_{k+1}; ``state`` is the current
-    :class:`FlapState`; ``output`` the last StepOutput (at t = 0: the initial
+    :class:`FlapMotion`; ``output`` the last StepOutput (at t = 0: the initial
     state before any PTO command). ``run(pto_model, n_steps)`` is the batch form.
     """
 
@@ -189,20 +189,20 @@ class FlapSimulator:
         return int(self._ist[0])
 
     @property
-    def state(self) -> FlapState:
+    def state(self) -> FlapMotion:
         st = self._st
         k = int(self._ist[0])
-        return FlapState(k * self.dt, k, float(st[0]), float(st[1]), float(st[2]))
+        return FlapMotion(k * self.dt, k, float(st[0]), float(st[1]), float(st[2]))
 
     @property
     def output(self) -> StepOutput:
         return self._output
 
     # -- stepping
-    def step(self, cmd: PtoCommand) -> StepOutput:
+    def step(self, cmd: ImpedanceCommand) -> StepOutput:
         """Advance one step with ``cmd`` (the PTO command for the current step) -> StepOutput at t_{k+1}."""
-        if not isinstance(cmd, PtoCommand):
-            raise TypeError(f"step() needs a PtoCommand, got {type(cmd).__name__}")
+        if not isinstance(cmd, ImpedanceCommand):
+            raise TypeError(f"step() needs a ImpedanceCommand, got {type(cmd).__name__}")
         k = int(self._ist[0])
         f, fs = self._forcing(k + 1)
         status = self.radiation.advance(self._par, self._st, self._ist, f, fs, cmd.damping, cmd.stiffness,

@@ -24,20 +24,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..record.schema import SchemaError, split_type
-
-# What every process of the twin runs with unless the user set it: DDS discovery on this machine
-# (widen ROS_AUTOMATIC_DISCOVERY_RANGE for a real multi-host deployment).
-ROS_ENV_DEFAULTS = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-
-def set_ros_defaults(env=None):
-    """Put :data:`ROS_ENV_DEFAULTS` into ``env`` (default: this process's environment, which
-    rclpy.init reads) where not set; returns ``env``. Called before rclpy.init, not at import:
-    importing a node module changes nothing."""
-    env = os.environ if env is None else env
-    for key, value in ROS_ENV_DEFAULTS.items():
-        env.setdefault(key, value)
-    return env
-
+from ..rosenv import apply_defaults
 
 # Every step's messages: reliable, deep enough that a slow subscriber never drops one in a run.
 STEP_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
@@ -229,7 +216,7 @@ def run(node_name: str, cls: type[TwinNode], args: list[str] | None = None) -> i
         print_help(node_name, cls, cls.__doc__ or "")
         return 0
     die_with_launcher()
-    set_ros_defaults()
+    apply_defaults()
     rclpy.init(args=argv)
     node = None
     try:

@@ -16,7 +16,7 @@ from oswec_interfaces.msg import PtoCommand as PtoCommand_msg
 
 from ..dynamics import StepOutput
 from ..messages import FLAP_FIELDS, TERMS, command_from_msg, from_time, invalid_flap_state, wave_from_msg
-from ..pto import PtoCommand
+from ..pto import ImpedanceCommand
 from ..waves import WaveField
 
 __all__ = ["FLAP_FIELDS", "TERMS", "command_from_msg", "flap_state_msg", "from_time", "invalid_flap_state",
@@ -53,7 +53,7 @@ def flap_state_msg(out: StepOutput) -> FlapState:
     return msg
 
 
-def pto_command_msg(cmd: PtoCommand, law, state: FlapState) -> PtoCommand_msg:
+def pto_command_msg(cmd: ImpedanceCommand, law, state: FlapState) -> PtoCommand_msg:
     gains = law.gains
     return PtoCommand_msg(
         stamp=state.stamp, step=state.step, torque=cmd.torque(state.pitch, state.pitch_rate),

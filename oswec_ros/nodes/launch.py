@@ -26,7 +26,8 @@ import yaml
 from ..config import ConfigError, load_device, read_yaml
 from ..domain import reserve_domain_id
 from ..progress import Progress
-from .base import LAUNCHER_PID, set_ros_defaults
+from ..rosenv import apply_defaults
+from .base import LAUNCHER_PID
 from .params import resolve_path
 
 NODES = ("sea_state", "pto_controller", "flap_dynamics")  # start order: the simulator last
@@ -80,7 +81,7 @@ def _apply_override(data: dict, item: str) -> None:
 
 def ros_environment(domain_id: int | None = None, log_dir: str | None = None) -> dict:
     """The nodes' environment: discovery on this machine unless the user widened it."""
-    env = set_ros_defaults(dict(os.environ))
+    env = apply_defaults(dict(os.environ))
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)
     if "ROS_DOMAIN_ID" not in env:  # a domain no other twin run on this machine uses
@@ -225,7 +226,7 @@ def run_in_process(cfg: TwinConfig, *, work_dir: Path, extra_nodes: tuple[str, .
     from .base import make_executor
 
     params_file, summary_path = _write_params(cfg, work_dir, extra_nodes)
-    set_ros_defaults()
+    apply_defaults()
     rclpy.init(args=["oswec-twin", "--ros-args", "--params-file", str(params_file)])
     nodes = []
     try:

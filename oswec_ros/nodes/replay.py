@@ -27,7 +27,8 @@ from rosgraph_msgs.msg import Clock
 
 from ..progress import Progress, report
 from ..record import Bag, BagError
-from .base import message_class, not_yet_listening, set_ros_defaults
+from ..rosenv import apply_defaults
+from .base import message_class, not_yet_listening
 
 WAIT_TIMEOUT = 30.0  # [s] for the nodes of ``wait_for``
 ACK_TIMEOUT = 5.0    # [s] at the end, for reliable subscribers to acknowledge the last messages
@@ -147,7 +148,7 @@ def _sleep_until(t: float) -> None:
 def open_player(bag: Bag, *, topics=None) -> Iterator[Player]:
     """ROS 2 initialised (discovery on this machine unless set otherwise), a :class:`Player` of
     ``bag``; the player destroyed and ROS 2 shut down on the way out."""
-    set_ros_defaults()
+    apply_defaults()
     rclpy.init()
     player = None
     try:

@@ -18,7 +18,7 @@ from rosgraph_msgs.msg import Clock
 from oswec_interfaces.msg import SeaState, WaveSpectrum
 
 from ..config import WaveSpec
-from ..power import energy_flux
+from ..power import incident_energy_flux
 from .base import LATCHED_QOS, STEP_QOS, BatchReader, TwinNode, run
 from .convert import from_time, sea_state_msgs, wave_to_msg
 from .params import DEVICE_PARAM, DT_PARAM, declare_model, load_device_param, model_params
@@ -45,7 +45,7 @@ class SeaStateNode(TwinNode):
         self.last_step, self.missed, self.published = None, 0, 0
         self.spectrum_pub = self.create_publisher(WaveSpectrum, "/wave_spectrum", LATCHED_QOS)
         self.sea_pub = self.create_publisher(SeaState, "/sea_state", STEP_QOS)
-        flux = energy_flux(self.wave, water_depth=device.water_depth, rho=device.hydro.rho,
+        flux = incident_energy_flux(self.wave, water_depth=device.water_depth, rho=device.hydro.rho,
                            g=device.hydro.g)
         self.spectrum_pub.publish(wave_to_msg(self.wave, flux))
         self.reader = BatchReader(self, self.on_poll)
