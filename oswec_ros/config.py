@@ -80,12 +80,20 @@ class SitesConfig(_Strict):
 
 # ------------------------------------------------------------------- devices
 class FlapGeometry(_Strict):
-    """The flap: a box hinged at its bottom edge, pitching about the y axis."""
+    """The flap: a box pitching about the y axis through its hinge.
+
+    With a base, the box reaches down to ``base_gap`` above the base top: 0 (the
+    default, as WEC-Sim's OSWEC) rests it on the base, so no water flows under
+    it; a gap lets water through and removes much of the radiation damping.
+    Without a base the box starts at the hinge. An STL flap brings its own bottom.
+    """
 
     width: float = Field(gt=0, description="along the crest (y) [m]")
     thickness: float = Field(1.8, gt=0, description="in the wave direction (x) [m]")
     freeboard: float = Field(1.0, gt=0, description="flap top above still water [m]")
     hinge_height: float = Field(2.0, gt=0, description="hinge above the seabed [m]")
+    base_gap: float = Field(0.0, ge=0, description="open gap from the base top to the flap bottom [m]; "
+                                                   "0: the flap rests on the base")
     stl: Path | None = Field(None, description="mesh file used instead of the generated box")
 
 
@@ -180,6 +188,14 @@ class DeviceConfig(_Strict):
             raise ValueError(
                 f"mass.cog_z ({self.mass.cog_z} m) must lie on the flap, between the hinge "
                 f"({self.hinge_z} m) and the top ({self.flap.freeboard} m)"
+            )
+        if self.flap.base_gap > 0 and not self.base.present:
+            raise ValueError(f"flap.base_gap ({self.flap.base_gap} m) needs a base (base.present is false)")
+        bottom_z = -self.water_depth + self.base.height + self.flap.base_gap
+        if self.base.present and not bottom_z < min(0.0, self.mass.cog_z):
+            raise ValueError(
+                f"flap.base_gap ({self.flap.base_gap} m) puts the flap bottom at z = {bottom_z:g} m, "
+                f"above the centre of gravity (mass.cog_z {self.mass.cog_z} m) or still water"
             )
         return self
 

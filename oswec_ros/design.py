@@ -2,6 +2,13 @@
 
 The study's rule: the flap stands 1 m above the local still water, its hinge
 2 m above the bed, thickness 1.8 m, so its height is ``depth - 2 + 1`` [m].
+Its base is the study's 18 x 1.8 x 1.8 m box (Table 4-2; the width does not
+follow the flap). The flap reaches from the hinge up, leaving a 0.2 m open gap
+over the 1.8 m base (:data:`BASE_GAP`): Table 4-2 gives the flap heights
+(7.2, 8.7, 7.0 m) "from rotation point" (paper lines 268-271: exactly
+``depth - 2 + 1``), the rotation point 2 m above the seafloor (line 278) and
+the base 1.8 m high (line 277); nothing in the paper extends the flap below
+its hinge onto the base, as WEC-Sim's reaches 0.5 m below its own.
 The width was read off Folley & Whittaker's chart (natural pitch period vs
 width and depth), which is not public. Here the relation is rebuilt by
 sweeping the width with the BEM (``oswec_ros.hydro.get_hydro`` on coarse
@@ -42,9 +49,11 @@ from .config import CONFIG_DIR, BaseGeometry, DeviceConfig, FlapGeometry, HydroS
 FREEBOARD = 1.0     # [m] flap top above still water (the study)
 HINGE_HEIGHT = 2.0  # [m] hinge above the bed (the study)
 THICKNESS = 1.8     # [m] (the study)
+BASE = {"width": 18.0, "length": 1.8, "height": 1.8}  # [m] the study's base (Table 4-2)
+BASE_GAP = round(HINGE_HEIGHT - BASE["height"], 9)  # [m] 0.2: the flap starts at its hinge (module docstring)
 # the WEC-Sim flap the study scaled from (../shared/data/README.md)
 WECSIM = {"mass": 127000.0, "width": 18.0, "thickness": 1.8, "height": 11.0,
-          "cog_above_hinge": 5.0, "inertia_cog": 1.85e6, "base_height": 1.5}
+          "cog_above_hinge": 5.0, "inertia_cog": 1.85e6}
 WECSIM_DENSITY = WECSIM["mass"] / (WECSIM["width"] * WECSIM["thickness"] * WECSIM["height"])
 STUDY_DESIGNS = {"Nowshahr": (21.0, 7.2), "Anzali": (18.0, 8.7), "Amirabad": (23.0, 7.0)}  # W x H [m]
 TARGET_PERIOD = 15.0  # [s] mean natural period of the study's designs (module docstring)
@@ -93,8 +102,9 @@ def flap_device(name: str, depth: float, width: float, *, rho: float, g: float,
     height = FREEBOARD - hinge_z
     return DeviceConfig(
         name=name, water_depth=depth,
-        flap=FlapGeometry(width=width, thickness=THICKNESS, freeboard=FREEBOARD, hinge_height=HINGE_HEIGHT),
-        base=BaseGeometry(width=width + 0.04, length=THICKNESS, height=WECSIM["base_height"]),
+        flap=FlapGeometry(width=width, thickness=THICKNESS, freeboard=FREEBOARD, hinge_height=HINGE_HEIGHT,
+                          base_gap=BASE_GAP),
+        base=BaseGeometry(**BASE),
         mass=scaled_mass(width, height, THICKNESS, hinge_z),
         pto=PtoConfig(kind="optimal_passive", damping=damping),
         hydro=HydroSettings(rho=rho, g=g, omega_min=omega_min, omega_max=omega_max, n_omega=n_omega,
@@ -270,6 +280,11 @@ def write_design(design: Design, path=None) -> Path:
         f"# (depth {s.depth:.2f} m; Hm0 {s.hm0:.2f} m, Tp {s.tp:.2f} s, J {s.flux / 1e3:.2f} kW/m;"
         f" from {s.source}).",
         "# Height: 1 m above still water, hinge 2 m above the bed, thickness 1.8 m (the study's rule).",
+        f"# Base {BASE['width']:g} x {BASE['length']:g} x {BASE['height']:g} m (the study's, Table 4-2). The flap"
+        f" starts at its hinge,",
+        f"# {BASE_GAP:.1f} m above the base top (an open gap): the study's flap heights are measured from the"
+        f" rotation point",
+        "# (paper lines 268-271 and 277-278; docs/hydro.md, 'Port designs: the gap over the base').",
         f"# Width {c.width:g} m by the {design.criterion} criterion"
         + (f" (T_n = {design.target_period:g} s)" if design.target_period else "")
         + f" from the BEM sweep {', '.join(f'{r.width:g}' for r in design.sweep)} m (coarse mesh):",

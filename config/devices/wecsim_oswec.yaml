@@ -7,6 +7,7 @@ flap:
   thickness: 1.8           # [m] in the wave direction
   freeboard: 2.1           # [m] flap top above still water (WEC-Sim geometry)
   hinge_height: 2.0        # [m] above the seabed -> hinge z = -8.9 m
+  base_gap: 0.0            # [m] the flap rests on the base: its bottom at z = -9.4 m, 0.5 m under the hinge
 base:
   width: 18.04             # [m]
   length: 1.8              # [m]

@@ -6,10 +6,15 @@ y axis through ``(0, 0, hinge_z)``.
 
 Generated geometry (``flap.stl`` / ``base.stl`` unset):
 
-- flap: a box ``thickness x width`` from the hinge to the flap top; the BEM
-  uses its wetted part (hinge to still water, no top face);
+- flap: a box ``thickness x width`` from its bottom (:func:`flap_bottom_z`:
+  ``flap.base_gap`` above the base top, or the hinge without a base) to the
+  flap top; the BEM uses its wetted part (no top face);
 - base: a box ``length x width x height`` resting on the seabed, without its
   bottom face (it lies on the seabed, a wall already);
+- contact (``flap.base_gap`` = 0): the flap bottom and the base top are cut
+  where they touch, both sides, so flap and base form one closed hull with no
+  water between them; the parts that do not touch (a flap wider than the base,
+  or the base's 2 cm overhang at the flap ends in WEC-Sim's geometry) stay;
 - lid: a rectangle at z = 0 covering the flap's waterplane (interior free
   surface), which removes the irregular frequencies (the first one is near
   4.15 rad/s for the WEC-Sim flap, inside the default band);
@@ -55,6 +60,14 @@ class StlError(GeometryError):
 
 
 # ------------------------------------------------------------------ checks
+def flap_bottom_z(device) -> float:
+    """z [m] of the generated flap's bottom: ``flap.base_gap`` above the base top,
+    or the hinge when there is no base."""
+    if not device.base.present:
+        return device.hinge_z
+    return -device.water_depth + device.base.height + device.flap.base_gap
+
+
 def check_device_geometry(device) -> None:
     """Raise :class:`GeometryError` naming the field when the geometry is unusable.
 
@@ -93,6 +106,14 @@ def check_device_geometry(device) -> None:
         raise GeometryError(
             f"mass.cog_z ({m.cog_z} m) must lie on the flap, between the hinge "
             f"({device.hinge_z} m) and the top ({f.freeboard} m)")
+    if not (f.base_gap >= 0 and np.isfinite(f.base_gap)):
+        raise GeometryError(f"flap.base_gap must be a length >= 0 (got {f.base_gap!r} m)")
+    if f.base_gap > 0 and not b.present:
+        raise GeometryError(f"flap.base_gap ({f.base_gap} m) needs a base (base.present is false)")
+    if not flap_bottom_z(device) < min(0.0, m.cog_z):
+        raise GeometryError(
+            f"flap.base_gap ({f.base_gap} m) puts the flap bottom at z = {flap_bottom_z(device):g} m, "
+            f"above the centre of gravity (mass.cog_z {m.cog_z} m) or still water")
 
 
 # ----------------------------------------------------------------- STL I/O
@@ -232,6 +253,7 @@ class HingeGeometry:
     flap_full: object
     base_full: object | None
     hinge_z: float
+    flap_bottom_z: float
     flap_top_z: float
     water_depth: float
     flap_width: float
@@ -285,20 +307,72 @@ def _box(size, center, ps, *, missing=frozenset(), symmetric=True, name=None):
                                    reflection_symmetry=symmetric, name=name)
 
 
-def _lid(size_x, size_y, ps, *, x0=0.0, y0=0.0, symmetric=True, z=0.0):
-    """Lid rectangle at ``z`` covering [x0 - sx/2, x0 + sx/2] x [y0 - sy/2, y0 + sy/2], normals down."""
+def _grid(x0, x1, y0, y1, z, ps, *, up):
+    """Horizontal rectangle [x0, x1] x [y0, y1] at ``z`` of ~``ps`` panels, normals up or down."""
     import capytaine as cpt
+
+    nx, ny = _n(x1 - x0, ps, False), _n(y1 - y0, ps, False)
+    xs, ys = np.linspace(x0, x1, nx + 1), np.linspace(y0, y1, ny + 1)
+    verts = np.array([(x, y, z) for x in xs for y in ys])
+    faces = []
+    for i in range(nx):
+        for j in range(ny):
+            quad = [i * (ny + 1) + j, (i + 1) * (ny + 1) + j, (i + 1) * (ny + 1) + j + 1, i * (ny + 1) + j + 1]
+            faces.append(quad if up else quad[::-1])  # counter-clockwise seen from above: normal +z
+    return cpt.Mesh(vertices=verts, faces=faces, name="grid")
+
+
+def _quarter_symmetric(rects, z, ps, *, up, symmetric, name):
+    """Mesh of the rectangles ``(x0, x1, y0, y1)`` of the quarter x <= 0, y <= 0 at ``z``,
+    reflected about x = 0 and y = 0 (nested as capytaine's own boxes); plain if not ``symmetric``."""
     from capytaine.meshes.symmetric_meshes import ReflectionSymmetricMesh
 
-    nx, ny = _n(size_x, ps, True), _n(size_y, ps, True)
+    quarter = _grid(*rects[0], z, ps, up=up)
+    if len(rects) > 1:
+        quarter = quarter.join_meshes(*[_grid(*r, z, ps, up=up) for r in rects[1:]], name=f"quarter_of_{name}")
+    mesh = ReflectionSymmetricMesh(ReflectionSymmetricMesh(quarter, plane="yOz", name=f"half_of_{name}"),
+                                   plane="xOz", name=name)
+    return mesh if symmetric else mesh.merged()
+
+
+def _frame(outer, inner):
+    """Quarter rectangles (x <= 0, y <= 0) of the centred rectangle of half sizes ``outer``
+    that the centred rectangle of half sizes ``inner`` does not cover [m]."""
+    (ox, oy), (ix, iy) = outer, inner
+    rects = []
+    if oy > iy + CONTACT_TOL:
+        rects.append((-ox, 0.0, -oy, -iy))
+    if ox > ix + CONTACT_TOL:
+        rects.append((-ox, -ix, -min(oy, iy), 0.0))
+    return rects
+
+
+def _lid(size_x, size_y, ps, *, x0=0.0, y0=0.0, symmetric=True, z=0.0):
+    """Lid rectangle at ``z`` covering [x0 - sx/2, x0 + sx/2] x [y0 - sy/2, y0 + sy/2], normals down."""
     if symmetric:
-        # mesh_rectangle(normal z): size[0] runs along y, size[1] along x
-        quarter = cpt.mesh_rectangle(size=(size_y / 2, size_x / 2), center=(-size_x / 4, -size_y / 4, z),
-                                     resolution=(ny // 2, nx // 2), normal=(0.0, 0.0, -1.0), name="lid_quarter")
-        return ReflectionSymmetricMesh(ReflectionSymmetricMesh(quarter, plane="yOz", name="lid_half"),
-                                       plane="xOz", name="lid")
-    return cpt.mesh_rectangle(size=(size_y, size_x), center=(x0, y0, z), resolution=(ny, nx),
-                              normal=(0.0, 0.0, -1.0), name="lid")
+        return _quarter_symmetric([(-size_x / 2, 0.0, -size_y / 2, 0.0)], z, ps, up=False, symmetric=True,
+                                  name="lid")
+    return _grid(x0 - size_x / 2, x0 + size_x / 2, y0 - size_y / 2, y0 + size_y / 2, z, ps, up=False)
+
+
+def _touching_boxes(device, ps, symmetric):
+    """Flap and base hulls of a flap resting on the base: the shared part of the flap
+    bottom and the base top is left out of both (no water there)."""
+    f, b, zb = device.flap, device.base, flap_bottom_z(device)
+    flap = _box((f.thickness, f.width, -zb), (0.0, 0.0, 0.5 * zb), ps, missing={"top", "bottom"},
+                symmetric=symmetric, name="flap")
+    base = _box((b.length, b.width, b.height), (0.0, 0.0, -device.water_depth + 0.5 * b.height), ps,
+                missing={"top", "bottom"}, symmetric=symmetric, name="base")
+    flap_half, base_half = (0.5 * f.thickness, 0.5 * f.width), (0.5 * b.length, 0.5 * b.width)
+    under_flap = _frame(flap_half, base_half)   # flap bottom beyond the base
+    beside_flap = _frame(base_half, flap_half)  # base top beyond the flap
+    if under_flap:
+        flap = flap.join_meshes(_quarter_symmetric(under_flap, zb, ps, up=False, symmetric=symmetric,
+                                                   name="flap_bottom"), name="flap")
+    if beside_flap:
+        base = base.join_meshes(_quarter_symmetric(beside_flap, zb, ps, up=True, symmetric=symmetric,
+                                                   name="base_top"), name="base")
+    return flap, base
 
 
 def _mesh_from_triangles(tris, name):
@@ -343,33 +417,25 @@ def _stl_part(path, offset_z, field_name, ps):
     return refine_triangles(tris, ps)
 
 
-def build_geometry(device, *, flap_bottom_z: float | None = None) -> HingeGeometry:
-    """Meshes for the BEM from a device configuration (see the module docstring).
-
-    ``flap_bottom_z`` [m] lets a generated flap box reach below the hinge (as
-    WEC-Sim's flap, whose bottom rests on the base 0.5 m under the hinge);
-    default: the box starts at the hinge.
-    """
+def build_geometry(device) -> HingeGeometry:
+    """Meshes for the BEM from a device configuration (see the module docstring)."""
     check_device_geometry(device)
     f, b, hs = device.flap, device.base, device.hydro
     depth, zh, ztop, ps = device.water_depth, device.hinge_z, f.freeboard, hs.panel_size
-    base_top = -depth + b.height
-    zb = zh if flap_bottom_z is None else float(flap_bottom_z)
-    if not (-depth + (b.height if b.present else 0.0) - 1e-9 <= zb <= zh):
-        raise GeometryError(f"flap bottom z = {zb} m must lie between the base top / seabed and the hinge ({zh} m)")
-    gap = zb - base_top
+    zb = flap_bottom_z(device)
     source = {"flap": "box", "base": ("box" if b.present else "none")}
 
     use_stl = f.stl is not None or (b.present and b.stl is not None)
     symmetric = hs.symmetry and not use_stl
+    # two generated boxes in contact are cut here; STL parts go through _remove_contact
+    touching = b.present and not use_stl and f.base_gap < CONTACT_TOL
 
     # --- flap
     if f.stl is None:
-        touching = b.present and b.stl is None and gap < CONTACT_TOL
         flap_full = _box((f.thickness, f.width, ztop - zb), (0.0, 0.0, 0.5 * (ztop + zb)), ps,
                          symmetric=symmetric, name="flap_full")
-        flap = _box((f.thickness, f.width, -zb), (0.0, 0.0, 0.5 * zb), ps,
-                    missing={"top", "bottom"} if touching else {"top"}, symmetric=symmetric, name="flap")
+        flap = None if touching else _box((f.thickness, f.width, -zb), (0.0, 0.0, 0.5 * zb), ps,
+                                          missing={"top"}, symmetric=symmetric, name="flap")
         flap_tris = None
     else:
         source["flap"] = str(f.stl)
@@ -382,6 +448,7 @@ def build_geometry(device, *, flap_bottom_z: float | None = None) -> HingeGeomet
             raise StlError(f"flap.stl: {f.stl} spans z = {zmin:.3f} .. {zmax:.3f} m: it must reach "
                            f"from below still water to above it and stay above the seabed (z = {-depth} m)")
         flap_full = _mesh_from_triangles(flap_all, "flap_full")
+        zb = float(zmin)
         flap_tris = _wetted(flap_all, depth)
 
     # --- base
@@ -391,8 +458,11 @@ def build_geometry(device, *, flap_bottom_z: float | None = None) -> HingeGeomet
         if b.stl is None:
             base_full = _box((b.length, b.width, b.height), (0.0, 0.0, -depth + 0.5 * b.height), ps,
                              symmetric=symmetric, name="base_full")
-            base = _box((b.length, b.width, b.height), (0.0, 0.0, -depth + 0.5 * b.height), ps,
-                        missing={"bottom"}, symmetric=symmetric, name="base")
+            if touching:
+                flap, base = _touching_boxes(device, ps, symmetric)
+            else:
+                base = _box((b.length, b.width, b.height), (0.0, 0.0, -depth + 0.5 * b.height), ps,
+                            missing={"bottom"}, symmetric=symmetric, name="base")
             if use_stl:
                 base_tris = mesh_triangles(base)
                 base = None
@@ -430,7 +500,7 @@ def build_geometry(device, *, flap_bottom_z: float | None = None) -> HingeGeomet
                 lid = _lid(x1 - x0, y1 - y0, ps, x0=0.5 * (x0 + x1), y0=0.5 * (y0 + y1), symmetric=False)
 
     return HingeGeometry(flap=flap, base=base, lid=lid, flap_full=flap_full, base_full=base_full,
-                         hinge_z=zh, flap_top_z=ztop, water_depth=depth, flap_width=f.width,
+                         hinge_z=zh, flap_bottom_z=zb, flap_top_z=ztop, water_depth=depth, flap_width=f.width,
                          flap_thickness=f.thickness, symmetric=symmetric, source=source)
 
 
