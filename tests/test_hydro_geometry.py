@@ -39,17 +39,20 @@ def test_box_panels_symmetry_and_lid(device):
     dev = with_(device, "hydro", panel_size=1.0)
     g = build_geometry(dev)
     assert g.symmetric
-    # flap: x 2, y 18, z 9 panels of ~1 m; front/back 2*18*9, ends 2*2*9, bottom 2*18 -> 396
-    assert g.flap.nb_faces == 2 * 18 * 9 + 2 * 2 * 9 + 2 * 18
-    # base 1.8 x 18.04 x 1.5 without its bottom (on the seabed): x 2, y 20 (19 rounded up to even), z 2
-    assert g.base.nb_faces == 2 * 20 * 2 + 2 * 2 * 2 + 2 * 20
+    # flap resting on the base, z = -9.4 .. 0: x 2, y 18, z 10 panels of ~1 m; front/back 2*18*10,
+    # ends 2*2*10, no bottom (it lies on the base top)
+    assert g.flap_bottom_z == pytest.approx(-9.4)
+    assert g.flap.nb_faces == 2 * 18 * 10 + 2 * 2 * 10
+    # base 1.8 x 18.04 x 1.5 without its bottom (on the seabed) nor the top under the flap:
+    # x 2, y 20 (19 rounded up to even), z 2; + the 2 cm strips of top beyond the flap ends
+    assert g.base.nb_faces == 2 * 20 * 2 + 2 * 2 * 2 + 4
     hull, mask = g.hull()
     assert type(hull).__name__ == "ReflectionSymmetricMesh"  # both symmetries survive the join
     assert type(hull.half).__name__ == "ReflectionSymmetricMesh"
     assert mask.sum() == g.flap.nb_faces and hull.nb_faces == g.nb_panels
-    # wetted flap: from the hinge to still water, no face above z = 0
+    # wetted flap: from its bottom to still water, no face above z = 0
     fv = g.flap.merged().vertices
-    assert fv[:, 2].min() == pytest.approx(dev.hinge_z) and fv[:, 2].max() == pytest.approx(0.0)
+    assert fv[:, 2].min() == pytest.approx(-9.4) and fv[:, 2].max() == pytest.approx(0.0)
     # the lid covers the whole waterplane 1.8 x 18 m at z = 0, normals down
     lid = g.lid.merged()
     assert np.allclose(lid.vertices[:, 2], 0.0)
@@ -57,12 +60,61 @@ def test_box_panels_symmetry_and_lid(device):
     assert np.all(lid.faces_normals[:, 2] < -0.99)
 
 
-def test_flap_resting_on_base_has_no_coincident_faces(device):
-    dev = with_(device, "base", height=device.flap.hinge_height)  # base top at the hinge: no gap
+def _horizontal_area(mesh, z, sign):
+    m = mesh.merged() if hasattr(mesh, "merged") else mesh
+    on = np.isclose(m.faces_centers[:, 2], z) & (np.sign(m.faces_normals[:, 2]) == sign)
+    return float(m.faces_areas[on].sum())
+
+
+@pytest.mark.parametrize("flap_width, base_width", [(18.0, 18.04), (24.0, 18.0), (16.0, 18.0)])
+@pytest.mark.parametrize("symmetry", [True, False])
+def test_flap_resting_on_base_leaves_only_the_uncovered_faces(device, flap_width, base_width, symmetry):
+    """No water between a flap and the base it rests on: the flap bottom stays only where it
+    overhangs the base, the base top only beyond the flap (areas in closed form)."""
+    dev = with_(with_(with_(device, "flap", width=flap_width), "base", width=base_width),
+                "hydro", panel_size=1.0, symmetry=symmetry)
     g = build_geometry(dev)
-    c = g.flap.merged().faces_centers
-    assert not np.any(np.isclose(c[:, 2], dev.hinge_z))  # flap bottom dropped, base top kept
-    assert np.any(np.isclose(g.base.merged().faces_centers[:, 2], dev.hinge_z))
+    t, zb = dev.flap.thickness, -9.4
+    assert _horizontal_area(g.flap, zb, -1) == pytest.approx(t * max(flap_width - base_width, 0.0))
+    assert _horizontal_area(g.base, zb, +1) == pytest.approx(t * max(base_width - flap_width, 0.0))
+    assert g.symmetric == symmetry
+
+
+def test_base_gap_opens_water_under_the_flap(device):
+    dev = with_(with_(device, "flap", base_gap=0.3), "hydro", panel_size=1.0)
+    g = build_geometry(dev)
+    assert g.flap_bottom_z == pytest.approx(-9.1)
+    assert _horizontal_area(g.flap, -9.1, -1) == pytest.approx(1.8 * 18.0)    # flap bottom wetted
+    assert _horizontal_area(g.base, -9.4, +1) == pytest.approx(1.8 * 18.04)   # base top wetted
+    # without a base the flap starts at its hinge
+    alone = build_geometry(with_(with_(device, "base", present=False), "hydro", panel_size=1.0))
+    assert alone.flap_bottom_z == pytest.approx(dev.hinge_z) and alone.base is None
+
+
+def test_shipped_device_is_the_validated_geometry(device):
+    """config/devices/wecsim_oswec.yaml must describe the geometry WAMIT's oswec.1 was computed
+    for (the validation compares the shipped file's database with it)."""
+    from oswec_ros.hydro.validate import WECSIM_GEOMETRY, device_geometry
+
+    shipped = device_geometry(device)
+    assert shipped.keys() == WECSIM_GEOMETRY.keys()
+    for key, value in WECSIM_GEOMETRY.items():
+        assert shipped[key] == pytest.approx(value), key
+
+
+@needs_data
+def test_validated_geometry_is_wecsims_stl():
+    """The figures of WECSIM_GEOMETRY against WEC-Sim's own STL files (placed at their body origins)."""
+    from oswec_ros.hydro.validate import WECSIM_GEOMETRY as G
+
+    flap = read_stl(DATA / "flap.stl") + [0.0, 0.0, G["cog_z"]]
+    base = read_stl(DATA / "base.stl") + [0.0, 0.0, -G["water_depth"]]
+    lo, hi = flap.reshape(-1, 3).min(axis=0), flap.reshape(-1, 3).max(axis=0)
+    assert hi - lo == pytest.approx([G["flap_thickness"], G["flap_width"], G["flap_top_z"] - G["flap_bottom_z"]], abs=1e-3)
+    assert (lo[2], hi[2]) == pytest.approx((G["flap_bottom_z"], G["flap_top_z"]), abs=1e-3)
+    lo, hi = base.reshape(-1, 3).min(axis=0), base.reshape(-1, 3).max(axis=0)
+    assert hi - lo == pytest.approx(G["base"], abs=1e-3)
+    assert hi[2] == pytest.approx(G["flap_bottom_z"], abs=1e-3)  # the flap rests on the base top
 
 
 def test_panel_size_sets_resolution(device):
@@ -76,7 +128,7 @@ def test_stl_export_is_triangulated_and_closed(device, tmp_path):
     paths = g.export_stl(tmp_path)
     flap = read_stl(paths["flap"])
     base = read_stl(paths["base"])
-    t, w, h = device.flap.thickness, device.flap.width, device.flap.freeboard - device.hinge_z
+    t, w, h = device.flap.thickness, device.flap.width, device.flap.freeboard + 9.4  # bottom on the base
     # closed forms of the boxes (independent of the mesh)
     assert closed_surface_volume(flap) == pytest.approx(t * w * h, rel=1e-9)
     assert tri_area(flap) == pytest.approx(2 * (t * w + t * h + w * h), rel=1e-9)
@@ -168,6 +220,9 @@ def test_bad_geometry_names_the_field(device):
         (with_(device, "flap", thickness=-1.8), "flap.thickness"),
         (with_(device, "hydro", panel_size=5.0), "hydro.panel_size"),
         (with_(device, "mass", cog_z=3.0), "mass.cog_z"),
+        (with_(device, "flap", base_gap=-0.2), "flap.base_gap"),
+        (with_(device, "flap", base_gap=6.0), "flap.base_gap"),                 # bottom above the cog
+        (with_(with_(device, "flap", base_gap=0.2), "base", present=False), "flap.base_gap"),
     ]
     for dev, name in cases:
         with pytest.raises(GeometryError, match=name.replace(".", r"\.")):
@@ -193,8 +248,23 @@ def test_box_restoring_closed_form(device):
     r = box_restoring(device)
     assert r["C_h"] == pytest.approx(r["C_h_closed_form"], rel=1e-9)
     assert r["C33"] == pytest.approx(r["C33_closed_form"], rel=1e-9)
-    # the figures of the capytaine notes for this flap: 12.67e6 - 6.23e6 = 6.44e6 N m/rad
-    assert r["C_h"] == pytest.approx(6.44e6, rel=2e-3)
+    # the flap resting on the base (z = -9.4 m): 12.63e6 - 6.23e6 = 6.40e6 N m/rad
+    assert r["C_h"] == pytest.approx(6.405e6, rel=1e-3)
+
+
+@needs_data
+def test_box_restoring_matches_wamit_hst(device):
+    """Net pitch restoring about the hinge vs WAMIT's oswec.hst (C55 about the centre of gravity,
+    moved to the hinge with its displaced volume from oswec.mmx): the box lacks the 0.9 m fillet
+    of WEC-Sim's rounded bottom (2 % of the volume, near the hinge), hence 0.5 %."""
+    from oswec_ros.hydro.validate import box_restoring
+
+    rho, g, lever = device.hydro.rho, device.hydro.g, device.mass.cog_z - device.hinge_z
+    c55 = next(float(v) for i, j, v in (line.split() for line in (DATA / "oswec.hst").read_text().splitlines()[1:])
+               if (i, j) == ("5", "5"))  # C(5,5)/(rho g) of the flap about its origin [m^4]
+    volume = float((DATA / "oswec.mmx").read_text().split("VOLX,VOLY,VOLZ):")[1].split()[0])  # body 1 [m^3]
+    wamit = rho * g * (c55 + volume * lever) - device.mass.mass * g * lever
+    assert box_restoring(device)["C_h"] == pytest.approx(wamit, rel=5e-3)
 
 
 def test_triangulation_preserves_area(device):
