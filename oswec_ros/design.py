@@ -167,6 +167,45 @@ def evaluate_width(hydro, sea: SeaState, *, n_components: int = 200) -> WidthRes
                        capture_factor=capture_factor(power, flux, hydro.flap_width))
 
 
+@dataclass
+class GapResult:
+    """One flap-to-base gap of :func:`gap_sensitivity` (SI)."""
+
+    gap: float              # [m] flap bottom above the base top
+    added_mass: float       # A at T = 8 s [kg m^2]
+    damping: float          # B at T = 8 s [N m s/rad]
+    excitation: float       # |X| at T = 8 s [N m/m]
+    natural_period: float   # T_n [s]
+    pto_damping: float      # optimal constant PTO damping in the sea state [N m s/rad]
+    capture_factor: float   # P / (J W) [-]
+
+
+def gap_sensitivity(device: DeviceConfig, sea: SeaState, gaps=(0.0, 0.2, 0.5), *,
+                    hydro_fn: Callable | None = None, period: float = 8.0) -> list[GapResult]:
+    """The device with each flap-to-base gap [m] (``flap.base_gap``; mass, inertia and the
+    rest of the file unchanged): A, B, |X| at ``period`` [s], T_n, the optimal constant
+    damping and the capture factor in ``sea``."""
+    from scipy.interpolate import CubicSpline
+
+    if hydro_fn is None:
+        from .hydro import get_hydro
+
+        def hydro_fn(dev):
+            return get_hydro(dev, progress=False)
+
+    rows, w = [], 2 * np.pi / period
+    for gap in gaps:
+        dev = device.model_copy(update={"flap": device.flap.model_copy(update={"base_gap": float(gap)})})
+        h = hydro_fn(dev)
+        r = evaluate_width(h, sea)
+        at = {name: float(CubicSpline(h.omega, v)(w)) for name, v in
+              (("A", h.added_mass), ("B", h.radiation_damping), ("X", np.abs(h.excitation[:, 0])))}
+        rows.append(GapResult(gap=float(gap), added_mass=at["A"], damping=at["B"], excitation=at["X"],
+                              natural_period=h.natural_period, pto_damping=r.damping,
+                              capture_factor=r.capture_factor))
+    return rows
+
+
 def _width_for_period(sweep: list[WidthResult], target: float) -> float:
     """Width [m] whose natural period is ``target`` [s], by linear interpolation in the sweep."""
     tn = np.array([r.natural_period for r in sweep])

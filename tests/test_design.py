@@ -41,6 +41,10 @@ def test_flap_follows_the_study_rule():
     assert dev.hinge_z == pytest.approx(-6.2) and dev.flap.freeboard == 1.0 and dev.flap.thickness == 1.8
     assert dev.mass.mass == pytest.approx(D.WECSIM_DENSITY * 21.0 * 1.8 * 7.2)
     assert dev.hinge_z < dev.mass.cog_z < dev.flap.freeboard
+    # the study's base (Table 4-2), whatever the flap width; the flap starts at its hinge, 0.2 m above it
+    assert (dev.base.width, dev.base.length, dev.base.height) == (18.0, 1.8, 1.8) and dev.base.present
+    from oswec_ros.hydro.geometry import flap_bottom_z
+    assert dev.flap.base_gap == pytest.approx(0.2) and flap_bottom_z(dev) == pytest.approx(dev.hinge_z)
     with pytest.raises(D.DesignError, match="too shallow"):
         D.flap_device("x", 2.5, 18.0, rho=1025.0, g=9.81)
 
@@ -145,3 +149,20 @@ def test_bem_sweep_natural_period_grows_with_width(tmp_path):
     periods = [get_hydro(D.flap_device(f"w{w}", 8.2, w, rho=1025.0, g=9.81, panel_size=1.0, n_omega=20),
                          cache_dir=tmp_path, progress=False).natural_period for w in (12.0, 24.0)]
     assert np.all(np.isfinite(periods)) and periods[1] > periods[0]
+
+
+def test_gap_sensitivity_changes_only_the_gap():
+    dev = D.flap_device("x", SEA.depth, 18.0, rho=1025.0, g=9.81)
+    seen = []
+
+    def hydro_fn(d):
+        seen.append(d)
+        return fake_hydro(d)
+
+    rows = D.gap_sensitivity(dev, SEA, gaps=(0.0, 0.2), hydro_fn=hydro_fn)
+    assert [r.gap for r in rows] == [0.0, 0.2] and [d.flap.base_gap for d in seen] == [0.0, 0.2]
+    assert all(d.model_copy(update={"flap": dev.flap}) == dev for d in seen)
+    ref = D.evaluate_width(fake_hydro(dev), SEA)
+    assert rows[1].pto_damping == pytest.approx(ref.damping) and rows[1].capture_factor == pytest.approx(ref.capture_factor)
+    h = fake_hydro(dev)
+    assert rows[1].damping == pytest.approx(np.interp(2 * np.pi / 8, h.omega, h.radiation_damping), rel=1e-2)

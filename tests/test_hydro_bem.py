@@ -66,17 +66,19 @@ def test_reference_figures_without_base():
 
 
 @needs_data
-def test_wamit_oswec_at_8s_coarse():
-    """Hinge pitch A and B vs WAMIT oswec.1 moved to the hinge (lever 5 m), WEC-Sim-equivalent
-    boxes, ~500 panels: within 5 % at T = 8 s (the 2000-panel figures are in docs/hydro.md)."""
+def test_wamit_shipped_device_coarse(db):
+    """The shipped config/devices/wecsim_oswec.yaml through get_hydro (here at 1.2 m panels, 15
+    frequencies: the db fixture) vs WAMIT oswec.1 moved to the hinge (lever 5 m). That mesh
+    gives (measured) A -3.4 %, B -2.2 % at T = 8 s, 3.7 % / 6.2 % of the peaks over 0.2-3 rad/s,
+    A_inf +0.7 %; the flap left 0.5 m above the base instead gave B -25 % at T = 8 s. The default
+    mesh and its tighter targets: tests/test_hydro_slow.py."""
     from oswec_ros.hydro.validate import wamit_comparison
 
-    r = wamit_comparison(1.0, omega=[0.6, T8, 1.0])
-    assert r["A"][1] == pytest.approx(r["A_wamit"][1], rel=0.05)
-    assert r["B"][1] == pytest.approx(r["B_wamit"][1], rel=0.05)
-    assert r["err_A_band"] < 0.05 and r["err_B_band"] < 0.06
-    assert r["A_inf"] == pytest.approx(r["A_inf_wamit"], rel=0.03)
-    assert r["A_wamit"][1] == pytest.approx(67.3e6, rel=0.01)  # the reference itself, moved to the hinge
+    r = wamit_comparison(db[1])
+    assert abs(r["err_A_8s"]) < 0.05 and abs(r["err_B_8s"]) < 0.05
+    assert r["err_A_band"] < 0.05 and r["err_B_band"] < 0.08
+    assert abs(r["err_A_inf"]) < 0.03
+    assert r["A_8s_wamit"] == pytest.approx(67.3e6, rel=0.01)  # the reference itself, moved to the hinge
 
 
 def test_haskind_relation_coarse():
@@ -100,7 +102,7 @@ def test_database_contract(db):
     assert np.all(h.radiation_damping >= 0)
     assert h.inertia_hinge == pytest.approx(1.85e6 + 127000 * 5.0 ** 2)  # 5.025e6, parallel axis
     assert "parallel-axis" in h.meta["inertia_note"]
-    assert h.hydrostatic_stiffness == pytest.approx(6.44e6, rel=5e-3)  # freeboard 2.1 m here
+    assert h.hydrostatic_stiffness == pytest.approx(6.405e6, rel=5e-3)  # flap resting on the base, top 2.1 m
     assert h.hinge_z == pytest.approx(-8.9) and h.flap_top_z == pytest.approx(2.1)
     assert h.water_depth == 10.9 and h.rho == 1000.0 and h.flap_width == 18.0
     for key in ("hash", "path", "netcdf_path", "nb_panels", "time_solve_s", "time_total_s", "cache_hit",

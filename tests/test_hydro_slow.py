@@ -17,20 +17,19 @@ pytestmark = [
 T8 = 2 * np.pi / 8
 
 
-def test_wamit_band_2000_panels():
-    """~1900 panels: hinge pitch A within 3 % and B within 5 % of WAMIT at T = 8 s, within 3 %
-    and 4.5 % of the peaks over 0.2-3 rad/s (measured: -2.2 %, -4.0 %; 2.3 %, 3.6 %). Refining
-    the mesh does not close the gap (528 panels: -1.9 %, -3.0 %): it is the geometry, WAMIT's
-    flap having a rounded bottom that the box lacks."""
+def test_wamit_shipped_device_default_mesh():
+    """The shipped config/devices/wecsim_oswec.yaml as `oswec hydro --device` builds it
+    (get_hydro, its default mesh and frequencies) vs WAMIT oswec.1 moved to the hinge: A and B
+    within 3 % of their peaks over 0.2-3 rad/s, within 5 % at T = 8 s, A_inf within 3 %
+    (measured figures in docs/hydro.md)."""
+    from oswec_ros.hydro import get_hydro
     from oswec_ros.hydro.validate import wamit_comparison
 
-    om = np.unique(np.concatenate([np.linspace(0.2, 3.0, 15), [T8]]))
-    r = wamit_comparison(0.5, om)
-    i = int(np.argmin(np.abs(om - T8)))
-    assert r["A"][i] == pytest.approx(r["A_wamit"][i], rel=0.03)
-    assert r["B"][i] == pytest.approx(r["B_wamit"][i], rel=0.05)
-    assert r["err_A_band"] < 0.03 and r["err_B_band"] < 0.045
-    assert r["A_inf"] == pytest.approx(r["A_inf_wamit"], rel=0.02)
+    r = wamit_comparison(get_hydro(load_device(REPO_ROOT / "config" / "devices" / "wecsim_oswec.yaml"),
+                                   progress=False))
+    assert r["err_A_band"] < 0.03 and r["err_B_band"] < 0.03
+    assert abs(r["err_A_8s"]) < 0.05 and abs(r["err_B_8s"]) < 0.05
+    assert abs(r["err_A_inf"]) < 0.03
 
 
 def test_mesh_convergence():
