@@ -1,6 +1,11 @@
 # Flap designed by `oswec design --site Amirabad` for its most energetic point Amirabad-1
 # (depth 8.00 m; Hm0 0.82 m, Tp 4.47 s, J 2.23 kW/m; from data/demo/caspian_demo_hindcast.nc (SYNTHETIC demonstration data)).
 # Height: 1 m above still water, hinge 2 m above the bed, thickness 1.8 m (the study's rule).
+# Base 18 x 1.8 x 1.8 m (the study's, Table 4-2). The flap starts at its hinge,
+# 0.2 m above the base top (an open gap): the study's flap heights are measured from the rotation point
+# (paper lines 268-271 and 277-278; docs/hydro.md, 'Port designs: the gap over the base').
+# NOTE: width, T_n, capture factor and PTO damping below are from the design run with the earlier
+# 1.5 m base (flap width + 0.04 m); re-run `oswec design --site <port>` to refresh them.
 # Width 24.5 m by the natural_period criterion (T_n = 15 s) from the BEM sweep 10, 14, 18, 22, 26, 30 m (coarse mesh):
 # natural pitch period 14.98 s, capture factor 0.543 in that sea state.
 # Mass and inertia scaled from the WEC-Sim flap (mean density 356.3 kg/m^3, centre of gravity
@@ -13,10 +18,11 @@ flap:
   thickness: 1.8
   freeboard: 1.0
   hinge_height: 2.0
+  base_gap: 0.2
 base:
-  width: 24.54
+  width: 18.0
   length: 1.8
-  height: 1.5
+  height: 1.8
   present: true
 mass:
   mass: 110002.52525252526
