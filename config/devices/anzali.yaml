@@ -4,17 +4,15 @@
 # Base 18 x 1.8 x 1.8 m (the study's, Table 4-2). The flap starts at its hinge,
 # 0.2 m above the base top (an open gap): the study's flap heights are measured from the rotation point
 # (paper lines 268-271 and 277-278; docs/hydro.md, 'Port designs: the gap over the base').
-# NOTE: width, T_n, capture factor and PTO damping below are from the design run with the earlier
-# 1.5 m base (flap width + 0.04 m); re-run `oswec design --site <port>` to refresh them.
-# Width 16 m by the natural_period criterion (T_n = 15 s) from the BEM sweep 10, 14, 18, 22, 26, 30 m (coarse mesh):
-# natural pitch period 15.05 s, capture factor 0.639 in that sea state.
+# Width 15 m by the natural_period criterion (T_n = 15 s) from the BEM sweep 10, 14, 18, 22, 26, 30 m (coarse mesh):
+# natural pitch period 15.06 s, capture factor 0.664 in that sea state.
 # Mass and inertia scaled from the WEC-Sim flap (mean density 356.3 kg/m^3, centre of gravity
 # 5/11 of the height above the hinge, inertia about it scaled with m (H^2 + t^2)).
 # PTO damping: the optimal constant damping in that sea state (frequency domain).
 name: anzali
 water_depth: 9.7
 flap:
-  width: 16.0
+  width: 15.0
   thickness: 1.8
   freeboard: 1.0
   hinge_height: 2.0
@@ -25,12 +23,12 @@ base:
   height: 1.8
   present: true
 mass:
-  mass: 89284.84848484848
+  mass: 83704.54545454546
   cog_z: -3.745454545454545
-  pitch_inertia_cog: 826278.4639700284
+  pitch_inertia_cog: 774636.0599719017
 pto:
   kind: optimal_passive
-  damping: 34916176.2367854
+  damping: 32741772.3683164
   stiffness: 0.0
 hydro:
   rho: 1025.0
