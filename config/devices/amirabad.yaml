@@ -4,17 +4,15 @@
 # Base 18 x 1.8 x 1.8 m (the study's, Table 4-2). The flap starts at its hinge,
 # 0.2 m above the base top (an open gap): the study's flap heights are measured from the rotation point
 # (paper lines 268-271 and 277-278; docs/hydro.md, 'Port designs: the gap over the base').
-# NOTE: width, T_n, capture factor and PTO damping below are from the design run with the earlier
-# 1.5 m base (flap width + 0.04 m); re-run `oswec design --site <port>` to refresh them.
-# Width 24.5 m by the natural_period criterion (T_n = 15 s) from the BEM sweep 10, 14, 18, 22, 26, 30 m (coarse mesh):
-# natural pitch period 14.98 s, capture factor 0.543 in that sea state.
+# Width 22 m by the natural_period criterion (T_n = 15 s) from the BEM sweep 10, 14, 18, 22, 26, 30 m (coarse mesh):
+# natural pitch period 14.96 s, capture factor 0.558 in that sea state.
 # Mass and inertia scaled from the WEC-Sim flap (mean density 356.3 kg/m^3, centre of gravity
 # 5/11 of the height above the hinge, inertia about it scaled with m (H^2 + t^2)).
 # PTO damping: the optimal constant damping in that sea state (frequency domain).
 name: amirabad
 water_depth: 8.0
 flap:
-  width: 24.5
+  width: 22.0
   thickness: 1.8
   freeboard: 1.0
   hinge_height: 2.0
@@ -25,12 +23,12 @@ base:
   height: 1.8
   present: true
 mass:
-  mass: 110002.52525252526
+  mass: 98777.7777777778
   cog_z: -2.8181818181818183
-  pitch_inertia_cog: 673771.1142331233
+  pitch_inertia_cog: 605018.9597195393
 pto:
   kind: optimal_passive
-  damping: 21027719.589906823
+  damping: 19159424.872968264
   stiffness: 0.0
 hydro:
   rho: 1025.0
