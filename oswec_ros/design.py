@@ -18,10 +18,11 @@ sea state (PM spectrum of the most energetic point's mean Hm0 and Tp,
 frequency domain). Two criteria:
 
 natural_period  (default) the width whose T_n equals ``target_period``. The
-                default 15 s is the mean T_n of the study's three designs
-                under this BEM (Nowshahr 21 m at 8.2 m: 14.6 s, Anzali 18 m at
-                9.7 m: 15.6 s, Amirabad 23 m at 8.0 m: 14.7 s): the chart's
-                criterion inferred from the study's choices.
+                default 15 s is about the mean T_n of the study's three designs
+                under this BEM, on the study's base with its 0.2 m gap (Nowshahr
+                21 m at 8.2 m: 15.0 s, Anzali 18 m at 9.7 m: 16.0 s, Amirabad 23 m
+                at 8.0 m: 15.1 s; mean 15.4 s): the chart's criterion inferred
+                from the study's choices. It gives 21, 15 and 22 m.
 capture_factor  the width of the sweep with the highest P / (J W). For these
                 short Caspian seas it falls monotonically with the width
                 (0.72 at 10 m to 0.51 at 44 m, Nowshahr), so it picks the
