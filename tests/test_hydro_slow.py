@@ -19,19 +19,18 @@ T8 = 2 * np.pi / 8
 
 def test_wamit_shipped_device_default_mesh():
     """The shipped config/devices/wecsim_oswec.yaml as `oswec hydro --device` builds it
-    (get_hydro, its default mesh and frequencies) vs WAMIT oswec.1 moved to the hinge.
-    Issue 14's targets: A and B within 3 % of their peaks over 0.2-3 rad/s, within 5 % at
-    T = 8 s, A_inf within 3 %. Measured at 0.6 m (1312 panels): A 2.7 % / -2.6 %, A_inf -1.2 %
-    (met); B 4.3 % of its peak / -5.0 % at T = 8 s (not met: the box is ~5 % low over 0.3-1.1
-    rad/s, where WAMIT's flap has its rounded bottom; docs/hydro.md). B is held to what the box
-    reaches, so that a regression still fails."""
+    (get_hydro, its default mesh and frequencies) vs WAMIT oswec.1 moved to the hinge, issue 14's
+    targets: A and B within 3 % of their peaks over 0.2-3 rad/s, within 5 % at T = 8 s, A_inf
+    within 3 %. Measured at the default 0.4 m (2924 panels): A 2.0 %, B 2.9 % of the peaks,
+    -1.9 % and -3.4 % at T = 8 s, A_inf -1.4 % (0.6 m missed B: 4.3 %, -5.0 %; docs/hydro.md)."""
     from oswec_ros.hydro import get_hydro
     from oswec_ros.hydro.validate import wamit_comparison
 
     r = wamit_comparison(get_hydro(load_device(REPO_ROOT / "config" / "devices" / "wecsim_oswec.yaml"),
                                    progress=False))
-    assert r["err_A_band"] < 0.03 and abs(r["err_A_8s"]) < 0.05 and abs(r["err_A_inf"]) < 0.03
-    assert r["err_B_band"] < 0.05 and abs(r["err_B_8s"]) < 0.06
+    assert r["err_A_band"] < 0.03 and r["err_B_band"] < 0.03
+    assert abs(r["err_A_8s"]) < 0.05 and abs(r["err_B_8s"]) < 0.05
+    assert abs(r["err_A_inf"]) < 0.03
 
 
 def test_mesh_convergence():
