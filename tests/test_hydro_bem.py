@@ -303,7 +303,7 @@ def test_cli_summary_and_out(db, tmp_path, capsys):
 
     dev, h, cache = db
     yaml_path = tmp_path / "coarse.yaml"
-    text = DEVICE.read_text().replace("panel_size: 0.6", "panel_size: 1.2").replace("n_omega: 60", "n_omega: 15")
+    text = DEVICE.read_text().replace("panel_size: 0.4", "panel_size: 1.2").replace("n_omega: 60", "n_omega: 15")
     yaml_path.write_text(text)
     out = tmp_path / "out" / "flap.h5"
     code = run(yaml_path, out=out, cache_dir=cache, progress=False, stl=tmp_path / "stl")

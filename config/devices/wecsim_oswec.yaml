@@ -26,4 +26,4 @@ hydro:
   omega_max: 5.0           # [rad/s]
   n_omega: 60
   wave_directions: [0.0]   # [rad] head seas
-  panel_size: 0.6          # [m]
+  panel_size: 0.4          # [m] the coarsest that meets the WAMIT targets (docs/hydro.md)
