@@ -193,7 +193,7 @@ def gap_sensitivity(device: DeviceConfig, sea: SeaState, gaps=(0.0, 0.2, 0.5), *
         from .hydro import get_hydro
 
         def hydro_fn(dev):
-            return get_hydro(dev, progress=False)
+            return get_hydro(dev)
 
     rows, w = [], 2 * np.pi / period
     for gap in gaps:

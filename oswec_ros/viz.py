@@ -67,13 +67,17 @@ class FlapScene:
     hinge_z: float
     water_depth: float
     base: tuple[float, float, float] | None = None  # length (x), width (y), height (z) above the seabed
+    below_hinge: float = 0.0  # the flap's bottom under its hinge (down to the base top)
 
     @classmethod
     def from_device(cls, device) -> "FlapScene":
         """From a :class:`oswec_ros.config.DeviceConfig`."""
+        from .hydro.geometry import flap_bottom_z
+
         base = (device.base.length, device.base.width, device.base.height) if device.base.present else None
         return cls(width=device.flap.width, thickness=device.flap.thickness, height=device.flap_height,
-                   hinge_z=device.hinge_z, water_depth=device.water_depth, base=base)
+                   hinge_z=device.hinge_z, water_depth=device.water_depth, base=base,
+                   below_hinge=device.hinge_z - flap_bottom_z(device))
 
     @property
     def half_span(self) -> tuple[float, float]:
@@ -112,8 +116,9 @@ def log_scene(rec: rr.RecordingStream, scene: FlapScene) -> None:
                                           half_sizes=[(bx / 2, by / 2, bz / 2)], colors=[(110, 110, 110)],
                                           fill_mode="solid"), static=True)
     rec.log(HINGE, rr.Transform3D(translation=(0.0, 0.0, scene.hinge_z)), static=True)
-    rec.log(f"{FLAP}/box", rr.Boxes3D(centers=[(0, 0, scene.height / 2)],
-                                      half_sizes=[(scene.thickness / 2, scene.width / 2, scene.height / 2)],
+    span = scene.height + scene.below_hinge
+    rec.log(f"{FLAP}/box", rr.Boxes3D(centers=[(0, 0, (scene.height - scene.below_hinge) / 2)],
+                                      half_sizes=[(scene.thickness / 2, scene.width / 2, span / 2)],
                                       colors=[(230, 140, 30)], fill_mode="solid"), static=True)
     rec.log(f"{WATER}/surface", rr.Boxes3D(centers=[(0, 0, 0)], half_sizes=[(lx, ly, 0.02)],
                                            colors=[(40, 120, 220, 90)], fill_mode="solid"), static=True)

@@ -202,7 +202,7 @@ def main(argv=None) -> int:
     print(f"## 1. {DEVICE.relative_to(REPO_ROOT)} (get_hydro, panel size {ps} m) vs WAMIT oswec.1 "
           f"moved to the hinge (lever 5 m)")
     t0 = time.perf_counter()
-    h = get_hydro(device_with(dev, panel_size=ps, **({"n_omega": 15} if quick else {})), progress=False)
+    h = get_hydro(device_with(dev, panel_size=ps, **({"n_omega": 15} if quick else {})))
     r = wamit_comparison(h)
     print(f"panels {r['nb_panels']}, {len(h.omega)} frequencies, BEM {r['time_s']:.1f} s"
           f"{' (cache hit)' if h.meta['cache_hit'] else ''}, get_hydro {time.perf_counter() - t0:.1f} s")
