@@ -309,9 +309,9 @@ def test_cli_summary_and_out(db, tmp_path, capsys):
     code = run(yaml_path, out=out, cache_dir=cache, progress=False, stl=tmp_path / "stl")
     printed = capsys.readouterr().out
     assert code == 0
-    for word in ("panels", "frequencies", "A_inf", "C_h", "T_n", "time", "cache hit"):
+    for word in ("panels", "frequencies", "A_inf", "C_h", "T_n", "time", "database"):
         assert word in printed, word
-    assert "yes" in printed  # same settings as the fixture: a cache hit
+    assert "from the cache" in printed  # same settings as the fixture: a cache hit
     assert out.is_file() and out.with_suffix(".nc").is_file()
     assert read_hinge_h5(out).added_mass == pytest.approx(h.added_mass)
     assert (tmp_path / "stl" / "flap.stl").is_file() and (tmp_path / "stl" / "base.stl").is_file()

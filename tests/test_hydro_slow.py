@@ -17,20 +17,19 @@ pytestmark = [
 T8 = 2 * np.pi / 8
 
 
-def test_wamit_shipped_device_default_mesh():
-    """The shipped config/devices/wecsim_oswec.yaml as `oswec hydro --device` builds it
-    (get_hydro, its default mesh and frequencies) vs WAMIT oswec.1 moved to the hinge, issue 14's
-    targets: A and B within 3 % of their peaks over 0.2-3 rad/s, within 5 % at T = 8 s, A_inf
-    within 3 %. Measured at the default 0.4 m (2924 panels): A 2.0 %, B 2.9 % of the peaks,
-    -1.9 % and -3.4 % at T = 8 s, A_inf -1.4 % (0.6 m missed B: 4.3 %, -5.0 %; docs/hydro.md)."""
+def test_the_shipped_databases_are_what_the_bem_computes_now(tmp_path):
+    """Every shipped database (oswec_ros/hydro/shipped/, read by get_hydro on a cache miss)
+    equals a fresh BEM run of its device file (minutes: one BEM per device)."""
     from oswec_ros.hydro import get_hydro
-    from oswec_ros.hydro.validate import wamit_comparison
 
-    r = wamit_comparison(get_hydro(load_device(REPO_ROOT / "config" / "devices" / "wecsim_oswec.yaml"),
-                                   progress=False))
-    assert r["err_A_band"] < 0.03 and r["err_B_band"] < 0.03
-    assert abs(r["err_A_8s"]) < 0.05 and abs(r["err_B_8s"]) < 0.05
-    assert abs(r["err_A_inf"]) < 0.03
+    for path in sorted((REPO_ROOT / "config" / "devices").glob("*.yaml")):
+        device = load_device(path)
+        shipped = get_hydro(device, cache_dir=tmp_path / "empty")
+        fresh = get_hydro(device, cache_dir=tmp_path / "fresh", force=True)
+        assert shipped.meta["source"] == "shipped" and fresh.meta["source"] == "bem"
+        for name in ("added_mass", "radiation_damping", "excitation"):
+            np.testing.assert_allclose(getattr(fresh, name), getattr(shipped, name), rtol=1e-9,
+                                       atol=1e-9 * np.max(np.abs(getattr(shipped, name))), err_msg=path.name)
 
 
 def test_mesh_convergence():

@@ -42,7 +42,8 @@ def summary_rows(h) -> list[tuple[str, str]]:
                                f"B {100 * m.get('ogilvie_error_damping', float('nan')):.2f} % of peak"),
         ("time", f"{m.get('time_total_s', float('nan')):.2f} s"
                  + ("" if m.get("cache_hit") else f" (BEM sweep {m.get('time_solve_s', float('nan')):.1f} s)")),
-        ("cache hit", "yes" if m.get("cache_hit") else "no"),
+        ("database", {"cache": "from the cache", "shipped": "shipped with the device file",
+                      "bem": "computed now (cached)"}.get(m.get("source"), "?")),
         ("hash", str(m.get("hash", ""))[:16]),
         ("HDF5 (BEMIO)", str(m.get("path", ""))),
         ("NetCDF", str(m.get("netcdf_path", ""))),

@@ -42,6 +42,10 @@ LOG = logging.getLogger(__name__)
 #: bump when a change of this package changes the numbers in the database
 FORMAT_VERSION = 1
 
+#: the databases of the shipped device files (config/devices/*.yaml), computed with this package:
+#: a first run needs no BEM; ``scripts/ship_hydro.py`` rewrites them when a device file changes
+SHIPPED_DIR = Path(__file__).with_name("shipped")
+
 
 # ------------------------------------------------------------------ cache
 def default_cache_dir() -> Path:
@@ -80,6 +84,25 @@ def cache_key(device) -> tuple[str, dict]:
     }
     text = json.dumps(payload, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest(), payload
+
+
+def shipped_paths(key: str) -> tuple[Path, Path] | None:
+    """The shipped database (HDF5, NetCDF) of cache key ``key``, whatever the device's name."""
+    found = sorted(SHIPPED_DIR.glob(f"*-{key[:16]}.h5"))
+    return (found[0], found[0].with_suffix(".nc")) if found else None
+
+
+def _read_entry(h5_path: Path, nc_path: Path, key: str, t0: float, source: str) -> HingeHydro | None:
+    """A cached or shipped entry, or None (logged) when it cannot be used."""
+    try:
+        h = read_hinge_h5(h5_path, expected_hash=key)
+    except HydroFileError as e:
+        LOG.warning("hydro database %s unusable (%s): recomputing", h5_path, e)
+        return None
+    meta = dict(h.meta)
+    meta.update({"cache_hit": True, "source": source, "path": str(h5_path), "netcdf_path": str(nc_path),
+                 "time_total_s": time.perf_counter() - t0})
+    return replace(h, meta=meta)
 
 
 def cache_paths(device, cache_dir=None) -> tuple[str, Path, Path]:
@@ -126,20 +149,19 @@ def get_hydro(device, *, cache_dir=None, force: bool = False, progress: Progress
 
     ``meta`` of the result carries ``hash``, ``path`` (HDF5), ``netcdf_path``,
     ``nb_panels``, timings (``time_total_s``, ``time_solve_s``, ...),
-    ``cache_hit`` and the natural period. ``progress`` (:mod:`oswec_ros.progress`): the BEM's.
+    ``cache_hit``, ``source`` (cache, shipped or bem) and the natural period. The user's cache
+    comes first, then the databases shipped for the device files (:data:`SHIPPED_DIR`), then
+    a BEM run into the cache. ``progress`` (:mod:`oswec_ros.progress`): the BEM's.
     """
     t0 = time.perf_counter()
     key, h5_path, nc_path = cache_paths(device, cache_dir)
-    if h5_path.is_file() and not force:
-        try:
-            h = read_hinge_h5(h5_path, expected_hash=key)
-        except HydroFileError as e:
-            LOG.warning("hydro cache %s unusable (%s): recomputing", h5_path, e)
-        else:
-            meta = dict(h.meta)
-            meta.update({"cache_hit": True, "path": str(h5_path), "netcdf_path": str(nc_path),
-                         "time_total_s": time.perf_counter() - t0})
-            return replace(h, meta=meta)
+    if not force:
+        entries = [(h5_path, nc_path, "cache")]
+        if (shipped := shipped_paths(key)) is not None:
+            entries.append((*shipped, "shipped"))
+        for path, nc, source in entries:
+            if path.is_file() and (h := _read_entry(path, nc, key, t0, source)) is not None:
+                return h
 
     ds = build_dataset(device, progress=progress)
     h = hinge_from_dataset(ds)
@@ -154,6 +176,6 @@ def get_hydro(device, *, cache_dir=None, force: bool = False, progress: Progress
     write_netcdf(tmp_nc, ds)
     os.replace(tmp_nc, nc_path)
     os.replace(tmp_h5, h5_path)  # last: its presence marks a complete entry
-    meta["cache_hit"] = False
+    meta["cache_hit"], meta["source"] = False, "bem"
     meta["time_total_s"] = time.perf_counter() - t0
     return replace(h, meta=meta)
