@@ -14,8 +14,8 @@ apply_defaults(os.environ)  # LOCALHOST discovery, DDS on the loopback interface
 os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="oswec-roslog-"))
 # A domain no other test session or twin run on this machine holds, so parallel runs do not mix.
 if "ROS_DOMAIN_ID" not in os.environ:
-    from oswec_ros.domain import reserve_domain_id
-    os.environ["ROS_DOMAIN_ID"] = str(reserve_domain_id())
+    from oswec_ros.domain import hand_down
+    hand_down(os.environ)  # also to the `oswec twin` subprocesses the tests start
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"

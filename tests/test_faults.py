@@ -2,6 +2,7 @@
 must be loud, named and counted instead of silent."""
 
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -169,3 +170,205 @@ def test_dds_binds_only_the_loopback_interface_when_discovery_is_localhost(tmp_p
         node.terminate()
         node.wait(timeout=20)
     assert addresses == {"127.0.0.1"}
+
+
+# ------------------------------------------------------------------ the launcher (oswec twin)
+REPO = Path(__file__).resolve().parents[1]
+COARSE = REPO / "tests" / "data" / "coarse_device.yaml"
+
+
+def _oswec(*args, env=None, timeout=300):
+    """``oswec ARGS`` in a subprocess (a launcher of its own); (exit status, output)."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "oswec_ros.cli", *map(str, args)], capture_output=True,
+                         text=True, timeout=timeout, env=env)
+    return out.returncode, out.stdout + out.stderr
+
+
+def _cli(*args):
+    from typer.testing import CliRunner
+
+    from oswec_ros.cli import app
+
+    result = CliRunner().invoke(app, [str(a) for a in args])
+    return result.exit_code, result.output
+
+
+def _faulted_summary(n_fallbacks: int) -> dict:
+    """A complete run's summary with ``n_fallbacks`` fallback steps (the policy, no ROS)."""
+    from oswec_ros.hydro.analytic import analytic_hydro
+    from oswec_ros.pto import ImpedanceCommand
+    from oswec_ros.stepping import SteppingPolicy
+    from oswec_ros.waves import regular_wave
+
+    hydro = analytic_hydro()
+    p = SteppingPolicy(hydro, regular_wave(1.0, 8.0, water_depth=hydro.water_depth), 0.1, 10, now=0.0,
+                       mode="lockstep", command_timeout=1.0, fallback="zero")
+    now, step = 0.0, None
+    for k in range(10):
+        now += 2.0 if k < n_fallbacks else 0.01
+        step = p.on_tick(now, True) if k < n_fallbacks else p.on_command(k, ImpedanceCommand(damping=1e4), now)
+    assert step.last
+    return p.outcome()[1].as_dict()
+
+
+def test_a_taken_bag_name_is_refused_and_only_this_runs_summary_is_read(tmp_path):
+    from oswec_ros.commands.twin import _run_name
+    from oswec_ros.nodes.launch import _read_summary
+
+    taken = tmp_path / "bags" / "same"
+    taken.mkdir(parents=True)
+    code, out = _cli("twin", "--bags", tmp_path / "bags", "--name", "same", "--duration", "3")
+    assert code == 2 and "exists already" in out
+    assert list(taken.iterdir()) == []  # nothing written into the other run's folder
+    assert str(os.getpid()) in _run_name(None)  # two launchers in the same second: two names
+    (tmp_path / "summary.json").write_text('{"run_id": "theirs", "complete": true}')
+    summary, problem = _read_summary(tmp_path / "summary.json", "mine")
+    assert summary is None and "another run's" in problem
+
+
+def test_a_domain_another_twin_holds_is_refused_also_from_the_environment(monkeypatch):
+    import subprocess
+    import sys
+
+    from oswec_ros.domain import HOLDER_ENV
+    from oswec_ros.nodes.launch import TwinError, ros_environment
+
+    holder = subprocess.Popen([sys.executable, "-c", "from oswec_ros.domain import reserve_domain_id as r; "
+                               "print(r(start=60), flush=True); input()"], stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        theirs = int(holder.stdout.readline())
+        with pytest.raises(TwinError, match=f"ROS_DOMAIN_ID {theirs} .*held by another twin run"):
+            ros_environment(theirs)
+        monkeypatch.setenv("ROS_DOMAIN_ID", str(theirs))
+        with pytest.raises(TwinError, match="from the environment"):
+            ros_environment()
+    finally:
+        holder.communicate("\n", timeout=30)
+    # the session's own domain: accepted here, and handed down to a launcher started as a child
+    ours = os.environ["ROS_DOMAIN_ID"]
+    monkeypatch.setenv("ROS_DOMAIN_ID", ours)
+    assert ros_environment()["ROS_DOMAIN_ID"] == ours
+    child = [sys.executable, "-c", f"from oswec_ros.domain import hold_domain_id; print(hold_domain_id({ours}))"]
+    assert subprocess.run(child, capture_output=True, text=True, timeout=60).stdout.strip() == ours
+    refused = subprocess.run(child, capture_output=True, text=True, timeout=60,
+                             env={k: v for k, v in os.environ.items() if k != HOLDER_ENV})
+    assert refused.returncode != 0 and "held by another twin run" in refused.stderr
+
+
+@pytest.mark.ros
+def test_a_bad_node_parameter_stops_the_twin_within_seconds_and_leaves_no_folder(tmp_path):
+    import subprocess
+    import sys
+    import time
+
+    from oswec_ros.nodes.launch import NodeProcesses, TwinError, _wait_for_run
+
+    t0 = time.monotonic()
+    code, out = _cli("twin", "--bags", tmp_path, "--name", "r", "--set", "sea_state.wave.hs=-1")
+    assert code == 2 and time.monotonic() - t0 < 10
+    assert out.splitlines()[0] == "error: sea_state: parameter 'wave.hs' must be > 0 [m] (got -1.0)"
+    assert not (tmp_path / "r").exists()
+    # a node that still refuses its start (status 2) stops the run at once
+    nodes = NodeProcesses(tmp_path / "p.yaml", dict(os.environ), tmp_path)
+    nodes.procs["flap_dynamics"] = subprocess.Popen(["sleep", "60"])
+    nodes.logs["sea_state"] = tmp_path / "sea.log"
+    nodes.logs["sea_state"].write_text("error: sea_state: parameter 'x' is bad\n")
+    nodes.procs["sea_state"] = subprocess.Popen([sys.executable, "-c", "raise SystemExit(2)"])
+    try:
+        with pytest.raises(TwinError, match="^sea_state: parameter 'x' is bad$"):
+            _wait_for_run(nodes)
+    finally:
+        nodes.stop_all()
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("override,expect", [
+    ("sea_state.wave.hss=1.5", "sea_state has no parameter 'wave.hss'; did you mean wave.hs"),
+    ("flap_dynamics.dt=0.05", "'dt' is shared by every node; set it once for all (--set /**.dt=VALUE"),
+    ("/**.durration=4", "/** has no parameter 'durration'; did you mean duration"),
+])
+def test_unknown_set_keys_and_per_node_shared_settings_are_refused(override, expect):
+    from oswec_ros.nodes.launch import TwinConfig, TwinError, checked_node_params
+
+    with pytest.raises(TwinError, match=re.escape(expect)):
+        checked_node_params(TwinConfig(REPO / "config" / "twin" / "default.yaml", [override]))
+
+
+def test_a_full_disk_is_said_the_bag_finalised_and_the_summary_written(tmp_path, monkeypatch, capsys):
+    """The recorder died of ENOSPC mid-run: the launcher says so, recovers the bag to its last chunk
+    in its work folder (no room beside it), writes the summary there and exits 1."""
+    import shutil
+
+    from rich.console import Console
+
+    from oswec_ros.commands import twin
+    from oswec_ros.nodes.launch import TwinRun
+
+    bag_dir = tmp_path / "run"
+    writer = BagWriter(bag_dir, [TopicInfo.for_twin_topic("/clock")], {"run_name": "run"})
+    for k in range(200):
+        data = serialize_message(Clock(clock=to_time(0.1 * k)))
+        writer.write("/clock", data, log_time=stamp_ns(data), publish_time=k)
+    writer.flush()  # then the recorder died: no summary section, no metadata.yaml
+    (tmp_path / "recorder.log").write_text(f"OSError: [Errno 28] {os.strerror(28)}\n")
+    work = tmp_path / "work"
+    work.mkdir()
+    result = TwinRun(_faulted_summary(0), {"recorder": 1, "flap_dynamics": 0}, work,
+                     {"recorder": tmp_path / "recorder.log"})
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: shutil._ntuple_diskusage(1, 1, 0))
+    cmd = twin.TwinCommand(Console(stderr=True), Path(), "run", bag_dir, None, False, False)
+    cmd.work_dir = work
+    assert cmd._report(result, None, allow_faults=True) == 1
+    err = capsys.readouterr().err
+    assert "disk full" in err and "recovered" in err
+    assert Bag(bag_dir).finished and Bag(bag_dir).message_counts() == {"/clock": 200}
+    assert (bag_dir / "summary.json").exists()
+    cmd._clean_up(twin._Stopped())
+    assert not work.exists()
+
+
+def test_a_complete_run_with_faults_exits_3_unless_allowed(tmp_path):
+    from rich.console import Console
+
+    from oswec_ros.commands import twin
+    from oswec_ros.nodes.launch import TwinRun
+
+    cmd = twin.TwinCommand(Console(stderr=True), Path(), "run", None, None, False, False)
+    clean = TwinRun(_faulted_summary(0), {"pto_controller": 0, "flap_dynamics": 0}, tmp_path, {})
+    faulted = TwinRun(_faulted_summary(3), {"pto_controller": 0, "flap_dynamics": 0}, tmp_path, {})
+    dead_node = TwinRun(_faulted_summary(0), {"pto_controller": -9, "flap_dynamics": 0}, tmp_path, {})
+    assert cmd._report(clean, None, allow_faults=False) == 0
+    assert cmd._report(faulted, None, allow_faults=False) == twin.EXIT_FAULTS == 3
+    assert cmd._report(dead_node, None, allow_faults=False) == 3
+    assert cmd._report(faulted, None, allow_faults=True) == 0
+    cmd._clean_up(twin._Stopped())
+
+
+@pytest.mark.parametrize("args,expect", [
+    (["--dt", "0"], "--dt 0.0: must be a finite number > 0 [s]"),
+    (["--dt", "nan"], "--dt nan: must be a finite number > 0 [s]"),
+    (["--duration", "inf"], "--duration inf: must be a finite number > 0 [s]"),
+    (["--device", "MISSING_STL"], "missing.stl"),
+])
+def test_bad_times_and_a_missing_mesh_are_one_line_errors(tmp_path, args, expect):
+    device = tmp_path / "device.yaml"
+    device.write_text(COARSE.read_text() + "\n" if "MISSING_STL" not in args else
+                      COARSE.read_text().replace("flap: {", "flap: {stl: missing.stl, "))
+    args = [str(device) if a == "MISSING_STL" else a for a in args]
+    code, out = _cli("simulate", "--device", device, "--wave", "regular", "--height", "1", "--period", "8",
+                     "--no-progress", *args)
+    assert code == 2 and expect in out and "Traceback" not in out, out
+    if "MISSING_STL" in str(args) or "missing.stl" in expect:
+        code, out = _cli("twin", "--no-record", "--device", device)
+        assert code == 2 and "missing.stl" in out and "Traceback" not in out, out
+
+
+def test_a_run_name_with_a_path_is_refused(tmp_path):
+    for name in ("../../x", "a/b", "..", "."):
+        code, out = _cli("twin", "--bags", tmp_path / "bags", "--name", name)
+        assert code == 2 and "a plain name" in out
+    assert list(tmp_path.iterdir()) == []

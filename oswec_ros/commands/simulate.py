@@ -79,6 +79,12 @@ def _help(model, field: str, default: str = "") -> str:
     return escape(f"{f.description}{off} ({default or f'default: {f.default!r}'})")  # [m] is no markup
 
 
+def _check_time(option: str, value: float) -> None:
+    """A duration or step: finite and > 0 (0, inf or NaN would divide by zero or never end)."""
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{option} {value}: must be a finite number > 0 [s]")
+
+
 def summary_rows(device_name: str, result, wall_time: float) -> list[tuple[str, str]]:
     """The printed summary (label, value) of a :class:`oswec_ros.chain.SimulationResult`."""
     s, p = result.summary, result.summary.power
@@ -123,6 +129,8 @@ def run(device: Path, *, wave: str = "regular", height=None, period=None, hs=Non
     err = Console(stderr=True)
     t0 = time.perf_counter()
     try:
+        _check_time("--duration", duration)
+        _check_time("--dt", dt)
         dev = load_device(device)
         sea = wave_spec(wave, height=height, period=period, hs=hs, tp=tp, spectrum=spectrum, gamma=gamma,
                         seed=seed, n_components=n_components, discretisation=discretisation,
@@ -135,6 +143,10 @@ def run(device: Path, *, wave: str = "regular", height=None, period=None, hs=Non
                               water_depth=dev.water_depth, radiation=radiation, progress=bars)
     except (ConfigError, ValueError, DivergenceError) as e:  # HydroError is a ValueError
         err.print(f"[red]error:[/] {escape(str(e))}")
+        return 2
+    except OSError as e:  # a file the device names (e.g. its mesh) is missing or unreadable
+        err.print(f"[red]error:[/] device {escape(str(device))}: {escape(e.strerror or str(e))}: "
+                  f"{escape(str(e.filename or ''))}")
         return 2
     wall = time.perf_counter() - t0
     table = Table(title=f"oswec simulate: {dev.name}", show_header=False)

@@ -1,20 +1,29 @@
 """``oswec twin``: run the ROS 2 digital twin, record it, show it in Rerun, print its summary.
 
     oswec twin [--config FILE] [--device FILE] [--set NODE.PARAM=VALUE ...] [--mode lockstep|realtime]
-               [--duration S] [--name RUN] [--bags DIR] [--no-record]
+               [--duration S] [--name RUN] [--bags DIR] [--no-record] [--allow-faults]
                [--rerun spawn|web|save|connect|URL] [--rerun-url URL] [--in-process]
 
 By default the recorder node writes the run to ``<bags>/<name>/`` (rosbag2
-layout, MCAP) with the live summary beside it (``summary.json``); ``--rerun``
+layout, MCAP) with the run's summary beside it (``summary.json``); ``--rerun``
 adds the rerun_bridge node (``save``: ``<bags>/<name>/<name>.rrd``).
 ``--device FILE`` (the nodes' shared ``device`` parameter) runs FILE's hydro and its
 ``pto`` block; ``--set pto_controller.pto.damping=...`` overrides a field of it.
+
+The bag folder is reserved (created) before anything else, so two runs never share one; a
+failed start removes it again. Exit status (docs/twin.md, "Faults"): 0 a complete run without
+faults, 1 an incomplete or failed run (Ctrl-C, SIGTERM, SIGHUP, a full disk), 2 bad input or a
+refused start, 3 a complete run with faults (fallbacks, late/stale/rejected commands, a node
+that died, lost messages) unless ``--allow-faults``.
 """
 
 from __future__ import annotations
 
+import errno
 import json
+import os
 import shutil
+import signal
 import tempfile
 import time
 from enum import Enum
@@ -26,6 +35,8 @@ from ..config import CONFIG_DIR
 from .progress import progress_bar
 
 DEFAULT_CONFIG = CONFIG_DIR / "twin" / "default.yaml"
+EXIT_INCOMPLETE, EXIT_REFUSED, EXIT_FAULTS = 1, 2, 3
+DISK_FULL = os.strerror(errno.ENOSPC)  # "No space left on device", as a node's traceback says it
 
 
 class Mode(str, Enum):
@@ -44,84 +55,197 @@ def twin(
     set_: list[str] = typer.Option([], "--set", help="Override a parameter: NODE.PARAM=VALUE (repeatable)."),
     in_process: bool = typer.Option(False, "--in-process", help="All nodes in this process (one executor)."),
     record: bool = typer.Option(True, "--record/--no-record", help="Record the run (bag in --bags/--name)."),
-    name: str = typer.Option(None, "--name", help="Run name: the bag folder (default run-<UTC date-time>)."),
+    name: str = typer.Option(None, "--name", help="Run name: the bag folder, a plain name "
+                             "(default run-<UTC date-time>-<pid>)."),
     bags: Path = typer.Option(Path("bags"), "--bags", help="Folder of the recorded runs."),
     rerun: str = typer.Option(None, "--rerun", help="Show the run in Rerun: spawn | web | save | connect "
                               "| a gRPC URL (rerun+http://HOST:PORT/proxy)."),
     rerun_url: str = typer.Option("", "--rerun-url", help="Viewer URL for --rerun connect."),
     domain_id: int = typer.Option(None, help="ROS_DOMAIN_ID for the nodes (default: env or per process)."),
     keep: bool = typer.Option(False, help="Keep the work folder (params file, node logs)."),
+    allow_faults: bool = typer.Option(False, "--allow-faults", help="Exit 0, not 3, for a complete run "
+                                      "with faults (fallbacks, lost messages, a node that died)."),
 ) -> None:
     """Run the digital twin: sea_state, pto_controller and flap_dynamics nodes over ROS 2, recorded."""
     from rich.console import Console
 
     from .. import viz
-    from ..rosenv import discovery_range
-    from ..nodes import launch
 
     console = Console(stderr=True)
-    name = name or time.strftime("run-%Y%m%d-%H%M%S", time.gmtime())
-    bag_dir = (bags / name).resolve()
     try:
+        name = _run_name(name)
+        _check_finite("--duration", duration)
         target = viz.RerunTarget.parse(rerun, rerun_url) if rerun else None
     except ValueError as e:
         console.print(f"[red]error:[/] {e}")
-        raise typer.Exit(2)
-    if record and bag_dir.exists():
-        console.print(f"[red]error:[/] bag folder {bag_dir} exists already: choose another --name")
-        raise typer.Exit(2)
-    overrides = _overrides(set_, device, mode, duration, output)
-    extra = []
+        raise typer.Exit(EXIT_REFUSED)
+    bag_dir = (bags / name).resolve()
     if record:
-        extra.append("recorder")
-        overrides += [f"recorder.bag={bag_dir}", f"recorder.run_name={name}",
-                      f"flap_dynamics.summary_path={bag_dir / 'summary.json'}"]
-    cfg = launch.TwinConfig(config, overrides)
-    work_dir = Path(tempfile.mkdtemp(prefix="oswec-twin-"))
-    viewer = None
+        _reserve(console, bag_dir)
+    run = TwinCommand(console, config, name, bag_dir if record else None, target, in_process, keep)
+    with _signals_as_interrupt() as stopped:
+        code = run.execute(_overrides(set_, device, mode, duration, output), domain_id, json_out,
+                           allow_faults, stopped)
+    raise typer.Exit(code)
+
+
+def _run_name(name: str | None) -> str:
+    """``--name`` as a plain folder name; default run-<UTC date-time>-<pid> (two launchers started
+    in the same second get different ones)."""
+    if name is None:
+        return time.strftime("run-%Y%m%d-%H%M%S", time.gmtime()) + f"-{os.getpid()}"
+    if not name or name in (".", "..") or "/" in name or os.sep in name or "\0" in name:
+        raise ValueError(f"--name {name!r}: a plain name (no '/', not '.' or '..'): the bag folder inside --bags")
+    return name
+
+
+def _check_finite(option: str, value: float | None) -> None:
+    if value is not None and not (value > 0 and value != float("inf")):
+        raise ValueError(f"{option} {value}: must be a finite number > 0 [s]")
+
+
+def _reserve(console, bag_dir: Path) -> None:
+    """Create the bag folder, atomically: a name another run has taken is refused (exit 2)."""
     try:
-        params = cfg.node_params(cfg.parameters(), "flap_dynamics")
-        console.print(f"[bold]hydro database[/] for {params.get('device')}")
+        bag_dir.parent.mkdir(parents=True, exist_ok=True)
+        bag_dir.mkdir()
+    except FileExistsError:
+        console.print(f"[red]error:[/] bag folder {bag_dir} exists already (another run's): choose another --name")
+        raise typer.Exit(EXIT_REFUSED)
+    except OSError as e:
+        console.print(f"[red]error:[/] --bags: cannot create {bag_dir}: {e.strerror}")
+        raise typer.Exit(EXIT_REFUSED)
+
+
+class _Stopped:
+    """Whether SIGTERM or SIGHUP came (then the viewer is not served on after the run)."""
+    signum = None
+
+
+def _signals_as_interrupt():
+    """SIGTERM and SIGHUP stop the run as Ctrl-C does (KeyboardInterrupt): nodes stopped cleanly,
+    the summary of the part that ran printed, the viewer stopped."""
+    import contextlib
+
+    @contextlib.contextmanager
+    def handled():
+        stopped = _Stopped()
+
+        def interrupt(signum, frame):
+            stopped.signum = signum
+            raise KeyboardInterrupt
+
+        previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGTERM, signal.SIGHUP)}
+        try:
+            yield stopped
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+    return handled()
+
+
+class TwinCommand:
+    """One ``oswec twin`` run: prepare, run, report, clean up (work folder, viewer, a failed
+    start's bag folder)."""
+
+    def __init__(self, console, config: Path, name: str, bag_dir: Path | None, target, in_process: bool,
+                 keep: bool):
+        self.console, self.config, self.name, self.bag_dir = console, config, name, bag_dir
+        self.target, self.in_process, self.keep = target, in_process, keep
+        self.work_dir = Path(tempfile.mkdtemp(prefix="oswec-twin-"))
+        self.viewer, self.started = None, False
+
+    def execute(self, overrides: list[str], domain_id, json_out, allow_faults: bool, stopped) -> int:
+        from ..nodes import launch
+        try:
+            result = self._run(overrides, domain_id)
+            code = self._report(result, json_out, allow_faults)
+            if self.viewer is not None and self.viewer.web_url and stopped.signum is None:
+                self.console.print(f"serving the Rerun web viewer at {self.viewer.web_url} (Ctrl-C to stop)")
+                self.viewer.wait()
+            return code
+        except launch.TwinError as e:
+            self.console.print(f"[red]error:[/] {e}")
+            self._free_bag_folder()
+            return EXIT_REFUSED
+        except KeyboardInterrupt:
+            if not self.started:  # nothing ran
+                self.console.print("[yellow]stopped before the run started[/]")
+                self._free_bag_folder()
+            return EXIT_INCOMPLETE
+        finally:
+            self._clean_up(stopped)
+
+    def _run(self, overrides: list[str], domain_id):
+        from ..nodes import launch
+        from ..rosenv import discovery_range
+        from .progress import progress_bar
+
+        extra = []
+        if self.bag_dir is not None:
+            extra.append("recorder")
+            overrides += [f"recorder.bag={self.bag_dir}", f"recorder.run_name={self.name}"]
+        cfg = launch.TwinConfig(self.config, overrides)
+        env = launch.ros_environment(domain_id)
+        params = launch.checked_node_params(cfg, tuple(extra) + (("rerun_bridge",) if self.target else ()))
+        self.console.print(f"[bold]hydro database[/] for {params.get('device')}")
         with progress_bar() as progress:
             launch.prepare_hydro(params, progress)
-        if target is not None:
-            viewer, url = _start_viewer(target, work_dir)
-            rrd = (bag_dir if record else Path.cwd()) / f"{name}.rrd"
-            cfg.overrides += _bridge_overrides(target, url, rrd, name)
+        if self.target is not None:
+            cfg.overrides += self._start_viewer()
             extra.append("rerun_bridge")
-            if viewer is not None and viewer.web_url:
-                console.print(f"Rerun web viewer: {viewer.web_url}")
-        env = launch.ros_environment(domain_id)
-        console.print(f"starting the twin ({'one process' if in_process else 'one process per node'}, "
-                      f"ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}, discovery {discovery_range(env)})"
-                      + (f", recording to {bag_dir}" if record else ""))
-        result = (launch.run_in_process(cfg, work_dir=work_dir, extra_nodes=tuple(extra)) if in_process
-                  else launch.run_processes(cfg, work_dir=work_dir, env=env, extra_nodes=tuple(extra)))
-    except launch.TwinError as e:
-        console.print(f"[red]error:[/] {e}")
-        raise typer.Exit(2)
-    _report(console, result, json_out)
-    if record:
-        _report_bag(console, bag_dir, result)
-    if target is not None and target.kind == "save":
-        console.print(f"Rerun recording: {rrd}")
-    if keep:
-        console.print(f"work folder kept: {work_dir}")
-    else:
-        shutil.rmtree(work_dir, ignore_errors=True)
-    if viewer is not None and viewer.web_url:
-        console.print(f"serving the Rerun web viewer at {viewer.web_url} (Ctrl-C to stop)")
-        viewer.wait()
-    if result.summary is None or not result.summary["complete"]:
-        raise typer.Exit(1)
+        self.console.print(f"starting the twin ({'one process' if self.in_process else 'one process per node'}, "
+                           f"ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}, discovery {discovery_range(env)})"
+                           + (f", recording to {self.bag_dir}" if self.bag_dir else ""))
+        self.started = True
+        if self.in_process:
+            return launch.run_in_process(cfg, work_dir=self.work_dir, extra_nodes=tuple(extra), env=env)
+        return launch.run_processes(cfg, work_dir=self.work_dir, env=env, extra_nodes=tuple(extra))
 
+    def _start_viewer(self) -> list[str]:
+        """Start the viewer the target needs; the bridge's overrides."""
+        from ..nodes.launch import TwinError
+        try:
+            self.viewer, url = self.target.start(log_file=self.work_dir / "rerun.log")
+        except (RuntimeError, FileNotFoundError) as e:
+            raise TwinError(f"Rerun viewer: {e}") from None
+        if self.viewer is not None and self.viewer.web_url:
+            self.console.print(f"Rerun web viewer: {self.viewer.web_url}")
+        self.rrd = (self.bag_dir or Path.cwd()) / f"{self.name}.rrd"
+        return _bridge_overrides(self.target, url, self.rrd, self.name)
 
-def _start_viewer(target, work_dir: Path):
-    from ..nodes.launch import TwinError
-    try:
-        return target.start(log_file=work_dir / "rerun.log")
-    except (RuntimeError, FileNotFoundError) as e:
-        raise TwinError(f"Rerun viewer: {e}") from None
+    def _report(self, result, json_out, allow_faults: bool) -> int:
+        """Print the summary and the bag; the exit status."""
+        _report(self.console, result, json_out)
+        faults = _node_faults(self.console, result)
+        disk_full = False
+        if self.bag_dir is not None:
+            bag_faults, disk_full = _report_bag(self.console, self.bag_dir, result, self.work_dir)
+            faults += bag_faults
+        if self.target is not None and self.target.kind == "save":
+            self.console.print(f"Rerun recording: {self.rrd}")
+        if result.summary is None or not result.summary["complete"] or disk_full:
+            return EXIT_INCOMPLETE
+        if faults:
+            self.console.print(f"[yellow]the run completed with faults:[/] {'; '.join(faults)}"
+                               + (" (allowed)" if allow_faults else f" (exit status {EXIT_FAULTS}; "
+                                  "--allow-faults to accept them)"))
+            return 0 if allow_faults else EXIT_FAULTS
+        return 0
+
+    def _free_bag_folder(self) -> None:
+        """A start that failed leaves no folder behind (it would block the name)."""
+        if self.bag_dir is not None:
+            shutil.rmtree(self.bag_dir, ignore_errors=True)
+
+    def _clean_up(self, stopped) -> None:
+        # the web viewer is stopped after serving; a native one stays open unless we were terminated
+        if self.viewer is not None and (self.viewer.web_url or stopped.signum is not None):
+            self.viewer.stop()
+        if self.keep:
+            self.console.print(f"work folder kept: {self.work_dir}")
+        else:
+            shutil.rmtree(self.work_dir, ignore_errors=True)
 
 
 def _overrides(set_, device, mode, duration, output) -> list[str]:
@@ -147,35 +271,84 @@ def _report(console, result, json_out: Path | None) -> None:
     from ..run import summary_text
 
     if result.summary is None:
-        console.print("[red]the run produced no summary[/]")
+        console.print("[red]the run produced no summary[/]" + (f": {result.problem}" if result.problem else ""))
         for node, code in result.exit_codes.items():
             console.print(f"--- {node} (exit code {code}):\n{result.log_tail(node)}")
         return
     console.print(summary_text(result.summary))
-    failed = {n: c for n, c in result.exit_codes.items() if c not in (0, None, -2)}
-    for node, code in failed.items():
-        console.print(f"[yellow]{node} exited with code {code}[/]; last lines:\n{result.log_tail(node)}")
     if json_out is not None:
         json_out.write_text(json.dumps(result.summary, indent=2))
 
 
-def _report_bag(console, bag_dir: Path, result) -> None:
-    """Where the run went; a bag left unfinished (recorder killed) is finalised, the loss said."""
-    from ..record import Bag, BagError, recover
+def _node_faults(console, result) -> list[str]:
+    """The run's faults: the simulator's counts, and nodes that did not end cleanly (-2: SIGINT)."""
+    faults = [f"{count} {kind}" for kind, count in (result.summary or {}).get("faults", {}).items() if count]
+    for node, code in result.exit_codes.items():
+        if code not in (0, None, -2):
+            faults.append(f"{node} exited with code {code}")
+            if result.summary is not None:  # (without a summary, _report showed every log)
+                console.print(f"[yellow]{node} exited with code {code}[/]; last lines:\n{result.log_tail(node)}")
+    return faults
 
+
+def _disk_full(result) -> bool:
+    return any(DISK_FULL in result.log_tail(node, lines=200) for node in result.exit_codes)
+
+
+def _report_bag(console, bag_dir: Path, result, work_dir: Path) -> tuple[list[str], bool]:
+    """Where the run went; a bag left unfinished (recorder killed, disk full) is finalised, the
+    loss said; the summary is written beside it. Returns (faults, disk full)."""
+    from ..record import Bag, BagError
+
+    disk_full = _disk_full(result)
+    if disk_full:
+        console.print(f"[red]disk full:[/] {bag_dir} ({DISK_FULL}): the recording stops where the disk did")
+    faults = []
     try:
         bag = Bag(bag_dir)
     except BagError as e:
         console.print(f"[red]no bag:[/] {e}")
-        return
+        return ["no bag"], disk_full
     if not bag.finished:
         console.print(f"[yellow]the recorder did not close its bag[/] (exit code "
                       f"{result.exit_codes.get('recorder')}): recovering it")
-        console.print(recover(bag_dir).text())
-        return
-    counts = bag.message_counts()
-    console.print(f"recorded {sum(counts.values())} messages to {bag_dir} "
-                  f"({', '.join(f'{t} {n}' for t, n in counts.items())})")
+        console.print(_recover(bag, work_dir).text())
+        faults.append("the recorder did not close its bag")
+    else:
+        counts = bag.message_counts()
+        console.print(f"recorded {sum(counts.values())} messages to {bag_dir} "
+                      f"({', '.join(f'{t} {n}' for t, n in counts.items())})")
+        lost = int(((bag.metadata or {}).get("rosbag2_bagfile_information", {}).get("custom_data") or {})
+                   .get("oswec_ros.lost_messages", 0))
+        if lost:
+            faults.append(f"{lost} messages lost in the recording")
+    if result.summary is not None:
+        try:
+            (bag_dir / "summary.json").write_text(json.dumps(result.summary, indent=2))
+        except OSError as e:
+            console.print(f"[red]the summary could not be written beside the bag:[/] {e.strerror}")
+            disk_full = disk_full or e.errno == errno.ENOSPC
+    return faults, disk_full
+
+
+def _recover(bag, work_dir: Path):
+    """:func:`oswec_ros.record.recover` in place; on a disk without room for the rewritten copy,
+    in the work folder, the result then put in place of the unfinished file (whose torn tail is
+    dropped: there is no room to keep it)."""
+    import dataclasses
+
+    from ..record import recover
+
+    size = bag.mcap_path.stat().st_size
+    if shutil.disk_usage(bag.mcap_path.parent).free > 2 * size + 2**20:
+        return recover(bag.path)
+    copy = work_dir / "recovering" / bag.mcap_path.name
+    copy.parent.mkdir()
+    shutil.copyfile(bag.mcap_path, copy)
+    recovery = recover(copy)
+    bag.mcap_path.unlink()
+    shutil.copyfile(copy, bag.mcap_path)
+    return dataclasses.replace(recovery, path=bag.path, backup=None)
 
 
 def register(app: typer.Typer) -> None:

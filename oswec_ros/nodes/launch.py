@@ -6,34 +6,48 @@ the hydro database (with progress, so no node has to), starts the nodes,
 waits for ``flap_dynamics`` to finish the run, stops the others and returns
 the run summary. Ctrl-C stops every node cleanly; the summary of the part
 that ran is still returned.
+
+Before any process starts, every node's parameters are checked here as the node would check
+them (:func:`check_parameters`: unknown names, per-node values of the shared ones, each node's
+PARAMS and the configuration models it builds), so a bad value is one line within a second; a
+node that still refuses its start (exit status 2) stops the run at once. The summary read back
+is this run's only: flap_dynamics writes the ``run_id`` the launcher gave it.
 """
 
 from __future__ import annotations
 
 import copy
+import difflib
+import importlib
 import json
+import math
 import os
 import signal
 import subprocess
 import sys
 import tempfile
 import time
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
 
-from ..config import ConfigError, load_device, read_yaml
-from ..domain import reserve_domain_id
+from ..config import ConfigError, PtoConfig, WaveSpec, load_device, read_yaml
+from ..domain import HOLDER_ENV, DomainError, hold_domain_id, holder_pid, reserve_domain_id
 from ..progress import Progress
 from ..rosenv import apply_defaults
-from .base import LAUNCHER_PID
-from .params import resolve_path
+from .base import LAUNCHER_PID, ParameterError
+from .params import build_model, load_device_param, model_params, resolve_path
 
 NODES = ("sea_state", "pto_controller", "flap_dynamics")  # start order: the simulator last
 FOLLOWERS = ("recorder", "rerun_bridge")  # optional nodes that end by themselves with the run
 STOP_GRACE = 10.0  # [s] between SIGINT and SIGKILL
 FOLLOW_GRACE = 15.0  # [s] for the followers to take the run's last messages and close
+POLL = 0.1  # [s] between the launcher's looks at its nodes
+# One value for every node, set once under /** (or an option): a per-node dt would label one
+# node's steps with another's times, a per-node device would mix two flaps in one run.
+SHARED = ("device", "dt", "hydro_cache")
 
 
 class TwinError(RuntimeError):
@@ -79,16 +93,123 @@ def _apply_override(data: dict, item: str) -> None:
     section[leaf] = yaml.safe_load(value)
 
 
+
+def _flatten(section: dict, prefix: str = "") -> dict:
+    """``{"wave": {"hs": 1}}`` -> ``{"wave.hs": 1}``: the parameter names a node declares."""
+    flat = {}
+    for key, value in section.items():
+        if isinstance(value, dict):
+            flat.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
+
+
+def _section(data: dict, node: str) -> dict:
+    return _flatten((data.get(node) or {}).get("ros__parameters") or {})
+
+
+def node_class(node: str):
+    return importlib.import_module(f"oswec_ros.nodes.{node}").NODE_CLASS
+
+
+def _refuse_unknown(node: str, given: dict, declared) -> None:
+    for name in given:
+        if name not in declared:
+            close = difflib.get_close_matches(name, list(declared), n=3)
+            hint = f"; did you mean {' or '.join(close)}?" if close else f"; its parameters: {', '.join(sorted(declared))}"
+            raise TwinError(f"parameter {node}.{name}: {node} has no parameter {name!r}{hint}")
+
+
+def _refuse_shared(node: str, given: dict) -> None:
+    for name in SHARED:
+        if name in given:
+            raise TwinError(f"parameter {node}.{name}: '{name}' is shared by every node; set it once for all "
+                            f"(--set /**.{name}=VALUE{' or --device' if name == 'device' else ''}), not per node")
+
+
+def _node_models(node: str, device) -> list:
+    """The configuration models a node builds from its parameters (as its __init__ does):
+    (model, parameter prefix, the instance giving the defaults)."""
+    if node == "sea_state":
+        return [(WaveSpec, "wave.", None)]
+    if node == "pto_controller":
+        return [(PtoConfig, "pto.", device.pto)]
+    return []
+
+
+def _checked(spec, node: str, value):
+    value = spec.validate(node, value)
+    if isinstance(value, float) and math.isinf(value):  # a duration or timeout of inf never ends
+        raise ParameterError(f"{node}: parameter '{spec.name}' must be finite (got {value})")
+    return value
+
+
+def validate_node(node: str, values: dict) -> None:
+    """What ``node`` checks at start, on ``values`` (name -> value): ParameterError names the parameter."""
+    cls = node_class(node)
+    p = {spec.name: _checked(spec, node, values.get(spec.name, spec.default)) for spec in cls.PARAMS}
+    device = load_device_param(p["device"]) if "device" in p else None
+    for model, prefix, defaults in _node_models(node, device):
+        params = model_params(model, prefix, defaults)
+        built = build_model(model, params, {q.name: q.validate(node, values.get(q.name, q.default))
+                                            for q in params}, node)
+        if model is WaveSpec:
+            try:
+                built.build(water_depth=device.water_depth)
+            except ValueError as e:
+                raise ParameterError(f"{node}: parameters 'wave.*': {e}") from None
+
+
+def checked_node_params(cfg: TwinConfig, extra_nodes: tuple[str, ...] = ()) -> dict:
+    """flap_dynamics' parameters, once every node's are checked (:func:`check_parameters`)."""
+    data = cfg.parameters()
+    check_parameters(data, NODES + tuple(extra_nodes))
+    return cfg.node_params(data, "flap_dynamics")
+
+
+def check_parameters(data: dict, nodes) -> None:
+    """Refuse, before any node starts, what the nodes would refuse or silently ignore: unknown
+    parameters (with close matches), per-node values of the :data:`SHARED` ones, bad values."""
+    declared = {node: {spec.name for spec in node_class(node).help_params()} for node in nodes}
+    shared = _section(data, "/**")
+    _refuse_unknown("/**", shared, set().union(*declared.values()))
+    for node in nodes:
+        own = _section(data, node)
+        _refuse_shared(node, own)
+        _refuse_unknown(node, own, declared[node])
+        try:
+            validate_node(node, {**shared, **own})
+        except ParameterError as e:
+            raise TwinError(str(e)) from None
+
 def ros_environment(domain_id: int | None = None, log_dir: str | None = None) -> dict:
     """The nodes' environment: discovery on this machine unless the user widened it."""
     env = apply_defaults(dict(os.environ))
-    if domain_id is not None:
-        env["ROS_DOMAIN_ID"] = str(domain_id)
-    if "ROS_DOMAIN_ID" not in env:  # a domain no other twin run on this machine uses
-        env["ROS_DOMAIN_ID"] = str(reserve_domain_id())
+    domain = _domain(env, domain_id)
+    env["ROS_DOMAIN_ID"] = str(domain)
+    if holder_pid(domain) == os.getpid():
+        env[HOLDER_ENV] = str(os.getpid())  # the launchers we start may use it (oswec_ros.domain)
     env["ROS_LOG_DIR"] = log_dir or env.get("ROS_LOG_DIR") or tempfile.mkdtemp(prefix="oswec-roslog-")
     env["PYTHONUNBUFFERED"] = "1"
     return env
+
+
+def _domain(env: dict, domain_id: int | None) -> int:
+    """The domain of this run, locked (or handed down to us): a domain another twin run holds is
+    refused, whether from ``--domain-id`` or the environment."""
+    try:
+        if domain_id is not None:
+            return hold_domain_id(domain_id, "--domain-id", env)
+        if "ROS_DOMAIN_ID" not in env:
+            return reserve_domain_id()
+        try:
+            domain = int(env["ROS_DOMAIN_ID"])
+        except ValueError:
+            raise TwinError(f"ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']!r} in the environment: not an integer") from None
+        return hold_domain_id(domain, "from the environment", env)
+    except DomainError as e:
+        raise TwinError(str(e)) from None
 
 
 def prepare_hydro(params: dict, progress: Progress | None = None):
@@ -98,11 +219,14 @@ def prepare_hydro(params: dict, progress: Progress | None = None):
     device_path = params.get("device")
     if not device_path:
         raise TwinError("the twin config sets no 'device' parameter")
+    path = resolve_path(device_path)
     try:
-        device = load_device(resolve_path(device_path))
+        device = load_device(path)
+        return get_hydro(device, cache_dir=params.get("hydro_cache") or None, progress=progress)
     except ConfigError as e:
         raise TwinError(f"parameter 'device': {e}") from None
-    return get_hydro(device, cache_dir=params.get("hydro_cache") or None, progress=progress)
+    except OSError as e:  # e.g. the device's mesh file is missing
+        raise TwinError(f"parameter 'device' ({path}): {e.strerror or e}: {e.filename or ''}") from None
 
 
 @dataclass
@@ -113,6 +237,7 @@ class TwinRun:
     exit_codes: dict
     work_dir: Path
     log_files: dict
+    problem: str = ""  # why there is no summary (a foreign or damaged summary file)
 
     def log_tail(self, node: str, lines: int = 20) -> str:
         path = self.log_files.get(node)
@@ -169,8 +294,10 @@ class NodeProcesses:
                 p.wait()
 
 
-def _write_params(cfg: TwinConfig, work_dir: Path, extra_nodes: tuple[str, ...]) -> tuple[Path, Path]:
-    """The merged params file, and where flap_dynamics writes the summary.
+def _write_params(cfg: TwinConfig, work_dir: Path, extra_nodes: tuple[str, ...],
+                  run_id: str = "") -> tuple[Path, Path]:
+    """The merged params file (checked, :func:`check_parameters`), and where flap_dynamics writes
+    the summary (tagged with ``run_id``).
 
     flap_dynamics waits for every started node, so that e.g. a recorder misses no step;
     the followers (recorder, rerun bridge) stop by themselves once the run is over, and the
@@ -180,17 +307,50 @@ def _write_params(cfg: TwinConfig, work_dir: Path, extra_nodes: tuple[str, ...])
     fd = data.setdefault("flap_dynamics", {}).setdefault("ros__parameters", {})
     fd.setdefault("summary_path", str(work_dir / "summary.json"))
     fd["wait_for"] = list(NODES[:-1] + tuple(extra_nodes))
+    if run_id:
+        fd["run_id"] = run_id
     params_file = work_dir / "params.yaml"
     for node in set(extra_nodes) & set(FOLLOWERS):
         data.setdefault(node, {}).setdefault("ros__parameters", {}).setdefault("stop_with_clock", True)
     if "recorder" in extra_nodes:
         data["recorder"]["ros__parameters"]["params_file"] = str(params_file)
+    check_parameters(data, NODES + tuple(extra_nodes))
     params_file.write_text(yaml.safe_dump(data, sort_keys=False))
     return params_file, Path(fd["summary_path"])
 
 
-def _read_summary(path: Path) -> dict | None:
-    return json.loads(path.read_text()) if path.exists() else None
+def _read_summary(path: Path, run_id: str) -> tuple[dict | None, str]:
+    """This run's summary and, when there is none, why."""
+    try:
+        summary = json.loads(path.read_text())
+    except FileNotFoundError:
+        return None, ""
+    except (OSError, ValueError) as e:  # a summary cut short, e.g. on a full disk
+        return None, f"the summary {path} is unreadable ({e})"
+    if summary.get("run_id") != run_id:
+        return None, (f"the summary {path} is another run's (run id {summary.get('run_id')!r}, "
+                      f"this run's {run_id!r}): ignored")
+    return summary, ""
+
+
+def _first_error(log: str, node: str, code: int) -> str:
+    """A node's one-line error (what it printed after ``error:``), else its exit status."""
+    for line in log.splitlines():
+        if line.startswith("error: "):
+            return line[len("error: "):]
+    return f"{node} exited with status {code} at start"
+
+
+def _wait_for_run(nodes: NodeProcesses) -> None:
+    """Until flap_dynamics has finished; a node that refused its start (status 2) stops the run."""
+    flap = nodes.procs["flap_dynamics"]
+    while True:
+        for node, proc in nodes.procs.items():
+            if proc.poll() == 2:
+                raise TwinError(_first_error(nodes.log(node), node, 2))
+        if flap.poll() is not None:
+            return
+        time.sleep(POLL)
 
 
 def run_processes(cfg: TwinConfig, *, work_dir: Path, env: dict, extra_nodes: tuple[str, ...] = (),
@@ -198,42 +358,49 @@ def run_processes(cfg: TwinConfig, *, work_dir: Path, env: dict, extra_nodes: tu
     """Run the twin with one process per node; returns when flap_dynamics has finished.
 
     ``on_start(processes)`` (a :class:`NodeProcesses`) is called once every node is
-    started, e.g. to kill and restart one in a test.
+    started, e.g. to kill and restart one in a test. TwinError (nothing ran) if a node refused
+    its start.
     """
-    params_file, summary_path = _write_params(cfg, work_dir, extra_nodes)
+    run_id = uuid.uuid4().hex
+    params_file, summary_path = _write_params(cfg, work_dir, extra_nodes, run_id)
     nodes = NodeProcesses(params_file, env, work_dir)
     try:
         for node in NODES[:-1] + tuple(extra_nodes) + NODES[-1:]:
             nodes.start(node)
         if on_start is not None:
             on_start(nodes)
-        nodes.procs["flap_dynamics"].wait()
+        _wait_for_run(nodes)
         nodes.wait_for(set(extra_nodes) & set(FOLLOWERS), FOLLOW_GRACE)
     except KeyboardInterrupt:
         nodes.signal_all(signal.SIGINT)
     finally:
         nodes.stop_all()
-    return TwinRun(_read_summary(summary_path), {n: p.returncode for n, p in nodes.procs.items()},
-                   work_dir, dict(nodes.logs))
+    summary, problem = _read_summary(summary_path, run_id)
+    return TwinRun(summary, {n: p.returncode for n, p in nodes.procs.items()}, work_dir, dict(nodes.logs), problem)
 
 
-def run_in_process(cfg: TwinConfig, *, work_dir: Path, extra_nodes: tuple[str, ...] = ()) -> TwinRun:
-    """Run every node in this process, on one executor (no inter-process transport)."""
-    import importlib
-
+def run_in_process(cfg: TwinConfig, *, work_dir: Path, extra_nodes: tuple[str, ...] = (),
+                   env: dict | None = None) -> TwinRun:
+    """Run every node in this process, on one executor (no inter-process transport);
+    ``env``: its ROS_DOMAIN_ID (:func:`ros_environment`), default this process's."""
     import rclpy
 
     from .base import make_executor
 
-    params_file, summary_path = _write_params(cfg, work_dir, extra_nodes)
+    run_id = uuid.uuid4().hex
+    params_file, summary_path = _write_params(cfg, work_dir, extra_nodes, run_id)
+    if env is not None:
+        os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]  # rclpy.init reads it from the environment
     apply_defaults()
     rclpy.init(args=["oswec-twin", "--ros-args", "--params-file", str(params_file)])
     nodes = []
     try:
         executor = make_executor()
         for name in NODES[:-1] + tuple(extra_nodes) + NODES[-1:]:
-            module = importlib.import_module(f"oswec_ros.nodes.{name}")
-            node = module.NODE_CLASS()
+            try:
+                node = node_class(name)()
+            except ParameterError as e:
+                raise TwinError(str(e)) from None
             nodes.append(node)
             executor.add_node(node)
         flap = nodes[-1]
@@ -248,7 +415,8 @@ def run_in_process(cfg: TwinConfig, *, work_dir: Path, extra_nodes: tuple[str, .
             node.finish()
             node.destroy_node()
         rclpy.try_shutdown()
-    return TwinRun(_read_summary(summary_path), {}, work_dir, {})
+    summary, problem = _read_summary(summary_path, run_id)
+    return TwinRun(summary, {}, work_dir, {}, problem)
 
 
 def _end_flap_and_drain(executor, nodes: list, followers: list) -> None:
