@@ -192,7 +192,7 @@ def _cli(*args):
 
     from oswec_ros.cli import app
 
-    result = CliRunner().invoke(app, [str(a) for a in args])
+    result = CliRunner().invoke(app, [str(a) for a in args], env={"COLUMNS": "400"})  # no wrapped lines
     return result.exit_code, result.output
 
 
@@ -372,3 +372,32 @@ def test_a_run_name_with_a_path_is_refused(tmp_path):
         code, out = _cli("twin", "--bags", tmp_path / "bags", "--name", name)
         assert code == 2 and "a plain name" in out
     assert list(tmp_path.iterdir()) == []
+
+
+def _children(pid: int) -> list[int]:
+    return [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+
+
+@pytest.mark.ros
+def test_sigterm_stops_the_twin_and_its_web_viewer(tmp_path):
+    """SIGTERM (SIGHUP alike) to `oswec twin --rerun web` serving its viewer after the run: the
+    viewer ends with it, as with Ctrl-C."""
+    import signal
+    import subprocess
+    import sys
+
+    from oswec_ros.nodes.launch import ros_environment
+
+    proc = subprocess.Popen([sys.executable, "-m", "oswec_ros.cli", "twin", "--no-record", "--rerun", "web",
+                             "--duration", "3", "--device", COARSE],
+                            env=ros_environment(log_dir=str(tmp_path)), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    for line in proc.stdout:
+        if line.startswith("serving the Rerun web viewer"):
+            break
+    viewers = [c for c in _children(proc.pid) if Path(f"/proc/{c}/comm").read_text().strip() == "rerun"]
+    assert len(viewers) == 1
+    proc.send_signal(signal.SIGTERM)
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 0, out  # the run was complete
+    assert not Path(f"/proc/{viewers[0]}").exists()

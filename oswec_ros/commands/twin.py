@@ -77,7 +77,7 @@ def twin(
         _check_finite("--duration", duration)
         target = viz.RerunTarget.parse(rerun, rerun_url) if rerun else None
     except ValueError as e:
-        console.print(f"[red]error:[/] {e}")
+        _error(console, e)
         raise typer.Exit(EXIT_REFUSED)
     bag_dir = (bags / name).resolve()
     if record:
@@ -87,6 +87,12 @@ def twin(
         code = run.execute(_overrides(set_, device, mode, duration, output), domain_id, json_out,
                            allow_faults, stopped)
     raise typer.Exit(code)
+
+
+def _error(console, message) -> None:
+    """The one-line error (its text is no Rich markup: ``[m]`` stays)."""
+    from rich.markup import escape
+    console.print(f"[red]error:[/] {escape(str(message))}")
 
 
 def _run_name(name: str | None) -> str:
@@ -110,10 +116,10 @@ def _reserve(console, bag_dir: Path) -> None:
         bag_dir.parent.mkdir(parents=True, exist_ok=True)
         bag_dir.mkdir()
     except FileExistsError:
-        console.print(f"[red]error:[/] bag folder {bag_dir} exists already (another run's): choose another --name")
+        _error(console, f"bag folder {bag_dir} exists already (another run's): choose another --name")
         raise typer.Exit(EXIT_REFUSED)
     except OSError as e:
-        console.print(f"[red]error:[/] --bags: cannot create {bag_dir}: {e.strerror}")
+        _error(console, f"--bags: cannot create {bag_dir}: {e.strerror}")
         raise typer.Exit(EXIT_REFUSED)
 
 
@@ -165,7 +171,7 @@ class TwinCommand:
                 self.viewer.wait()
             return code
         except launch.TwinError as e:
-            self.console.print(f"[red]error:[/] {e}")
+            _error(self.console, e)
             self._free_bag_folder()
             return EXIT_REFUSED
         except KeyboardInterrupt:
