@@ -19,6 +19,7 @@ that died, lost messages) unless ``--allow-faults``.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import json
 import os
@@ -128,26 +129,22 @@ class _Stopped:
     signum = None
 
 
+@contextlib.contextmanager
 def _signals_as_interrupt():
     """SIGTERM and SIGHUP stop the run as Ctrl-C does (KeyboardInterrupt): nodes stopped cleanly,
     the summary of the part that ran printed, the viewer stopped."""
-    import contextlib
+    stopped = _Stopped()
 
-    @contextlib.contextmanager
-    def handled():
-        stopped = _Stopped()
+    def interrupt(signum, frame):
+        stopped.signum = signum
+        raise KeyboardInterrupt
 
-        def interrupt(signum, frame):
-            stopped.signum = signum
-            raise KeyboardInterrupt
-
-        previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGTERM, signal.SIGHUP)}
-        try:
-            yield stopped
-        finally:
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
-    return handled()
+    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield stopped
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 class TwinCommand:
