@@ -392,12 +392,14 @@ def test_sigterm_stops_the_twin_and_its_web_viewer(tmp_path):
                              "--duration", "3", "--device", COARSE],
                             env=ros_environment(log_dir=str(tmp_path)), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
+    before = []
     for line in proc.stdout:
+        before.append(line)
         if line.startswith("serving the Rerun web viewer"):
             break
     viewers = [c for c in _children(proc.pid) if Path(f"/proc/{c}/comm").read_text().strip() == "rerun"]
     assert len(viewers) == 1
     proc.send_signal(signal.SIGTERM)
     out, _ = proc.communicate(timeout=60)
-    assert proc.returncode == 0, out  # the run was complete
+    assert proc.returncode == 0, "".join(before) + out  # the run was complete
     assert not Path(f"/proc/{viewers[0]}").exists()
