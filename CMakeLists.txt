@@ -31,3 +31,7 @@ foreach(node IN LISTS NODES)
 endforeach()
 # ament_index_python has no default prefix: point it at the environment unless the user set one.
 install(FILES oswec_ros/_ament_prefix.pth DESTINATION "${SKBUILD_PLATLIB_DIR}" RENAME oswec_ros_ament.pth)
+# The repository's data tree, for a non-editable install (`pip install .`): config.data_root() finds
+# it in <prefix>/share/oswec_ros when the package does not sit in a clone.
+install(DIRECTORY config DESTINATION share/oswec_ros)
+install(DIRECTORY data/demo DESTINATION share/oswec_ros/data)

@@ -18,6 +18,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help texts are plain: "[m]", "[s]" are units, not markup
 )
 
 # command name -> its module under oswec_ros.commands (one module may register several)

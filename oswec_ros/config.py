@@ -20,6 +20,7 @@ than 0 (got -3)``.
 from __future__ import annotations
 
 import re
+import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, Mapping, TypeVar, get_args, get_origin
@@ -31,8 +32,32 @@ from .pto import PTO_KINDS
 from .waves import DISCRETISATIONS, SPECTRA
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
-REPO_ROOT = PACKAGE_ROOT.parent
+#: where an installed wheel puts the repository's data tree (config/, data/demo/), beside package.xml
+INSTALLED_DATA_ROOT = Path(sysconfig.get_path("data")) / "share" / "oswec_ros"
+
+
+def data_root() -> Path:
+    """The folder holding ``config/`` and ``data/demo/``: the repository in a clone (editable
+    install), else the installed ``share/oswec_ros`` (``pip install .``, see CMakeLists.txt)."""
+    repo = PACKAGE_ROOT.parent
+    return repo if (repo / "config" / "sites.yaml").is_file() else INSTALLED_DATA_ROOT
+
+
+REPO_ROOT = data_root()
 CONFIG_DIR = REPO_ROOT / "config"
+
+
+def resolve_data_path(path: str | Path) -> Path:
+    """``path`` as given if it exists (relative to the working folder) or is absolute, else the
+    packaged one: relative to the data root (``config/devices/x.yaml``) or to ``config/``
+    (``devices/x.yaml``); unchanged when none exists, so the error names it as given."""
+    path = Path(path)
+    if path.is_absolute() or path.exists():
+        return path
+    for root in (REPO_ROOT, CONFIG_DIR):
+        if (root / path).exists():
+            return root / path
+    return path
 
 #: the names of the registries, as the types of the fields that choose from them
 PtoKind = Literal[tuple(PTO_KINDS)]
@@ -345,8 +370,8 @@ def load_yaml(path: str | Path, model: type[M]) -> M:
 
 
 def load_device(path: str | Path) -> DeviceConfig:
-    """Load a device file, resolving relative STL paths against the file's folder."""
-    path = Path(path)
+    """Load a device file (:func:`resolve_data_path`), resolving relative STL paths against the file's folder."""
+    path = resolve_data_path(path)
     dev = load_yaml(path, DeviceConfig)
     updates = {}
     for part in ("flap", "base"):

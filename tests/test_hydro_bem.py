@@ -168,7 +168,7 @@ def test_bemio_layout_and_normalisation(db):
                        "excitation/impulse_response_fun/f", "excitation/impulse_response_fun/t",
                        "excitation/impulse_response_fun/w")]:
             assert key in f, key
-        assert f["body1/hydro_coeffs/added_mass/all"].shape == (6, 6, len(h.omega))
+        assert f["body1/hydro_coeffs/added_mass/all"].shape == (6, 12, len(h.omega))  # flap + base columns
         assert f["body1/hydro_coeffs/excitation/re"].shape == (6, 1, len(h.omega))
         assert f["body1/properties/cg"][()].ravel() == pytest.approx([0, 0, -3.9])
         assert f["body1/hydro_coeffs/radiation_damping/all"].attrs["units"] == "N-s/m"
@@ -189,6 +189,96 @@ def test_bemio_layout_and_normalisation(db):
     # mag/phase consistent with re/im, e^{+iwt}
     x = hc["excitation"]["re"] + 1j * hc["excitation"]["im"]
     assert np.allclose(np.abs(x), hc["excitation"]["mag"]) and np.allclose(np.angle(x), hc["excitation"]["phase"])
+
+
+def _wecsim_reads(f, n, nw, nh):
+    """Every dataset WEC-Sim's readBEMIOH5.m reads for body ``n`` (meanDrift = 0, no GBM, no
+    QTF), with the shape MATLAB gets after its reverseDimensionOrder (= the h5py shape) for a
+    file of 2 bodies; the state-space order ``o`` is the file's."""
+    o = f[f"body{n}/hydro_coeffs/radiation_damping/state_space/A/all"].shape[-1]
+    nk = f[f"body{n}/hydro_coeffs/radiation_damping/impulse_response_fun/t"].shape[0]
+    nx = f[f"body{n}/hydro_coeffs/excitation/impulse_response_fun/t"].shape[0]
+    b, c, ss = f"body{n}/properties/", f"body{n}/hydro_coeffs/", f"body{n}/hydro_coeffs/radiation_damping/state_space/"
+    return {
+        "simulation_parameters/scaled": (1, 1), "simulation_parameters/wave_dir": (nh, 1),
+        "simulation_parameters/water_depth": (1, 1), "simulation_parameters/w": (nw, 1),
+        "simulation_parameters/T": (nw, 1),
+        b + "name": (), b + "body_number": (1, 1), b + "cg": (3, 1), b + "cb": (3, 1), b + "disp_vol": (1, 1),
+        b + "dof": (1, 1), b + "dof_start": (1, 1), b + "dof_end": (1, 1),
+        c + "linear_restoring_stiffness": (6, 6),
+        c + "excitation/re": (6, nh, nw), c + "excitation/im": (6, nh, nw),
+        c + "excitation/impulse_response_fun/f": (6, nh, nx), c + "excitation/impulse_response_fun/t": (nx, 1),
+        c + "added_mass/all": (6, 12, nw), c + "added_mass/inf_freq": (6, 12),
+        c + "radiation_damping/all": (6, 12, nw),
+        c + "radiation_damping/impulse_response_fun/K": (6, 12, nk),
+        c + "radiation_damping/impulse_response_fun/t": (nk, 1),
+        ss + "it": (6, 12), ss + "A/all": (6, 12, o, o), ss + "B/all": (6, 12, o, 1),
+        ss + "C/all": (6, 12, 1, o), ss + "D/all": (6, 12),
+    }
+
+
+def test_bemio_file_has_the_flap_and_the_fixed_base_as_wecsim_reads_them(db):
+    """WEC-Sim's OSWEC example reads body1 (flap) and body2 (base) from one file: every path and
+    shape of readBEMIOH5.m, dof ranges 1-6 and 7-12, the base's geometry, zero base coefficients
+    (it is fixed and radiates nothing), and body1's columns of the base's dofs zero."""
+    dev, h, _ = db
+    nw, nh = len(h.omega), len(h.wave_direction)
+    with h5py.File(h.meta["path"], "r") as f:
+        for n in (1, 2):
+            for key, shape in _wecsim_reads(f, n, nw, nh).items():
+                assert key in f, key
+                assert f[key].shape == shape, (key, f[key].shape, shape)
+            start, end = int(f[f"body{n}/properties/dof_start"][0, 0]), int(f[f"body{n}/properties/dof_end"][0, 0])
+            assert (int(f[f"body{n}/properties/body_number"][0, 0]), start, end) == (n, 6 * n - 5, 6 * n)
+            # bodyClass takes its own columns: added_mass.inf_freq(:, dofStart:dofEnd)
+            assert f[f"body{n}/hydro_coeffs/added_mass/inf_freq"][:, start - 1:end].shape == (6, 6)
+        assert f["body2/properties/name"][()].decode() == "base"
+        b = dev.base
+        assert f["body2/properties/disp_vol"][0, 0] == pytest.approx(b.length * b.width * b.height, rel=1e-9)
+        assert f["body2/properties/cb"][()].ravel() == pytest.approx([0, 0, -dev.water_depth + b.height / 2], abs=1e-9)
+        assert f["body2/properties/cg"][()].ravel() == pytest.approx([0, 0, -dev.water_depth])
+        for key in ("added_mass/all", "radiation_damping/all", "excitation/re", "excitation/im",
+                    "linear_restoring_stiffness", "radiation_damping/impulse_response_fun/K"):
+            assert not np.any(f[f"body2/hydro_coeffs/{key}"][()]), key
+        for key in ("added_mass/all", "radiation_damping/all", "radiation_damping/impulse_response_fun/K"):
+            v = f[f"body1/hydro_coeffs/{key}"][()]
+            assert np.any(v[:, :6]) and not np.any(v[:, 6:]), key
+        assert np.array_equal(f["body2/hydro_coeffs/radiation_damping/impulse_response_fun/t"][()],
+                              f["body1/hydro_coeffs/radiation_damping/impulse_response_fun/t"][()])
+    # the project's readers still read the file
+    assert read_bemio_h5(h.meta["path"])["body2"]["properties"]["dof_start"] == 7
+    assert np.array_equal(read_hinge_h5(h.meta["path"]).added_mass, h.added_mass)
+
+
+def test_netcdf_is_enough_for_capytaine_rao(db):
+    """capytaine.post_pro.rao on the NetCDF read back, restricted to the hinge dof (the rigid
+    dofs and Hinge_pitch are redundant motions of one flap), equals the project's pitch RAO with
+    no PTO. Both use the same A, B, X, C_h and I_h (float64 in the NetCDF), so they agree to
+    round-off: rtol 1e-9."""
+    from capytaine.post_pro.rao import rao
+
+    from oswec_ros.frequency import frequency_response
+    from oswec_ros.hydro.bem import HINGE_DOF, RIGID_DOFS
+
+    dev, h, _ = db
+    _, ds = read_netcdf(h.meta["netcdf_path"])
+    hinge = ds.sel(omega=h.omega, radiating_dof=[HINGE_DOF], influenced_dof=[HINGE_DOF])
+    theta = rao(hinge).sel(radiating_dof=HINGE_DOF).transpose("omega", "wave_direction").values[:, 0]
+    expected = frequency_response(h, h.omega)  # e^{+iwt}; capytaine's is e^{-iwt}
+    assert np.allclose(np.conj(theta), expected, rtol=1e-9, atol=0)
+    assert np.abs(expected).max() > 0.01  # rad/m: a real response, not zeros
+    m, c = ds.inertia_matrix, ds.hydrostatic_stiffness
+    assert float(m.sel(influenced_dof=HINGE_DOF, radiating_dof=HINGE_DOF)) == pytest.approx(dev.pitch_inertia_hinge)
+    assert float(c.sel(influenced_dof=HINGE_DOF, radiating_dof=HINGE_DOF)) == pytest.approx(h.hydrostatic_stiffness)
+    # the hinge mode is d Surge + Pitch about the centre of gravity: its inertia row follows
+    d = dev.mass.cog_z - dev.hinge_z
+    assert float(m.sel(influenced_dof=HINGE_DOF, radiating_dof="Surge")) == pytest.approx(dev.mass.mass * d)
+    assert float(m.sel(influenced_dof=HINGE_DOF, radiating_dof="Pitch")) == pytest.approx(dev.mass.pitch_inertia_cog)
+    # the rigid block of the stiffness is the BEMIO file's (denormalised)
+    with h5py.File(h.meta["path"], "r") as f:
+        c6 = f["body1/hydro_coeffs/linear_restoring_stiffness"][()] * dev.hydro.rho * dev.hydro.g
+    rigid = list(RIGID_DOFS)
+    assert np.allclose(c.sel(influenced_dof=rigid, radiating_dof=rigid).values, c6, rtol=1e-12, atol=1e-6)
 
 
 def test_readers_round_trip(db):

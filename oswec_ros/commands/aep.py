@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+from rich.markup import escape
 
 from ..config import CONFIG_DIR, SpectrumKind
 from .site import DEMO_HINDCAST, HindcastFormat
@@ -59,7 +60,7 @@ def run(site: str, out: Path, *, hindcast: Path = DEMO_HINDCAST, fmt: Optional[s
             result = run_sweep(records, widths, dampings, engine, hydro_fn=hydro_fn, settings=settings,
                                store_dir=Path(out) / "chunks" if resume else None, progress=bars)
     except (AepError, EngineError, ConfigError, DesignError, HindcastError, AssessmentError, ValueError) as e:
-        err.print(f"[red]error:[/] {e}", soft_wrap=True)
+        err.print(f"[red]error:[/] {escape(str(e))}", soft_wrap=True)
         return 2
     except KeyboardInterrupt:
         err.print(f"interrupted: the finished chunks are in {Path(out) / 'chunks'}; run the same command again "
@@ -114,7 +115,7 @@ def command(
                                gamma=gamma, hm0_bin=hm0_bin, te_bin=te_bin, base_seed=base_seed,
                                chunk_runs=chunk_runs)
     except AepError as e:
-        Console(stderr=True).print(f"[red]error:[/] {e}", soft_wrap=True)
+        Console(stderr=True).print(f"[red]error:[/] {escape(str(e))}", soft_wrap=True)
         raise typer.Exit(2)
     code = run(site, out, hindcast=hindcast, fmt=fmt, sites=sites, widths=widths,
                dampings=dampings, settings=settings, workers=workers, scheduler=scheduler, panel_size=panel_size,

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+from rich.markup import escape
 
 HELP = "Build the hydrodynamic database of a device (Capytaine BEM about the hinge, cached)."
 
@@ -71,7 +72,7 @@ def run(device: Path, out: Optional[Path] = None, force: bool = False, cache_dir
         with progress_bar(err, enabled=progress) as bars:
             h = get_hydro(dev, cache_dir=cache_dir, force=force, progress=bars)
     except (ConfigError, GeometryError, HydroFileError) as e:
-        err.print(f"[red]error:[/] {e}")
+        err.print(f"[red]error:[/] {escape(str(e))}")
         return 2
     if out is not None:
         out = Path(out)

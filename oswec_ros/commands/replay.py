@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import typer
+from rich.markup import escape
 
 MATCH_TOLERANCE = 1e-9  # relative: bag vs live summary figures
 
@@ -63,7 +64,7 @@ def replay(
             _replay(console, bag, rate=None if fast else rate, topics=_split(topics), wait_for=wait_for,
                     rerun=rerun, rerun_url=rerun_url, rrd=rrd, domain_id=domain_id)
     except (BagError, ValueError, TimeoutError) as e:
-        console.print(f"[red]error:[/] {e}")
+        console.print(f"[red]error:[/] {escape(str(e))}")
         raise typer.Exit(2)
 
 

@@ -76,7 +76,7 @@ def _help(model, field: str, default: str = "") -> str:
     """An option's help: the field's description (with its unit) and its default."""
     f = next(f for f in field_schemas(model) if f.name == field)
     off = f"; {OFF} = none" if f.optional else ""
-    return escape(f"{f.description}{off} ({default or f'default: {f.default!r}'})")  # [m] is no markup
+    return f"{f.description}{off} ({default or f'default: {f.default!r}'})"
 
 
 def summary_rows(device_name: str, result, wall_time: float) -> list[tuple[str, str]]:

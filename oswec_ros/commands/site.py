@@ -8,6 +8,7 @@ from typing import Literal
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from ..config import CONFIG_DIR, REPO_ROOT, ConfigError, SpectrumKind, load_sites
@@ -24,7 +25,7 @@ Criterion = Literal[CRITERIA]
 
 
 def _fail(console: Console, message: str) -> None:
-    console.print(f"[bold red]error:[/] {message}", soft_wrap=True)
+    console.print(f"[bold red]error:[/] {escape(message)}", soft_wrap=True)
     raise typer.Exit(code=2)
 
 

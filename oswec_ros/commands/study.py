@@ -14,6 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import typer
+from rich.markup import escape
 
 from ..config import REPO_ROOT, ConfigError
 
@@ -41,7 +42,7 @@ def study(
     try:
         cfg = load_study_config(config or DEFAULT_CONFIG)
     except ConfigError as e:
-        console.print(f"[red]error:[/] {e}", soft_wrap=True)
+        console.print(f"[red]error:[/] {escape(str(e))}", soft_wrap=True)
         raise typer.Exit(2)
     if bags is not None:
         cfg = cfg.model_copy(update={"bags_dir": bags.resolve()})
@@ -54,7 +55,7 @@ def study(
                                progress=bars, console=console)
         report = write_report(result)
     except StudyError as e:
-        console.print(f"[red]error:[/] {e}", soft_wrap=True)
+        console.print(f"[red]error:[/] {escape(str(e))}", soft_wrap=True)
         raise typer.Exit(1)
     _summary(console, result, report, to_markdown)
 

@@ -21,6 +21,7 @@ from enum import Enum
 from pathlib import Path
 
 import typer
+from rich.markup import escape
 
 from ..config import CONFIG_DIR
 from .progress import progress_bar
@@ -65,7 +66,7 @@ def twin(
     try:
         target = viz.RerunTarget.parse(rerun, rerun_url) if rerun else None
     except ValueError as e:
-        console.print(f"[red]error:[/] {e}")
+        console.print(f"[red]error:[/] {escape(str(e))}")
         raise typer.Exit(2)
     if record and bag_dir.exists():
         console.print(f"[red]error:[/] bag folder {bag_dir} exists already: choose another --name")
@@ -98,7 +99,7 @@ def twin(
         result = (launch.run_in_process(cfg, work_dir=work_dir, extra_nodes=tuple(extra)) if in_process
                   else launch.run_processes(cfg, work_dir=work_dir, env=env, extra_nodes=tuple(extra)))
     except launch.TwinError as e:
-        console.print(f"[red]error:[/] {e}")
+        console.print(f"[red]error:[/] {escape(str(e))}")
         raise typer.Exit(2)
     _report(console, result, json_out)
     if record:
@@ -149,12 +150,12 @@ def _report(console, result, json_out: Path | None) -> None:
     if result.summary is None:
         console.print("[red]the run produced no summary[/]")
         for node, code in result.exit_codes.items():
-            console.print(f"--- {node} (exit code {code}):\n{result.log_tail(node)}")
+            console.print(f"--- {node} (exit code {code}):\n{escape(result.log_tail(node))}")
         return
     console.print(summary_text(result.summary))
     failed = {n: c for n, c in result.exit_codes.items() if c not in (0, None, -2)}
     for node, code in failed.items():
-        console.print(f"[yellow]{node} exited with code {code}[/]; last lines:\n{result.log_tail(node)}")
+        console.print(f"[yellow]{node} exited with code {code}[/]; last lines:\n{escape(result.log_tail(node))}")
     if json_out is not None:
         json_out.write_text(json.dumps(result.summary, indent=2))
 
@@ -166,7 +167,7 @@ def _report_bag(console, bag_dir: Path, result) -> None:
     try:
         bag = Bag(bag_dir)
     except BagError as e:
-        console.print(f"[red]no bag:[/] {e}")
+        console.print(f"[red]no bag:[/] {escape(str(e))}")
         return
     if not bag.finished:
         console.print(f"[yellow]the recorder did not close its bag[/] (exit code "

@@ -100,18 +100,67 @@ def hydrostatics(device, geometry: HingeGeometry) -> dict:
     # are computed once instead of once per dof pair)
     full = geometry.flap_full.merged() if hasattr(geometry.flap_full, "merged") else geometry.flap_full
     mesh = full.immersed_part(water_depth=device.water_depth).with_quadrature("Gauss-Legendre 2")
-    body6 = cpt.FloatingBody(mesh=mesh, dofs=cpt.rigid_body_dofs(rotation_center=cog),
-                             mass=m, center_of_mass=cog, name="flap")
-    c6 = body6.compute_hydrostatic_stiffness(rho=rho, g=g).values
-    bodyh = cpt.FloatingBody(mesh=mesh, dofs={HINGE_DOF: RotationDof(rotation_center=(0, 0, zh), direction=(0, 1, 0))},
-                             mass=m, center_of_mass=cog, name="flap_hinge")
-    ch = float(bodyh.compute_hydrostatic_stiffness(rho=rho, g=g).values[0, 0])
+    dofs = {**cpt.rigid_body_dofs(rotation_center=cog),
+            HINGE_DOF: RotationDof(rotation_center=(0, 0, zh), direction=(0, 1, 0))}
+    body7 = cpt.FloatingBody(mesh=mesh, dofs=dofs, mass=m, center_of_mass=cog, name="flap")
+    c7 = body7.compute_hydrostatic_stiffness(rho=rho, g=g).sel(
+        influenced_dof=list(ALL_DOFS), radiating_dof=list(ALL_DOFS)).values
+    ch = float(c7[-1, -1])
     gravity = m * g * (zg - zh)
-    immersed = body6.immersed_part()
+    immersed = body7.immersed_part()
     vol = float(immersed.volume)
     cb = np.asarray(immersed.center_of_buoyancy, float)
-    return {"C6": c6, "C_hinge": ch, "C_hinge_buoyancy": ch + gravity, "C_hinge_gravity": gravity,
-            "disp_vol": vol, "cb": cb, "waterplane_area": float(immersed.waterplane_area)}
+    return {"C6": c7[:6, :6], "C7": c7, "C_hinge": ch, "C_hinge_buoyancy": ch + gravity,
+            "C_hinge_gravity": gravity, "disp_vol": vol, "cb": cb,
+            "waterplane_area": float(immersed.waterplane_area),
+            "base": base_properties(geometry, device.water_depth)}
+
+
+def base_properties(geometry: HingeGeometry, water_depth: float) -> dict | None:
+    """Volume [m^3] and centre of buoyancy [m] of the fixed base (closed mesh), and its
+    origin, the seabed point ``(0, 0, -water_depth)`` (WEC-Sim's base body origin); None without a base."""
+    import capytaine as cpt
+
+    if geometry.base_full is None:
+        return None
+    full = geometry.base_full.merged() if hasattr(geometry.base_full, "merged") else geometry.base_full
+    body = cpt.FloatingBody(mesh=full, name="base")
+    return {"disp_vol": float(body.volume), "cb": np.asarray(body.center_of_buoyancy, float).tolist(),
+            "origin": [0.0, 0.0, -float(water_depth)]}
+
+
+def inertia_matrix(device, hinge_z: float) -> np.ndarray:
+    """Mass matrix of the flap over :data:`ALL_DOFS` [kg, kg m, kg m^2].
+
+    The rigid dofs are about the centre of gravity; the hinge mode is the
+    motion field ``d * Surge + Pitch`` (d = cog_z - hinge_z), so its row is
+    ``(m d, 0, 0, 0, I_cog, 0, I_cog + m d^2)``. Roll and yaw inertias are not
+    part of the device model: NaN (use the hinge dof, or give them yourself).
+    """
+    m, i_cog = device.mass.mass, device.mass.pitch_inertia_cog
+    d = device.mass.cog_z - hinge_z
+    mat = np.diag([m, m, m, np.nan, i_cog, np.nan, i_cog + m * d * d])
+    mat[6, 0] = mat[0, 6] = m * d
+    mat[6, 4] = mat[4, 6] = i_cog
+    return mat
+
+
+def with_body_matrices(ds, inertia: np.ndarray, stiffness: np.ndarray):
+    """``ds`` with capytaine's ``inertia_matrix`` and ``hydrostatic_stiffness`` over
+    :data:`ALL_DOFS` (what ``capytaine.post_pro.rao`` needs)."""
+    import xarray as xr
+
+    def var(values, long_name, units):
+        da = xr.DataArray(values, dims=("influenced_dof", "radiating_dof"),
+                          coords={"influenced_dof": list(ALL_DOFS), "radiating_dof": list(ALL_DOFS)},
+                          attrs={"long_name": long_name, "units": units})
+        return da.sel(influenced_dof=ds.influenced_dof.values, radiating_dof=ds.radiating_dof.values)
+
+    return ds.assign(
+        inertia_matrix=var(inertia, "mass matrix of the flap (rigid dofs about the centre of gravity)",
+                           "kg, kg m, kg m^2"),
+        hydrostatic_stiffness=var(stiffness, "hydrostatic + gravity stiffness of the flap (rigid dofs "
+                                  "about the centre of gravity)", "N/m, N, N m/rad"))
 
 
 def _solve_frequency(solvers, problems):
@@ -183,6 +232,7 @@ def run_bem(device, geometry: HingeGeometry | None = None, *, progress: Progress
     finally:
         cpt_log.setLevel(level)
     hst = hydrostatics(device, geometry)
+    ds = with_body_matrices(ds, inertia_matrix(device, geometry.hinge_z), hst["C7"])
     info = {
         "nb_panels": geometry.nb_panels, "nb_flap_panels": geometry.flap.nb_faces,
         "nb_base_panels": geometry.base.nb_faces if geometry.base is not None else 0,

@@ -124,6 +124,14 @@ def write_bemio_h5(path, ds, h: HingeHydro) -> Path:
                 except ValueError:
                     fits[i, j] = None
     order_max = max([s.order for s in fits.values() if s is not None] + [1])
+    base = hst.get("base")
+    nb_bodies = 1 if base is None else 2
+
+    def cols(v):  # body1's 6 x 6 blocks in the 6 x (6 nb_bodies) rows of a multi-body file
+        v = np.asarray(v)
+        out = np.zeros(v.shape[:1] + (6 * nb_bodies,) + v.shape[2:], v.dtype)
+        out[:, :6] = v
+        return out
 
     with h5py.File(path, "w") as f:
         _text(f, "bem_data/code", "CAPYTAINE")
@@ -146,11 +154,11 @@ def write_bemio_h5(path, ds, h: HingeHydro) -> Path:
         c = "body1/hydro_coeffs/"
         _put(f, c + "linear_restoring_stiffness", np.asarray(hst["C6"]) / (rho * g),
              "Hydrostatic stiffness matrix (normalized by rho*g)", "N/m")
-        _put(f, c + "added_mass/inf_freq", a_inf / rho, "Infinite frequency added mass (normalized by rho)", "kg")
-        _put(f, c + "added_mass/all", a_all / rho, "Added mass (normalized by rho)", "kg")
-        _put(f, c + "radiation_damping/all", b_all / (rho * w), "Radiation damping (normalized by rho*w)", "N-s/m")
+        _put(f, c + "added_mass/inf_freq", cols(a_inf / rho), "Infinite frequency added mass (normalized by rho)", "kg")
+        _put(f, c + "added_mass/all", cols(a_all / rho), "Added mass (normalized by rho)", "kg")
+        _put(f, c + "radiation_damping/all", cols(b_all / (rho * w)), "Radiation damping (normalized by rho*w)", "N-s/m")
         r = c + "radiation_damping/impulse_response_fun/"
-        _put(f, r + "K", k_all / rho, "Impulse response function")
+        _put(f, r + "K", cols(k_all / rho), "Impulse response function")
         _put(f, r + "t", _col(t_k), "Time vector for the impulse resonse function", "s")
         _put(f, r + "w", _col(w_k), "Interpolated frequencies used to compute the impulse response function", "rad/s")
         s = c + "radiation_damping/state_space/"
@@ -168,14 +176,14 @@ def write_bemio_h5(path, ds, h: HingeHydro) -> Path:
             ss_a[i, j, :n, :n], ss_b[i, j, :n, :], ss_c[i, j, :, :n] = fit.A, fit.B, fit.C / rho
             ss_k[i, j] = fit.impulse_response(t_k) / rho
             it[i, j], r2[i, j], conv[i, j] = n, fit.r2, 1.0
-        _put(f, s + "A/all", ss_a, "State Space A Coefficient")
-        _put(f, s + "B/all", ss_b, "State Space B Coefficient")
-        _put(f, s + "C/all", ss_c, "State Space C Coefficient")
-        _put(f, s + "D/all", np.zeros((6, 6)), "State Space D Coefficient")
-        _put(f, s + "K/all", ss_k, "State Space K Coefficient")
-        _put(f, s + "it", it, "Order of state space realization")
-        _put(f, s + "r2t", r2, "State space curve fitting R**2 value")
-        _put(f, s + "conv", conv, "State space conversion status")
+        _put(f, s + "A/all", cols(ss_a), "State Space A Coefficient")
+        _put(f, s + "B/all", cols(ss_b), "State Space B Coefficient")
+        _put(f, s + "C/all", cols(ss_c), "State Space C Coefficient")
+        _put(f, s + "D/all", cols(np.zeros((6, 6))), "State Space D Coefficient")
+        _put(f, s + "K/all", cols(ss_k), "State Space K Coefficient")
+        _put(f, s + "it", cols(it), "Order of state space realization")
+        _put(f, s + "r2t", cols(r2), "State space curve fitting R**2 value")
+        _put(f, s + "conv", cols(conv), "State space conversion status")
         e = c + "excitation/"
         for group, x, label in (("", x_all, "excitation"), ("scattering/", sc_all, "scattering"),
                                 ("froude-krylov/", fk_all, "Froude-Krylov")):
@@ -189,10 +197,44 @@ def write_bemio_h5(path, ds, h: HingeHydro) -> Path:
         _put(f, ei + "t", _col(t_ex), "Time vector for the impulse resonse function", "s")
         _put(f, ei + "w", _col(np.linspace(w[0], w[-1], 2000)),
              "Interpolated frequencies used to compute the impulse response function", "rad/s")
+        if base is not None:
+            _write_fixed_body(f, 2, base)
         _write_hinge(f, h)
         f.attrs["oswec_ros_hash"] = h.meta.get("hash", "")
         f.attrs["oswec_ros_meta"] = json.dumps(h.meta, default=_json_default)
     return path
+
+
+#: datasets of a body's hydro_coeffs that are time or frequency vectors, not coefficients
+_AXES = ("impulse_response_fun/t", "impulse_response_fun/w")
+
+
+def _write_fixed_body(f, number: int, props: dict):
+    """A body that does not move and has no hydro data of its own (the base): its
+    geometry (``props``: disp_vol, cb, origin), and body1's hydro_coeffs datasets with
+    the same shapes and attributes, all zero (the time and frequency vectors copied).
+
+    The BEM keeps the base fixed: it radiates nothing, and the wave force on it (a
+    foundation load) is not computed; WEC-Sim fixes this body to the seabed, so no
+    coefficient of it enters the flap's motion."""
+    import h5py
+
+    p, name = f"body{number}/properties/", f"body{number}"
+    _text(f, p + "name", "base")
+    _put(f, p + "body_number", _scalar(number), "Number of rigid body from the BEM simulation")
+    _put(f, p + "cb", _col(props["cb"]), "Center of buoyancy", "m")
+    _put(f, p + "cg", _col(props["origin"]), "Center of gravity (body origin: fixed, on the seabed)", "m")
+    _put(f, p + "disp_vol", _scalar(props["disp_vol"]), "Displaced volume", "m^3")
+    _put(f, p + "dof", _scalar(6), "Degrees of freedom")
+    _put(f, p + "dof_start", _scalar(6 * number - 5), "Degrees of freedom")
+    _put(f, p + "dof_end", _scalar(6 * number), "Degrees of freedom")
+
+    def copy(key, obj):
+        if isinstance(obj, h5py.Dataset):
+            values = obj[()] if key.endswith(_AXES) else np.zeros(obj.shape, obj.dtype)
+            _put(f, f"{name}/hydro_coeffs/{key}", values, obj.attrs["description"], obj.attrs["units"])
+
+    f["body1/hydro_coeffs"].visititems(copy)
 
 
 _HINGE_FIELDS = {  # name: units

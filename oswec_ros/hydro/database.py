@@ -40,7 +40,7 @@ from .geometry import build_geometry, file_digest
 LOG = logging.getLogger(__name__)
 
 #: bump when a change of this package changes the numbers in the database
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: NetCDF with inertia_matrix and hydrostatic_stiffness; BEMIO body2 (base)
 
 
 # ------------------------------------------------------------------ cache
