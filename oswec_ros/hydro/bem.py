@@ -100,17 +100,17 @@ def hydrostatics(device, geometry: HingeGeometry) -> dict:
     # are computed once instead of once per dof pair)
     full = geometry.flap_full.merged() if hasattr(geometry.flap_full, "merged") else geometry.flap_full
     mesh = full.immersed_part(water_depth=device.water_depth).with_quadrature("Gauss-Legendre 2")
-    dofs = {**cpt.rigid_body_dofs(rotation_center=cog),
-            HINGE_DOF: RotationDof(rotation_center=(0, 0, zh), direction=(0, 1, 0))}
-    body7 = cpt.FloatingBody(mesh=mesh, dofs=dofs, mass=m, center_of_mass=cog, name="flap")
-    c7 = body7.compute_hydrostatic_stiffness(rho=rho, g=g).sel(
-        influenced_dof=list(ALL_DOFS), radiating_dof=list(ALL_DOFS)).values
-    ch = float(c7[-1, -1])
+    body6 = cpt.FloatingBody(mesh=mesh, dofs=cpt.rigid_body_dofs(rotation_center=cog),
+                             mass=m, center_of_mass=cog, name="flap")
+    c6 = body6.compute_hydrostatic_stiffness(rho=rho, g=g).values
+    bodyh = cpt.FloatingBody(mesh=mesh, dofs={HINGE_DOF: RotationDof(rotation_center=(0, 0, zh), direction=(0, 1, 0))},
+                             mass=m, center_of_mass=cog, name="flap_hinge")
+    ch = float(bodyh.compute_hydrostatic_stiffness(rho=rho, g=g).values[0, 0])
     gravity = m * g * (zg - zh)
-    immersed = body7.immersed_part()
+    immersed = body6.immersed_part()
     vol = float(immersed.volume)
     cb = np.asarray(immersed.center_of_buoyancy, float)
-    return {"C6": c7[:6, :6], "C7": c7, "C_hinge": ch, "C_hinge_buoyancy": ch + gravity,
+    return {"C6": c6, "C_hinge": ch, "C_hinge_buoyancy": ch + gravity,
             "C_hinge_gravity": gravity, "disp_vol": vol, "cb": cb,
             "waterplane_area": float(immersed.waterplane_area),
             "base": base_properties(geometry, device.water_depth)}
@@ -127,6 +127,16 @@ def base_properties(geometry: HingeGeometry, water_depth: float) -> dict | None:
     body = cpt.FloatingBody(mesh=full, name="base")
     return {"disp_vol": float(body.volume), "cb": np.asarray(body.center_of_buoyancy, float).tolist(),
             "origin": [0.0, 0.0, -float(water_depth)]}
+
+
+def stiffness_matrix(hst: dict) -> np.ndarray:
+    """Hydrostatic + gravity stiffness over :data:`ALL_DOFS` from :func:`hydrostatics`: the rigid
+    6x6 block about the centre of gravity and the hinge's C_h. The rigid-hinge coupling is NaN:
+    capytaine cannot evaluate rotations about two centres, and the pair is no model of the
+    hinged flap (the hinge's reaction holds the net buoyancy)."""
+    c7 = np.full((7, 7), np.nan)
+    c7[:6, :6], c7[6, 6] = hst["C6"], hst["C_hinge"]
+    return c7
 
 
 def inertia_matrix(device, hinge_z: float) -> np.ndarray:
@@ -232,7 +242,7 @@ def run_bem(device, geometry: HingeGeometry | None = None, *, progress: Progress
     finally:
         cpt_log.setLevel(level)
     hst = hydrostatics(device, geometry)
-    ds = with_body_matrices(ds, inertia_matrix(device, geometry.hinge_z), hst["C7"])
+    ds = with_body_matrices(ds, inertia_matrix(device, geometry.hinge_z), stiffness_matrix(hst))
     info = {
         "nb_panels": geometry.nb_panels, "nb_flap_panels": geometry.flap.nb_faces,
         "nb_base_panels": geometry.base.nb_faces if geometry.base is not None else 0,

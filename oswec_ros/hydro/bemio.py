@@ -2,24 +2,29 @@
 
 HDF5 layout (as WEC-Sim's ``writeBEMIOH5.m`` writes it, read by
 ``readBEMIOH5.m``; MATLAB reverses dimension order, so in h5py ``all[i, j, f]``
-is the force in dof i from motion in dof j at frequency f). One hydro body,
-``body1`` = the flap, 6 rigid dofs about its centre of gravity with the fixed
-base present in the BEM (in WEC-Sim, model the base as a fixed body without
-hydro data). Normalised as BEMIO: ``A/rho``, ``B/(rho w)``, ``X/(rho g)``,
-``C/(rho g)``, ``K/rho``, excitation IRF ``/(rho g)``; wave directions in
-degrees; ``e^{+i w t}`` phases.
+is the force in dof i from motion in dof j at frequency f). Two bodies, as
+WEC-Sim's OSWEC example reads them: ``body1`` = the flap, 6 rigid dofs about its
+centre of gravity (global dofs 1-6); ``body2`` = the fixed base (dofs 7-12): its
+geometry (volume, centre of buoyancy, origin on the seabed) and zero coefficients
+of body1's shapes (the BEM keeps it fixed: it radiates nothing, the wave force on
+it is not computed); every row block is 6 x 12. Normalised as BEMIO: ``A/rho``,
+``B/(rho w)``, ``X/(rho g)``, ``C/(rho g)``, ``K/rho``, excitation IRF
+``/(rho g)``; wave directions in degrees; ``e^{+i w t}`` phases.
 
     /simulation_parameters/{scaled, g, rho, T, w, water_depth, wave_dir}
     /bem_data/code
-    /body1/properties/{name, body_number, cg, cb, disp_vol, dof, dof_start, dof_end}
-    /body1/hydro_coeffs/linear_restoring_stiffness
-    /body1/hydro_coeffs/added_mass/{all, inf_freq}
-    /body1/hydro_coeffs/radiation_damping/all
-    /body1/hydro_coeffs/radiation_damping/impulse_response_fun/{K, t, w}
-    /body1/hydro_coeffs/radiation_damping/state_space/{A/all, B/all, C/all, D/all, K/all, it, r2t, conv}
-    /body1/hydro_coeffs/excitation/{re, im, mag, phase}
-    /body1/hydro_coeffs/excitation/{scattering, froude-krylov}/{re, im, mag, phase}
-    /body1/hydro_coeffs/excitation/impulse_response_fun/{f, t, w}
+    /body{1,2}/properties/{name, body_number, cg, cb, disp_vol, dof, dof_start, dof_end}
+    /body{1,2}/hydro_coeffs/linear_restoring_stiffness
+    /body{1,2}/hydro_coeffs/added_mass/{all, inf_freq}
+    /body{1,2}/hydro_coeffs/radiation_damping/all
+    /body{1,2}/hydro_coeffs/radiation_damping/impulse_response_fun/{K, t, w}
+    /body{1,2}/hydro_coeffs/radiation_damping/state_space/{A/all, B/all, C/all, D/all, K/all, it, r2t, conv}
+    /body{1,2}/hydro_coeffs/excitation/{re, im, mag, phase}
+    /body{1,2}/hydro_coeffs/excitation/{scattering, froude-krylov}/{re, im, mag, phase}
+    /body{1,2}/hydro_coeffs/excitation/impulse_response_fun/{f, t, w}
+
+The Capytaine NetCDF is capytaine's dataset with ``inertia_matrix`` and
+``hydrostatic_stiffness`` over its 7 dofs (:func:`oswec_ros.hydro.bem.with_body_matrices`).
 
 Extension (ignored by WEC-Sim): ``/hinge/...``, the 1-DOF hinge coefficients
 the time-domain solver uses, in SI units (each dataset has a ``units``
@@ -78,7 +83,7 @@ def _text(f, path, text):
 
 # ------------------------------------------------------------------ write
 def write_bemio_h5(path, ds, h: HingeHydro) -> Path:
-    """Write the BEMIO layout (6 dofs about the flap's centre of gravity) and the hinge group."""
+    """Write the BEMIO layout (flap: 6 dofs about its centre of gravity; fixed base) and the hinge group."""
     import h5py
 
     path = Path(path)
