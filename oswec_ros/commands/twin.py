@@ -31,6 +31,7 @@ from enum import Enum
 from pathlib import Path
 
 import typer
+from rich.markup import escape
 
 from ..config import CONFIG_DIR
 from .progress import progress_bar
@@ -92,7 +93,6 @@ def twin(
 
 def _error(console, message) -> None:
     """The one-line error (its text is no Rich markup: ``[m]`` stays)."""
-    from rich.markup import escape
     console.print(f"[red]error:[/] {escape(str(message))}")
 
 
@@ -276,7 +276,7 @@ def _report(console, result, json_out: Path | None) -> None:
     if result.summary is None:
         console.print("[red]the run produced no summary[/]" + (f": {result.problem}" if result.problem else ""))
         for node, code in result.exit_codes.items():
-            console.print(f"--- {node} (exit code {code}):\n{result.log_tail(node)}")
+            console.print(f"--- {node} (exit code {code}):\n{escape(result.log_tail(node))}")
         return
     console.print(summary_text(result.summary))
     if json_out is not None:
@@ -290,7 +290,7 @@ def _node_faults(console, result) -> list[str]:
         if code not in (0, None, -2):
             faults.append(f"{node} exited with code {code}")
             if result.summary is not None:  # (without a summary, _report showed every log)
-                console.print(f"[yellow]{node} exited with code {code}[/]; last lines:\n{result.log_tail(node)}")
+                console.print(f"[yellow]{node} exited with code {code}[/]; last lines:\n{escape(result.log_tail(node))}")
     return faults
 
 
@@ -310,7 +310,7 @@ def _report_bag(console, bag_dir: Path, result, work_dir: Path) -> tuple[list[st
     try:
         bag = Bag(bag_dir)
     except BagError as e:
-        console.print(f"[red]no bag:[/] {e}")
+        console.print(f"[red]no bag:[/] {escape(str(e))}")
         return ["no bag"], disk_full
     if not bag.finished:
         console.print(f"[yellow]the recorder did not close its bag[/] (exit code "
