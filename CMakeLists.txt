@@ -17,11 +17,14 @@ set(PYTHON_INSTALL_DIR "${SKBUILD_PLATLIB_DIR}")
 add_subdirectory(msg_defs)
 
 # ament index registration of the Python package (see the README, "ros2 run").
-set(NODES sea_state flap_dynamics pto_controller recorder rerun_bridge)
+set(NODES sea_state flap_dynamics pto_controller recorder rerun_bridge standard_topics)
 file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/oswec_ros_marker" "")
 install(FILES "${CMAKE_CURRENT_BINARY_DIR}/oswec_ros_marker"
         DESTINATION share/ament_index/resource_index/packages RENAME oswec_ros)
 install(FILES oswec_ros/package.xml DESTINATION share/oswec_ros)
+# `ros2 launch oswec_ros twin.launch.py` (machines with ROS 2's launch tools), and its params file
+install(DIRECTORY oswec_ros/launch/ DESTINATION share/oswec_ros/launch FILES_MATCHING PATTERN "*.launch.py")
+install(FILES config/twin/default.yaml DESTINATION share/oswec_ros/config)
 foreach(node IN LISTS NODES)
   # A /bin/sh stub works without an activated venv: <prefix>/lib/oswec_ros/x -> <prefix>/bin/python
   # (symlinks resolved). PYTHONPATH is dropped so a sourced system ROS cannot shadow the venv's rclpy.

@@ -21,6 +21,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..record.schema import SchemaError, split_type
@@ -48,6 +49,9 @@ class Param:
     help: str
     check: Callable[[Any], bool] | None = None
     expected: str = ""
+    # False: read-only once declared (ParameterDescriptor.read_only), so `ros2 param set` is refused
+    # instead of "succeeding" without effect; True only where the node applies a change at once.
+    dynamic: bool = False
 
     def validate(self, node_name: str, value: Any) -> Any:
         if isinstance(self.default, float) and isinstance(value, int) and not isinstance(value, bool):
@@ -91,7 +95,8 @@ class TwinNode(Node):
         for spec in self.PARAMS:
             # dynamic typing: `duration: 400` in a params file is fine for a float parameter;
             # Param.validate converts it, and rejects real type errors with the parameter's name.
-            descriptor = ParameterDescriptor(description=spec.help, dynamic_typing=True)
+            descriptor = ParameterDescriptor(description=spec.help, dynamic_typing=True,
+                                             read_only=not spec.dynamic)
             value = self.declare_parameter(spec.name, spec.default, descriptor).value
             self.p[spec.name] = spec.validate(name, value)
 
@@ -107,20 +112,32 @@ class TwinNode(Node):
 POLL_PERIOD = 0.02  # [s] between the takes of a BatchReader
 
 
+def reader_name(node_name: str) -> str:
+    """The name of ``node_name``'s BatchReader node: hidden (a leading ``_``), so that neither
+    ``ros2 node list`` nor ``ros2 param list`` shows it."""
+    return f"_{node_name}_reader"
+
+
 class BatchReader:
     """Subscriptions taken in batches instead of one callback per message.
 
-    They live on a reader node that no executor spins (same name as ``node``, in the namespace
-    ``/<name>_reader``); every ``POLL_PERIOD`` a timer of ``node`` calls ``on_poll``, which takes
-    everything that came with :meth:`take`, and :meth:`close` calls it a last time. Dispatching a message through rclpy's executor costs ~40 us of CPU
-    (measured), taking it in a batch ~5-12 us: for the nodes that only watch the lockstep loop
-    (sea state, recorder, Rerun bridge), that CPU is what the loop would otherwise lose on a
-    2-core machine.
+    They live on a reader node that no executor spins (hidden, :func:`reader_name`); every
+    ``POLL_PERIOD`` a timer of ``node`` calls ``on_poll``, which takes everything that came with
+    :meth:`take`, and :meth:`close` calls it a last time. Dispatching a message through rclpy's
+    executor costs ~40 us of CPU (measured), taking it in a batch ~5-12 us: for the nodes that only
+    watch the lockstep loop (sea state, recorder, Rerun bridge), that CPU is what the loop would
+    otherwise lose on a 2-core machine.
+
+    A node nobody spins cannot answer a service, so the reader node offers none: no parameter
+    services (a ``ros2 param list`` would wait for its answer for ever) and no type description
+    service; no /rosout publisher either (it logs nothing).
     """
 
     def __init__(self, node: Node, on_poll: Callable[[], None]):
-        self.node = rclpy.create_node(node.get_name(), namespace=f"/{node.get_name()}_reader",
-                                      context=node.context)
+        self.node = rclpy.create_node(
+            reader_name(node.get_name()), context=node.context, start_parameter_services=False,
+            enable_rosout=False,
+            parameter_overrides=[Parameter("start_type_description_service", value=False)])
         self.on_poll = on_poll
         node.create_timer(POLL_PERIOD, on_poll)
 
@@ -158,6 +175,7 @@ def not_yet_listening(node: Node, publishers: dict, names) -> list[str]:
     for topic, pub in publishers.items():
         subscriptions = node.get_subscriptions_info_by_topic(topic)
         listening |= {info.node_name for info in subscriptions}
+    listening |= {name for name in names if reader_name(name) in listening}  # a BatchReader's
         if pub.get_subscription_count() < len(subscriptions):
             missing.append(f"{topic} to match its {len(subscriptions)} subscribers")
     return [f"node {n}" for n in names if n not in listening] + missing

@@ -71,7 +71,7 @@ class FieldParam(Param):
         constraints = [f"one of: {', '.join(f.choices)}"] if f.choices else []
         constraints += [f"{OFF} = none"] if f.optional else []
         d = ParameterDescriptor(type=Parameter.Type.from_parameter_value(self.default).value,
-                                description=self.help, dynamic_typing=True,
+                                description=self.help, dynamic_typing=True, read_only=not self.dynamic,
                                 additional_constraints="; ".join(constraints))
         low = max((v for op, v in f.bounds if op in (">", ">=")), default=None)
         high = min((v for op, v in f.bounds if op in ("<", "<=")), default=None)
@@ -91,11 +91,14 @@ class FieldParam(Param):
         return None if self.schema.optional and value == OFF else value
 
 
-def model_params(model: type[BaseModel], prefix: str, values: BaseModel | None = None) -> tuple[FieldParam, ...]:
+def model_params(model: type[BaseModel], prefix: str, values: BaseModel | None = None,
+                 dynamic: tuple[str, ...] = ()) -> tuple[FieldParam, ...]:
     """One node parameter per field of ``model``, named ``prefix + field``; defaults from
-    ``values`` (an instance, e.g. a device's ``pto``) else the model's own."""
+    ``values`` (an instance, e.g. a device's ``pto``) else the model's own. The fields named in
+    ``dynamic`` may change during a run; the others are read-only."""
     return tuple(FieldParam(prefix + f.name, f.kind(OFF if f.default is None else f.default),
-                            f"{f.description}; {OFF} = none" if f.optional else f.description, schema=f)
+                            f"{f.description}; {OFF} = none" if f.optional else f.description,
+                            dynamic=f.name in dynamic, schema=f)
                  for f in field_schemas(model, values))
 
 
@@ -118,9 +121,11 @@ def build_model(model: type[BaseModel], params: tuple[FieldParam, ...], values: 
         raise ParameterError(f"{node_name}: {field_errors(model, e, names)}") from None
 
 
-def declare_model(node, model: type[BaseModel], prefix: str, values: BaseModel | None = None):
-    """Declare ``model``'s parameters on ``node`` (see :func:`model_params`) and return the model
-    their values describe; ParameterError names the bad parameter and what it must be."""
-    params = model_params(model, prefix, values)
+def declare_model(node, model: type[BaseModel], prefix: str, values: BaseModel | None = None,
+                  dynamic: tuple[str, ...] = ()):
+    """Declare ``model``'s parameters on ``node`` (see :func:`model_params`; read-only except the
+    fields in ``dynamic``) and return the model their values describe; ParameterError names the
+    bad parameter and what it must be."""
+    params = model_params(model, prefix, values, dynamic)
     declared = {p.name: _declare(node, p) for p in params}
     return build_model(model, params, declared, node.get_name())

@@ -11,23 +11,32 @@ The PtoConfig's fields are the node's ``pto.*`` parameters (``pto.kind``,
 0 = no limit) and their defaults are the device file's ``pto`` block: the twin
 runs a device's own PTO unless a parameter overrides it.
 
+During a run, ``pto.kind``, ``pto.damping``, ``pto.stiffness`` and ``pto.torque_limit`` may be
+changed (``ros2 param set /pto_controller pto.damping 20000.0``): the new values are checked
+by PtoConfig as at start-up (a bad one is refused with the reason), logged, and the law
+answers the next /flap_state. Every /pto_command carries its law and gains, so a bag shows
+the change at that step. The other parameters are read-only.
+
 The command publisher is created only once the law has what it needs (the sea
 state for ``optimal_passive``): ``flap_dynamics`` starts when it sees it.
 """
 
 from __future__ import annotations
 
+from rcl_interfaces.msg import SetParametersResult
+
 from oswec_interfaces.msg import FlapState, PowerReport, PtoCommand, WaveSpectrum
 
 from ..config import PtoConfig
 from ..power import PowerMeter, absorbed_power, capture_factor, capture_width
 from ..pto import fixed_command, pto_from_config
-from .base import LATCHED_QOS, STEP_QOS, TwinNode, run
+from .base import LATCHED_QOS, STEP_QOS, ParameterError, TwinNode, run
 from .convert import from_time, invalid_flap_state, pto_command_msg, wave_from_msg
-from .params import (DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, declare_model, load_device_param,
-                     load_hydro_param, model_params)
+from .params import (DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, build_model, declare_model,
+                     load_device_param, load_hydro_param, model_params)
 
 NAME = "pto_controller"
+DYNAMIC_PTO = ("kind", "damping", "stiffness", "torque_limit")  # PtoConfig fields settable in a run
 
 
 class PtoControllerNode(TwinNode):
@@ -38,15 +47,14 @@ class PtoControllerNode(TwinNode):
 
     @classmethod
     def help_params(cls):
-        return cls.PARAMS + model_params(PtoConfig, cls.PTO_PREFIX)
+        return cls.PARAMS + model_params(PtoConfig, cls.PTO_PREFIX, dynamic=DYNAMIC_PTO)
 
     def __init__(self):
         super().__init__(NAME)
         self.device = load_device_param(self.p["device"])
-        self.cfg = declare_model(self, PtoConfig, self.PTO_PREFIX, self.device.pto)
-        needs_hydro = self.cfg.kind == "optimal_passive" or self.cfg.stroke_limit is not None
-        hydro = load_hydro_param(self.device, self.p["hydro_cache"]) if needs_hydro else None
-        self.law = pto_from_config(self.cfg, hydro)
+        self.cfg = declare_model(self, PtoConfig, self.PTO_PREFIX, self.device.pto, dynamic=DYNAMIC_PTO)
+        self.hydro = None
+        self.law = pto_from_config(self.cfg, self._hydro_for(self.cfg))
         self.needs_sea = self.cfg.kind == "optimal_passive"
         self.wave = None
         self.meter: PowerMeter | None = None
@@ -58,6 +66,42 @@ class PtoControllerNode(TwinNode):
         if not self.needs_sea:
             self.cmd_pub = self.create_publisher(PtoCommand, "/pto_command", STEP_QOS)
         self.get_logger().info(f"control law {self.law.name} {self.law.gains or ''}")
+        self.add_on_set_parameters_callback(self.on_set_parameters)
+
+    def _hydro_for(self, cfg: PtoConfig):
+        """The hydro data, loaded the first time a law needs it (optimal damping, an end stop)."""
+        if self.hydro is None and (cfg.kind == "optimal_passive" or cfg.stroke_limit is not None):
+            self.hydro = load_hydro_param(self.device, self.p["hydro_cache"])
+        return self.hydro
+
+    def on_set_parameters(self, params) -> SetParametersResult:
+        """A new PTO law from ``pto.*`` changes, used from the next /flap_state on; refused, with
+        the reason, when PtoConfig or the law rejects it."""
+        changes = {p.name: p.value for p in params if p.name.startswith(self.PTO_PREFIX)}
+        if not changes:
+            return SetParametersResult(successful=True)
+        try:
+            cfg, law = self._law_with(changes)
+        except (ParameterError, ValueError) as e:
+            self.get_logger().warning(f"refused {changes}: {e}")
+            return SetParametersResult(successful=False, reason=str(e))
+        self.cfg, self.law = cfg, law
+        self.get_logger().info(f"PTO changed {changes}: control law {law.name} {law.gains}, "
+                               f"from the next step on")
+        return SetParametersResult(successful=True)
+
+    def _law_with(self, changes: dict):
+        """The PtoConfig and law of the current ``pto.*`` values with ``changes`` applied."""
+        specs = model_params(PtoConfig, self.PTO_PREFIX, self.device.pto, DYNAMIC_PTO)
+        values = {p.name: p.validate(NAME, changes[p.name]) if p.name in changes
+                  else self.get_parameter(p.name).value for p in specs}
+        cfg = build_model(PtoConfig, specs, values, NAME)
+        law = pto_from_config(cfg, self._hydro_for(cfg))
+        if cfg.kind == "optimal_passive":
+            if self.wave is None:
+                raise ValueError("pto.kind 'optimal_passive' needs the sea state: none received yet")
+            fixed_command(law, self.wave)  # tuned now, not at the next step
+        return cfg, law
 
     def on_wave(self, msg: WaveSpectrum) -> None:
         self.wave = wave_from_msg(msg)

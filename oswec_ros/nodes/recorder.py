@@ -22,7 +22,7 @@ from pathlib import Path
 from ..config import ConfigError, read_yaml
 from ..record import TWIN_TOPICS, BagExistsError, BagWriter, TopicInfo, stamp_ns
 from ..record.provenance import run_provenance
-from ..record.schema import LATCHED_TOPICS
+from ..record.schema import LATCHED_TOPICS, STANDARD_TOPICS
 from .base import LATCHED_QOS, Param, ParameterError, TwinNode, message_class, positive, run
 from .follow import FOLLOW_PARAMS, FOLLOW_QOS, FollowsRun
 from .params import DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, load_device_param, load_hydro_param, resolve_path
@@ -42,7 +42,7 @@ class RecorderNode(FollowsRun, TwinNode):
         Param("bag", "", "bag folder to write; empty = <bags_dir>/<run_name>"),
         Param("bags_dir", "bags", "folder of the bags"),
         Param("run_name", "", "run name; empty = run-<UTC date and time>"),
-        Param("topics", list(TWIN_TOPICS), "topics to record", _twin_topics,
+        Param("topics", [t for t in TWIN_TOPICS if t not in STANDARD_TOPICS], "topics to record", _twin_topics,
               "a non-empty list of twin topics (" + ", ".join(TWIN_TOPICS) + ")"),
         Param("flush_period", 0.5, "wall time between flushes [s]: what a killed recorder can lose",
               positive, "> 0 [s]"),

@@ -26,7 +26,12 @@ TWIN_TOPICS = {
     "/flap_state": "oswec_interfaces/msg/FlapState",
     "/pto_command": "oswec_interfaces/msg/PtoCommand",
     "/power": "oswec_interfaces/msg/PowerReport",
+    # standard types, published by the standard_topics node
+    "/joint_states": "sensor_msgs/msg/JointState",
+    "/markers": "visualization_msgs/msg/MarkerArray",
+    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
 }
+STANDARD_TOPICS = ("/joint_states", "/markers", "/diagnostics")  # recorded when standard_topics runs
 LATCHED_TOPICS = frozenset({"/wave_spectrum"})
 STEP_DEPTH = 1000  # as the twin's nodes (nodes/base.py STEP_QOS)
 
