@@ -65,7 +65,11 @@ class LiveTwin:
         self.thread.start()
 
     def _run(self, cfg, tmp, env, extra):
-        self.result = launch.run_processes(cfg, work_dir=tmp, env=env, extra_nodes=extra, on_start=self._on_start)
+        try:
+            self.result = launch.run_processes(cfg, work_dir=tmp, env=env, extra_nodes=extra,
+                                               on_start=self._on_start)
+        finally:
+            self.started.set()  # also when it failed: the fixture says so at once
 
     def _on_start(self, nodes):
         self.nodes = nodes
@@ -84,8 +88,8 @@ class LiveTwin:
 @pytest.fixture(scope="module")
 def live(tmp_path_factory, hydro_cache):
     twin = LiveTwin(tmp_path_factory.mktemp("live"), hydro_cache)
-    assert twin.started.wait(120), "the twin did not start"
-    assert "realtime run" in twin.nodes.log("flap_dynamics"), twin.nodes.log("flap_dynamics")
+    assert twin.started.wait(120) and hasattr(twin, "nodes"), "the twin did not start"
+    assert "realtime run" in twin.nodes.log("flap_dynamics"), {n: twin.nodes.log(n)[-1500:] for n in twin.nodes.logs}
     yield twin
     twin.stop()
 
@@ -150,13 +154,16 @@ def test_every_node_answers_param_list_and_the_readers_are_hidden_without_servic
     assert time.monotonic() - started < 20.0
 
 
+_clients = {}
+
+
 def _set(ros, node: str, name: str, value):
+    """What `ros2 param set` does: one SetParameters call; its result."""
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
-    client = AsyncParameterClient(ros, node)
+    client = _clients.setdefault(node, AsyncParameterClient(ros, node))
     assert client.wait_for_services(timeout_sec=10.0), node
     results = _spin_until(ros, client.set_parameters([Parameter(name, value=value)]), timeout=10.0)
-    client.destroy()
     return results.results[0]
 
 
@@ -216,7 +223,7 @@ def test_foxglove_websocket_advertises_the_channels_and_sends_messages(live):
 
     async def session():
         async with websockets.connect(f"ws://127.0.0.1:{live.port}",
-                                      subprotocols=["foxglove.websocket.v1"]) as ws:
+                                      subprotocols=["foxglove.sdk.v1"]) as ws:
             channels = {}
             while "/joint_states" not in channels:
                 msg = json.loads(await asyncio.wait_for(ws.recv(), 10))

@@ -95,6 +95,7 @@ def twin(
         console.print(f"starting the twin ({'one process' if in_process else 'one process per node'}, "
                       f"ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}, discovery {discovery_range(env)})"
                       + (f", recording to {bag_dir}" if record else ""))
+        console.print(f"watch it: export ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} ROS_AUTOMATIC_DISCOVERY_RANGE={discovery_range(env)}")
         result = (launch.run_in_process(cfg, work_dir=work_dir, extra_nodes=tuple(extra)) if in_process
                   else launch.run_processes(cfg, work_dir=work_dir, env=env, extra_nodes=tuple(extra)))
     except launch.TwinError as e:

@@ -175,9 +175,9 @@ def not_yet_listening(node: Node, publishers: dict, names) -> list[str]:
     for topic, pub in publishers.items():
         subscriptions = node.get_subscriptions_info_by_topic(topic)
         listening |= {info.node_name for info in subscriptions}
-    listening |= {name for name in names if reader_name(name) in listening}  # a BatchReader's
         if pub.get_subscription_count() < len(subscriptions):
             missing.append(f"{topic} to match its {len(subscriptions)} subscribers")
+    listening |= {name for name in names if reader_name(name) in listening}  # through its BatchReader
     return [f"node {n}" for n in names if n not in listening] + missing
 
 

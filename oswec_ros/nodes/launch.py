@@ -31,7 +31,7 @@ from .base import LAUNCHER_PID
 from .params import resolve_path
 
 NODES = ("sea_state", "pto_controller", "flap_dynamics")  # start order: the simulator last
-FOLLOWERS = ("recorder", "rerun_bridge")  # optional nodes that end by themselves with the run
+FOLLOWERS = ("recorder", "rerun_bridge", "standard_topics")  # optional nodes that end by themselves with the run
 STOP_GRACE = 10.0  # [s] between SIGINT and SIGKILL
 FOLLOW_GRACE = 15.0  # [s] for the followers to take the run's last messages and close
 

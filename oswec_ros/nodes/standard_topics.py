@@ -41,6 +41,7 @@ NAME = "standard_topics"
 FRAME = "world"
 JOINT = "hinge"
 LOOPBACK = "127.0.0.1"
+COMMAND_HORIZON = 50  # [steps] after which a flap state without its PTO command counts as a fault
 # what a Foxglove client gets: this node's topics and the power
 FOXGLOVE_TOPICS = {t: TWIN_TOPICS[t] for t in (*STANDARD_TOPICS, "/power")}
 
@@ -100,9 +101,10 @@ class StandardTopicsNode(FollowsRun, TwinNode):
         self.joint_pub = self.create_publisher(JointState, "/joint_states", STEP_QOS)
         self.marker_pub = self.create_publisher(MarkerArray, "/markers", STEP_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", STEP_QOS)
-        self.steps = self.invalid = 0
-        self.commanded: set[int] = set()  # steps of /flap_state still waiting for their /pto_command
-        self.uncommanded = 0
+        self.steps = self.invalid = self.uncommanded = 0
+        # steps seen on one of /flap_state, /pto_command and not yet on the other (they come in batches)
+        self.waiting: set[int] = set()
+        self.commands: set[int] = set()
         self.elevation, self.next_marker, self.last = 0.0, 0.0, None
         self.rate = _StepRate()
         self.foxglove = FoxgloveBridge(self.p["foxglove_port"]) if self.p["foxglove_port"] else None
@@ -123,7 +125,7 @@ class StandardTopicsNode(FollowsRun, TwinNode):
         self.elevation = msg.elevation
 
     def on_command(self, msg: PtoCommand, info) -> None:
-        self.commanded.discard(msg.step)
+        _match(msg.step, self.waiting, self.commands)
 
     def on_power(self, data: bytes, info) -> None:
         self.foxglove.log("/power", data, info["source_timestamp"])
@@ -132,7 +134,7 @@ class StandardTopicsNode(FollowsRun, TwinNode):
         if invalid_flap_state(msg):
             self.invalid += 1
             return
-        self._count_uncommanded(msg.step)
+        _match(msg.step, self.commands, self.waiting)
         self.steps += 1
         self.rate.add(1)
         stamp_ns = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
@@ -146,13 +148,17 @@ class StandardTopicsNode(FollowsRun, TwinNode):
                           scene_markers(self.scene, msg.pitch, self.elevation, msg.stamp), stamp_ns)
         self.last = msg
 
-    def _count_uncommanded(self, step: int) -> None:
-        """A step whose command has not come by the next step's state got none (fallback/late)."""
-        self.uncommanded += sum(1 for k in self.commanded if k < step)
-        self.commanded = {k for k in self.commanded if k >= step}
-        self.commanded.add(step)
+    def _count_uncommanded(self) -> None:
+        """A step whose command has not come ``COMMAND_HORIZON`` steps later got none (fallback, late)."""
+        if self.last is None:
+            return
+        old = {k for k in self.waiting if k < self.last.step - COMMAND_HORIZON}
+        self.uncommanded += len(old)
+        self.waiting -= old
+        self.commands = {k for k in self.commands if k >= self.last.step - COMMAND_HORIZON}
 
     def publish_diagnostics(self) -> None:
+        self._count_uncommanded()
         stamp = self.last.stamp if self.last is not None else Time()
         faults = {"steps without a PTO command": self.uncommanded, "invalid flap states": self.invalid,
                   "lost messages": sum(self.lost.values())}
@@ -173,6 +179,14 @@ class StandardTopicsNode(FollowsRun, TwinNode):
         if self.foxglove is not None:
             self.foxglove.stop()
         self.get_logger().info(f"published {self.steps} joint states")
+
+
+def _match(step: int, other: set[int], mine: set[int]) -> None:
+    """``step`` came on one topic: done if the other topic had it, else it waits in ``mine``."""
+    if step in other:
+        other.remove(step)
+    else:
+        mine.add(step)
 
 
 class _StepRate:
