@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 
-NODES = ["sea_state", "flap_dynamics", "pto_controller", "recorder", "rerun_bridge"]
+NODES = ["sea_state", "flap_dynamics", "pto_controller", "recorder", "rerun_bridge", "standard_topics"]
 
 
 def test_ament_index_finds_the_package_and_its_executables():

@@ -12,8 +12,11 @@ run-<UTC date-time>), ``standard_topics`` (true), ``foxglove_port`` (0 = off), `
 would also rename the node's hidden batch reader).
 """
 
+import tempfile
 import time
 from pathlib import Path
+
+import yaml
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
@@ -65,26 +68,17 @@ def _nodes(context):
 
 
 def _node(name: str, params_file: str, extra: dict, last: str) -> Node:
-    # `extra` comes after the file: launch_ros passes a dict as a second params file for this
-    # node only when the node is named; unnamed, it is `/**`, which the file's node sections beat,
-    # so `extra` holds only keys the twin's params files leave to the launcher (and `duration`,
-    # set both ways below).
-    overrides = [f"{name}:{key}:={_ros_arg(value)}" for key, value in extra.items()]
-    return Node(package=PACKAGE, executable=name, output="screen",
-                parameters=[params_file],
-                ros_arguments=[a for o in overrides for a in ("-p", o)],
+    """``name`` with the twin's params file, then ``extra`` in a second file of its own node section:
+    rcl applies the files in order, so ``extra`` wins (a dict in ``parameters`` would be ``/**``
+    for an unnamed node and lose to the file's node sections; ``ros_arguments`` come before the
+    files and lose too)."""
+    files = [params_file]
+    if extra:
+        with tempfile.NamedTemporaryFile("w", prefix=f"oswec_{name}_", suffix=".yaml", delete=False) as f:
+            yaml.safe_dump({name: {"ros__parameters": extra}}, f)
+        files.append(f.name)
+    return Node(package=PACKAGE, executable=name, output="screen", parameters=files,
                 on_exit=Shutdown(reason=f"{name} ended: the run is over") if name == last else None)
-
-
-def _ros_arg(value) -> str:
-    """A parameter value in the YAML form ``-p name:=value`` reads."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, list):
-        return "[" + ", ".join(f"'{v}'" for v in value) + "]"
-    if isinstance(value, str):
-        return f"'{value}'"
-    return repr(value)
 
 
 def generate_launch_description() -> LaunchDescription:
