@@ -12,7 +12,7 @@ import pytest
 from oswec_ros import config
 
 
-NODES = ["sea_state", "flap_dynamics", "pto_controller", "recorder", "rerun_bridge"]
+NODES = ["sea_state", "flap_dynamics", "pto_controller", "recorder", "rerun_bridge", "standard_topics"]
 
 
 def test_ament_index_finds_the_package_and_its_executables():

@@ -200,6 +200,8 @@ class TwinCommand:
         self.console.print(f"starting the twin ({'one process' if self.in_process else 'one process per node'}, "
                            f"ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}, discovery {discovery_range(env)})"
                            + (f", recording to {self.bag_dir}" if self.bag_dir else ""))
+        self.console.print(f"watch it: export ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} "
+                           f"ROS_AUTOMATIC_DISCOVERY_RANGE={discovery_range(env)}")
         self.started = True
         if self.in_process:
             return launch.run_in_process(cfg, work_dir=self.work_dir, extra_nodes=tuple(extra), env=env)
