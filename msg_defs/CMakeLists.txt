@@ -4,6 +4,7 @@ project(oswec_interfaces)
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(builtin_interfaces REQUIRED)
+find_package(std_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/WaveSpectrum.msg"
@@ -11,7 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/FlapState.msg"
   "msg/PtoCommand.msg"
   "msg/PowerReport.msg"
-  DEPENDENCIES builtin_interfaces
+  DEPENDENCIES builtin_interfaces std_msgs
 )
 ament_export_dependencies(rosidl_default_runtime)
 ament_package()

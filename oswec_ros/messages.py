@@ -5,11 +5,17 @@ in a node, or one decoded from a bag with the bag's own schemas (:mod:`oswec_ros
 live twin and a recorded run read their messages with the same code. Building messages needs the
 generated classes: that half lives in :mod:`oswec_ros.nodes.convert`, from the same field lists.
 Units are unchanged (SI); no physics here but the absorbed power, recomputed as the core does.
+
+Every twin message has a ``std_msgs/Header header`` (``header.stamp``: simulation time;
+``frame_id``: :data:`FRAME_SEA` or :data:`FRAME_FLAP`) and a ``run_id``: a node takes only the
+messages of its own run (:class:`RunGate`) and counts the others, so two twins on one ROS
+domain (or a stray ``ros2 run oswec_ros sea_state``) cannot feed each other.
 """
 
 from __future__ import annotations
 
 import math
+import uuid
 
 import numpy as np
 
@@ -29,9 +35,61 @@ FLAP_FIELDS = {
 }
 
 
+FRAME_SEA = "world"   # frame_id of WaveSpectrum and SeaState
+FRAME_FLAP = "hinge"  # frame_id of FlapState, PtoCommand and PowerReport
+
+
 def from_time(stamp) -> float:
     """builtin_interfaces/Time -> simulation time [s]."""
     return stamp.sec + stamp.nanosec * 1e-9
+
+
+def stamp_of(msg) -> float:
+    """The simulation time [s] of a twin message (its ``header.stamp``)."""
+    return from_time(msg.header.stamp)
+
+
+def new_run_id() -> str:
+    """A fresh run id (32 hex digits: every generated id has the same length)."""
+    return uuid.uuid4().hex
+
+
+class RunGate:
+    """Which messages belong to this node's run, and how many did not (per topic).
+
+    ``run_id`` "" (a node started by hand without one): the first message admitted gives it
+    (the first /wave_spectrum, in practice: it is latched and starts every run). Messages of
+    another run are *foreign*; messages that cannot be used (NaN, inf, a bad payload) are
+    *invalid*; both are counted and never acted on.
+    """
+
+    def __init__(self, run_id: str = ""):
+        self.run_id = run_id
+        self.foreign: dict[str, int] = {}
+        self.invalid: dict[str, int] = {}
+
+    def admit(self, topic: str, run_id: str) -> bool:
+        """True if a message of ``run_id`` on ``topic`` is this run's (adopting it when unset)."""
+        if not self.run_id:
+            self.run_id = run_id
+        if run_id == self.run_id:
+            return True
+        self.foreign[topic] = self.foreign.get(topic, 0) + 1
+        return False
+
+    def reject(self, topic: str) -> None:
+        """Count an invalid message on ``topic``."""
+        self.invalid[topic] = self.invalid.get(topic, 0) + 1
+
+    @property
+    def foreign_count(self) -> int:
+        return sum(self.foreign.values())
+
+    def text(self) -> str:
+        """One line for a node's log: what was ignored, or ""."""
+        parts = [f"{n} foreign {t}" for t, n in self.foreign.items()]
+        parts += [f"{n} invalid {t}" for t, n in self.invalid.items()]
+        return f"run {self.run_id}: ignored " + ", ".join(parts) if parts else ""
 
 
 def wave_from_msg(msg) -> WaveField:
@@ -54,6 +112,27 @@ def command_from_msg(msg) -> ImpedanceCommand:
     """The core command of a ImpedanceCommand message; ValueError (NaN, infinite gains, limit <= 0) when invalid."""
     return ImpedanceCommand(damping=msg.damping, stiffness=msg.stiffness,
                       torque_offset=msg.torque_offset, torque_limit=msg.torque_limit)
+
+
+def invalid_wave_spectrum(msg) -> str | None:
+    """Why a WaveSpectrum message cannot be used (non-finite or negative amplitudes, non-finite
+    frequencies or phases, arrays of unequal length, a bad depth or ramp), or None."""
+    arrays = {n: np.asarray(getattr(msg, n), dtype=float) for n in ("frequencies", "amplitudes", "phases")}
+    if len({a.size for a in arrays.values()}) != 1:
+        return "WaveSpectrum: frequencies, amplitudes and phases differ in length"
+    for name, a in arrays.items():
+        if not np.all(np.isfinite(a)):
+            return f"WaveSpectrum.{name} holds a non-finite value"
+    if np.any(arrays["amplitudes"] < 0) or np.any(arrays["frequencies"] <= 0):
+        return "WaveSpectrum: a negative amplitude or a frequency <= 0"
+    for name in ("direction", "hs", "tp", "energy_flux"):
+        if not math.isfinite(getattr(msg, name)):
+            return f"WaveSpectrum.{name} = {getattr(msg, name)}"
+    if not (math.isfinite(msg.water_depth) and msg.water_depth > 0):
+        return f"WaveSpectrum.water_depth = {msg.water_depth} (must be > 0)"
+    if not (math.isfinite(msg.ramp_time) and msg.ramp_time >= 0):
+        return f"WaveSpectrum.ramp_time = {msg.ramp_time} (must be >= 0)"
+    return None
 
 
 def invalid_flap_state(msg) -> str | None:

@@ -39,6 +39,8 @@ class TwinSummary:
     jitter_p50: float = math.nan     # realtime step jitter, median |actual - dt| [s]
     jitter_p99: float = math.nan     # [s]
     jitter_max: float = math.nan     # [s]
+    run_id: str = ""                 # the run's id (its messages carry it)
+    foreign: dict = field(default_factory=dict)  # topic -> messages of another run, ignored
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -65,6 +67,10 @@ def summary_text(s: dict) -> str:
         f"{r['max_abs_torque_pto'] / 1e3:.4g} kN m",
         "  faults: " + ", ".join(f"{k} {v}" for k, v in s["faults"].items()),
     ]
+    foreign = s.get("foreign") or {}
+    if any(foreign.values()):
+        lines.append(f"  FOREIGN: ignored {sum(foreign.values())} messages of another run on this ROS domain "
+                     f"(this run {s.get('run_id', '')}): " + ", ".join(f"{t} {n}" for t, n in foreign.items()))
     if not math.isnan(s["jitter_p99"]):
         lines.append(f"  step jitter p50 {1e3 * s['jitter_p50']:.2f} ms, p99 "
                      f"{1e3 * s['jitter_p99']:.2f} ms, max {1e3 * s['jitter_max']:.2f} ms")
@@ -87,6 +93,8 @@ class RunRecord:
     fault_examples: dict = field(default_factory=lambda: {k: [] for k in FAULTS})
     jitter: np.ndarray | None = None
     wall_end: float | None = None  # set when the last step is done (post-processing excluded)
+    run_id: str = ""
+    foreign: dict = field(default_factory=dict)  # topic -> foreign messages ignored (a node's RunGate)
 
     def append(self, out: StepOutput) -> None:
         self.outputs.append(out)
@@ -116,7 +124,8 @@ class RunRecord:
             wall_time=wall, steps_per_second=steps / wall if wall > 0 else math.nan,
             faults=dict(self.faults), fault_examples={k: list(v) for k, v in self.fault_examples.items()},
             jitter_p50=pct(50), jitter_p99=pct(99),
-            jitter_max=float(jitter.max()) if jitter is not None else math.nan)
+            jitter_max=float(jitter.max()) if jitter is not None else math.nan,
+            run_id=self.run_id, foreign=dict(self.foreign))
 
 
 def _values(out: StepOutput):

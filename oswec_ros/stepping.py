@@ -60,17 +60,22 @@ class SteppingPolicy:
     """One twin run's stepping and fault policy; starts at wall time ``now`` [s] at step 0.
 
     hydro, wave, dt [s]: the simulation (:class:`FlapSimulator`); n_steps: run length [-];
-    mode: 'lockstep' | 'realtime'; command_timeout [s] of wall time; fallback: 'zero' | 'hold'.
+    mode: 'lockstep' | 'realtime'; command_timeout [s] of wall time; fallback: 'zero' | 'hold';
+    run_id: the run's id; foreign: the node's live count of other runs' messages (topic -> n),
+    reported in the summary.
     """
 
     def __init__(self, hydro: HingeHydro, wave: WaveField, dt: float, n_steps: int, *, now: float,
-                 mode: str = "lockstep", command_timeout: float = 2.0, fallback: str = "zero"):
+                 mode: str = "lockstep", command_timeout: float = 2.0, fallback: str = "zero",
+                 run_id: str = "", foreign: dict | None = None):
         if mode not in MODES:
             raise ValueError(f"stepping mode must be one of {', '.join(MODES)}, got {mode!r}")
         if fallback not in FALLBACKS:
             raise ValueError(f"fallback must be one of {', '.join(FALLBACKS)}, got {fallback!r}")
         self.sim = FlapSimulator(hydro, wave, dt)
-        self.record = RunRecord(hydro, wave, dt, mode=mode)
+        self.record = RunRecord(hydro, wave, dt, mode=mode, run_id=run_id)
+        if foreign is not None:
+            self.record.foreign = foreign  # the node's gate keeps counting into it
         self.record.append(self.sim.output)
         self.n_steps, self.mode = n_steps, mode
         self.command_timeout, self.fallback_kind = command_timeout, fallback

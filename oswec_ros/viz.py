@@ -135,7 +135,7 @@ class TwinLogger:
 
     def add(self, topic: str, msg) -> None:
         """A /flap_state, /sea_state or /power message; other topics are ignored."""
-        t = msg.stamp.sec + msg.stamp.nanosec * 1e-9
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         if topic == "/flap_state":
             self.rows[topic].append((t, msg.step, msg.pitch, msg.pitch_rate,
                                      *(getattr(msg, f"torque_{term}") for term in TERMS)))

@@ -30,7 +30,8 @@ SAMPLES = {
 
 def build(cls):
     msg = cls(**SAMPLES[cls])
-    msg.stamp.sec, msg.stamp.nanosec = 12, 300_000_000
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 12, 300_000_000
+    msg.header.frame_id, msg.run_id = "world", "0123abcd"
     return msg
 
 
@@ -44,7 +45,8 @@ def test_serialize_round_trip(cls):
     msg = build(cls)
     back = deserialize_message(serialize_message(msg), cls)
     assert fields_of(back) == fields_of(msg)
-    assert (back.stamp.sec, back.stamp.nanosec) == (12, 300_000_000)
+    assert (back.header.stamp.sec, back.header.stamp.nanosec) == (12, 300_000_000)
+    assert (back.header.frame_id, back.run_id) == ("world", "0123abcd")
 
 
 @pytest.mark.parametrize("cls", list(SAMPLES), ids=lambda c: c.__name__)

@@ -107,7 +107,11 @@ def test_sequence_numbers_and_flushed_chunks(recorded):
     assert all(s == list(range(1, len(s) + 1)) for s in seqs.values())
     assert summary.statistics.chunk_count >= 1 and all(c.compression == "zstd" for c in summary.chunk_indexes)
     custom = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["custom_data"]
-    assert custom == {"oswec_ros.complete": "true", "oswec_ros.lost_messages": "0"}
+    assert {k: custom[k] for k in ("oswec_ros.complete", "oswec_ros.lost_messages", "oswec_ros.lost_by_topic",
+                                   "oswec_ros.publisher_restarts", "oswec_ros.foreign_messages")} == {
+        "oswec_ros.complete": "true", "oswec_ros.lost_messages": "0", "oswec_ros.lost_by_topic": "{}",
+        "oswec_ros.publisher_restarts": "{}", "oswec_ros.foreign_messages": "{}"}
+    assert len(custom["oswec_ros.run_id"]) > 0
 
 
 def test_provenance_names_config_commit_seed_hydro_and_versions(recorded, hydro_cache):

@@ -10,6 +10,7 @@ from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Header
 
 from oswec_interfaces.msg import FlapState, PtoCommand
 from oswec_ros.nodes.convert import to_time
@@ -19,6 +20,7 @@ from oswec_ros.record.schema import SEPARATOR, message_definition
 
 TOPICS = ("/clock", "/flap_state", "/pto_command")
 N = 300
+RUN = "run-of-the-tests"
 DT = 0.1
 
 
@@ -29,9 +31,9 @@ def states():
         t = to_time(k * DT)
         pitch, rate = rng.normal(size=2)
         yield "/clock", serialize_message(Clock(clock=t))
-        yield "/flap_state", serialize_message(FlapState(stamp=t, step=k, pitch=pitch, pitch_rate=rate,
+        yield "/flap_state", serialize_message(FlapState(header=Header(stamp=t, frame_id="hinge"), run_id=RUN, step=k, pitch=pitch, pitch_rate=rate,
                                                          torque_pto=-12000.0 * rate))
-        yield "/pto_command", serialize_message(PtoCommand(stamp=t, step=k, control_law="damper",
+        yield "/pto_command", serialize_message(PtoCommand(header=Header(stamp=t, frame_id="hinge"), run_id=RUN, step=k, control_law="damper",
                                                            damping=12000.0, gain_names=["damping"],
                                                            gain_values=[12000.0]))
 
@@ -67,7 +69,7 @@ def test_rosbags_reads_the_rosbag2_layout(tmp_path):
 def test_schema_is_the_installed_msg_with_its_dependencies():
     text = message_definition("oswec_interfaces/msg/FlapState")
     root, dep = text.split(SEPARATOR + "\n")
-    assert "float64 torque_pto" in root and "builtin_interfaces/Time stamp" in root
+    assert "float64 torque_pto" in root and "std_msgs/Header header" in root
     assert dep.startswith("MSG: builtin_interfaces/Time\n") and "uint32 nanosec" in dep
 
 

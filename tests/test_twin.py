@@ -150,8 +150,8 @@ def test_nan_commands_are_rejected_and_counted(tmp_path, hydro_cache):
         pub = bad.create_publisher(PtoCommand, "/pto_command", STEP_QOS)
 
         def answer(msg):
-            pub.publish(PtoCommand(stamp=msg.stamp, step=msg.step, damping=math.nan, torque_limit=math.inf))
-            pub.publish(PtoCommand(stamp=msg.stamp, step=msg.step, damping=12000.0, torque_limit=math.inf))
+            pub.publish(PtoCommand(header=msg.header, run_id=msg.run_id, step=msg.step, damping=math.nan, torque_limit=math.inf))
+            pub.publish(PtoCommand(header=msg.header, run_id=msg.run_id, step=msg.step, damping=12000.0, torque_limit=math.inf))
 
         bad.create_subscription(FlapState, "/flap_state", answer, STEP_QOS)
         executor = make_executor()
@@ -207,19 +207,17 @@ def test_nodes_end_when_the_launcher_is_killed(tmp_path, hydro_cache):
 
 
 def test_sea_state_counts_the_clock_steps_it_never_got(tmp_path, hydro_cache):
-    """A /clock gap (the node fell behind by more than its queue) is counted, not papered over."""
+    """A gap in the steps (the node fell behind by more than its queue) is counted, not papered over."""
     import rclpy
-    from rosgraph_msgs.msg import Clock
 
-    from oswec_ros.nodes.convert import to_time
     from oswec_ros.nodes.sea_state import SeaStateNode
 
     params, _ = launch._write_params(twin_config(hydro_cache), tmp_path, ())
     rclpy.init(args=["test", "--ros-args", "--params-file", str(params)])
     try:
         sea = SeaStateNode()
-        sea.on_clocks([Clock(clock=to_time(step * 0.1)) for step in (0, 1, 2)])
-        sea.on_clocks([Clock(clock=to_time(step * 0.1)) for step in (5, 6)])
+        sea.on_times([step * 0.1 for step in (0, 1, 2)])
+        sea.on_times([step * 0.1 for step in (5, 6)])
         sea.finish()
         counts = (sea.missed, sea.published)
         sea.destroy_node()  # its latched /wave_spectrum must not reach the later tests' runs

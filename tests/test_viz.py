@@ -29,10 +29,10 @@ def messages():
     for k in range(N):
         t = 0.1 * k
         torques = dict(zip((f"torque_{term}" for term in viz.TERMS), rng.normal(size=len(viz.TERMS))))
-        yield "/flap_state", SimpleNamespace(stamp=stamp(t), step=k, pitch=0.3 * np.sin(t),
+        yield "/flap_state", SimpleNamespace(header=SimpleNamespace(stamp=stamp(t)), step=k, pitch=0.3 * np.sin(t),
                                              pitch_rate=0.3 * np.cos(t), **torques)
-        yield "/sea_state", SimpleNamespace(stamp=stamp(t), step=k, elevation=np.cos(0.8 * t))
-        yield "/power", SimpleNamespace(stamp=stamp(t), step=k, power=k * 10.0, power_mean=k * 5.0)
+        yield "/sea_state", SimpleNamespace(header=SimpleNamespace(stamp=stamp(t)), step=k, elevation=np.cos(0.8 * t))
+        yield "/power", SimpleNamespace(header=SimpleNamespace(stamp=stamp(t)), step=k, power=k * 10.0, power_mean=k * 5.0)
 
 
 def columns(store, entity, component):

@@ -2,7 +2,8 @@
 # Pitch theta is positive when the flap top moves towards +x (down-wave). Torques are about the
 # hinge axis and forces are along x, both acting ON the flap; total = sum of the other terms.
 # Sign convention of power (everywhere in oswec_ros): absorbed power P = -torque_pto * pitch_rate > 0.
-builtin_interfaces/Time stamp   # simulation time [s]
+std_msgs/Header header          # stamp: simulation time [s]; frame_id: 'hinge'
+string run_id                   # the run this message belongs to [-] (nodes ignore other runs')
 uint64 step                     # step index k [-]
 float64 pitch                   # theta [rad]
 float64 pitch_rate              # theta' [rad/s]

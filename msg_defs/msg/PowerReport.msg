@@ -1,5 +1,6 @@
 # The power meter's report at one step. Absorbed power > 0.
-builtin_interfaces/Time stamp   # simulation time [s]
+std_msgs/Header header          # stamp: simulation time [s]; frame_id: 'hinge'
+string run_id                   # the run this message belongs to [-] (nodes ignore other runs')
 uint64 step                     # step index k [-]
 float64 power                   # instantaneous absorbed power -torque_pto * pitch_rate [W]
 float64 power_mean              # running mean of absorbed power since t = 0 [W]

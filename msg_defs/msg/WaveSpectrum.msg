@@ -1,6 +1,7 @@
 # The discretised wave field the sea-state node uses; published once (transient-local).
 # Surface elevation at the flap: eta(t) = ramp(t) * sum_j amplitudes[j] * cos(frequencies[j] * t + phases[j]).
-builtin_interfaces/Time stamp   # simulation time of publication
+std_msgs/Header header          # stamp: simulation time of publication [s]; frame_id: 'world'
+string run_id                   # the run this message belongs to [-] (nodes ignore other runs')
 string kind                     # 'regular', 'pm', 'jonswap', 'user', 'measured'
 float64[] frequencies           # component angular frequencies [rad/s]
 float64[] amplitudes            # component amplitudes [m] (not heights)

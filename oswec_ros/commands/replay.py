@@ -5,9 +5,11 @@
     oswec replay BAG --summary [--json FILE]                 the run summary from the bag alone
     oswec replay BAG --info                                  topics, counts, provenance
     oswec replay BAG --recover                               finalise the bag of a killed recorder
+    oswec replay BAG --no-verify ...                         read a bag whose chunk CRCs fail, as it is
 
 BAG is a bag folder (``bags/<run>``) or its ``.mcap`` file. Exit status: 0, 1 when the
-summary does not match the live one, 2 on a bad bag or option.
+summary does not match the live one, 2 on a bad bag or option (a damaged chunk without
+``--no-verify``; ``--recover`` of a bag whose recorder is still running).
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ def replay(
     json_out: Path = typer.Option(None, "--json", help="With --summary: write it here (JSON)."),
     info: bool = typer.Option(False, "--info", help="Show topics, message counts and provenance."),
     recover_: bool = typer.Option(False, "--recover", help="Finalise the bag of a killed recorder."),
+    no_verify: bool = typer.Option(False, "--no-verify", help="Do not check the chunks' CRCs: read a damaged "
+                                   "bag as it is."),
     rerun: str = typer.Option(None, "--rerun", help="Also show the replay in Rerun: spawn | web | save "
                               "(<bag>/<run>.rrd) | connect | a gRPC URL."),
     rerun_url: str = typer.Option("", "--rerun-url", help="Viewer URL for --rerun connect."),
@@ -49,7 +53,10 @@ def replay(
         if recover_:
             _recover(console, bag_path)
             return
-        bag = Bag(bag_path)
+        bag = Bag(bag_path, verify=not no_verify)
+        if no_verify:
+            console.print(f"[yellow]not verifying {bag.mcap_path}[/] (--no-verify): a damaged chunk is read "
+                          "as it is, its figures may be wrong")
         if not bag.finished:
             console.print(f"[yellow]{bag.mcap_path} is unfinished[/] (recorder killed?): reading its complete "
                           f"chunks; `oswec replay {bag_path} --recover` finalises it")

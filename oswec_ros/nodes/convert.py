@@ -10,17 +10,20 @@ from __future__ import annotations
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from std_msgs.msg import Header
 
 from oswec_interfaces.msg import FlapState, SeaState, WaveSpectrum
 from oswec_interfaces.msg import PtoCommand as PtoCommand_msg
 
 from ..dynamics import StepOutput
-from ..messages import FLAP_FIELDS, TERMS, command_from_msg, from_time, invalid_flap_state, wave_from_msg
+from ..messages import (FLAP_FIELDS, FRAME_FLAP, FRAME_SEA, TERMS, RunGate, command_from_msg, from_time,
+                        invalid_flap_state, invalid_wave_spectrum, stamp_of, wave_from_msg)
 from ..pto import ImpedanceCommand
 from ..waves import WaveField
 
-__all__ = ["FLAP_FIELDS", "TERMS", "command_from_msg", "flap_state_msg", "from_time", "invalid_flap_state",
-           "pto_command_msg", "sea_state_msgs", "to_time", "wave_from_msg", "wave_to_msg"]
+__all__ = ["FLAP_FIELDS", "TERMS", "RunGate", "command_from_msg", "flap_state_msg", "from_time", "header",
+           "invalid_flap_state", "invalid_wave_spectrum", "pto_command_msg", "sea_state_msgs", "stamp_of",
+           "to_time", "wave_from_msg", "wave_to_msg"]
 
 
 def to_time(t: float) -> Time:
@@ -29,25 +32,30 @@ def to_time(t: float) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def wave_to_msg(wave: WaveField, energy_flux: float) -> WaveSpectrum:
+def header(t: float, frame_id: str) -> Header:
+    """A twin message's header: simulation time ``t`` [s] and its frame."""
+    return Header(stamp=to_time(t), frame_id=frame_id)
+
+
+def wave_to_msg(wave: WaveField, energy_flux: float, run_id: str) -> WaveSpectrum:
     return WaveSpectrum(
-        stamp=to_time(0.0), kind=wave.kind, frequencies=wave.omega.tolist(),
+        header=header(0.0, FRAME_SEA), run_id=run_id, kind=wave.kind, frequencies=wave.omega.tolist(),
         amplitudes=wave.amplitude.tolist(), phases=wave.phase.tolist(),
         direction=float(wave.direction), seed=int(wave.seed), hs=float(wave.hs), tp=float(wave.tp),
         water_depth=float(wave.water_depth), ramp_time=float(wave.ramp_time),
         energy_flux=float(energy_flux))
 
 
-def sea_state_msgs(wave: WaveField, steps: list[int], times: list[float]) -> list[SeaState]:
-    """The sea at the flap at several steps (``times`` [s]), computed together."""
+def sea_state_msgs(wave: WaveField, steps: list[int], times: list[float], run_id: str) -> list[SeaState]:
+    """The sea at the flap at several steps (``times`` [s]) of run ``run_id``, computed together."""
     elevation, ramp = wave.elevation(times).tolist(), np.atleast_1d(wave.ramp(times)).tolist()
     hs, tp = float(wave.hs), float(wave.tp)
-    return [SeaState(stamp=to_time(t), step=k, elevation=e, ramp=r, hs=hs, tp=tp)
+    return [SeaState(header=header(t, FRAME_SEA), run_id=run_id, step=k, elevation=e, ramp=r, hs=hs, tp=tp)
             for k, t, e, r in zip(steps, times, elevation, ramp)]
 
 
-def flap_state_msg(out: StepOutput) -> FlapState:
-    msg = FlapState(stamp=to_time(out.t), step=out.step)
+def flap_state_msg(out: StepOutput, run_id: str) -> FlapState:
+    msg = FlapState(header=header(out.t, FRAME_FLAP), run_id=run_id, step=out.step)
     for src, dst in FLAP_FIELDS.items():
         setattr(msg, dst, getattr(out, src))
     return msg
@@ -56,7 +64,7 @@ def flap_state_msg(out: StepOutput) -> FlapState:
 def pto_command_msg(cmd: ImpedanceCommand, law, state: FlapState) -> PtoCommand_msg:
     gains = law.gains
     return PtoCommand_msg(
-        stamp=state.stamp, step=state.step, torque=cmd.torque(state.pitch, state.pitch_rate),
+        header=Header(stamp=state.header.stamp, frame_id=FRAME_FLAP), run_id=state.run_id, step=state.step, torque=cmd.torque(state.pitch, state.pitch_rate),
         control_law=law.name, damping=cmd.damping, stiffness=cmd.stiffness,
         torque_offset=cmd.torque_offset, torque_limit=cmd.torque_limit,
         gain_names=list(gains), gain_values=[float(v) for v in gains.values()])

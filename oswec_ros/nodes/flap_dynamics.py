@@ -16,8 +16,8 @@ from oswec_interfaces.msg import FlapState, PtoCommand, WaveSpectrum
 
 from ..stepping import Advance, SteppingPolicy
 from .base import LATCHED_QOS, STEP_QOS, Param, TwinNode, not_yet_listening, one_of, positive, run
-from .convert import command_from_msg, flap_state_msg, to_time, wave_from_msg
-from .params import DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, load_device_param, load_hydro_param
+from .convert import RunGate, command_from_msg, flap_state_msg, invalid_wave_spectrum, to_time, wave_from_msg
+from .params import DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, load_device_param, load_hydro_param
 
 NAME = "flap_dynamics"
 PTO_TOPIC = "/pto_command"
@@ -27,7 +27,7 @@ class FlapDynamicsNode(TwinNode):
     """Steps the flap (Cummins equation) and publishes /clock and /flap_state."""
 
     PARAMS = (
-        DEVICE_PARAM, DT_PARAM,
+        DEVICE_PARAM, DT_PARAM, RUN_ID_PARAM,
         Param("duration", 400.0, "simulated time [s]", positive, "> 0 [s]"),
         Param("mode", "lockstep", "lockstep | realtime", one_of("lockstep", "realtime"),
               "'lockstep' or 'realtime'"),
@@ -56,6 +56,7 @@ class FlapDynamicsNode(TwinNode):
         self.create_subscription(WaveSpectrum, "/wave_spectrum", self.on_wave, LATCHED_QOS)
         self.create_subscription(PtoCommand, PTO_TOPIC, self.on_command, STEP_QOS)
         self.policy, self.wave_msg = None, None  # a SteppingPolicy once the run starts
+        self.gate = RunGate(self.p["run_id"])  # by hand (no run_id): the first spectrum's run
         self.started = time.monotonic()
         if self.mode == "realtime" and self.p["realtime_priority"]:
             self._request_realtime_priority()
@@ -69,6 +70,12 @@ class FlapDynamicsNode(TwinNode):
             self.get_logger().warning(f"no real-time scheduling ({e}); ticks may jitter under load")
 
     def on_wave(self, msg: WaveSpectrum) -> None:
+        if not self.gate.admit("/wave_spectrum", msg.run_id):
+            return
+        problem = invalid_wave_spectrum(msg)
+        if problem:
+            self.gate.reject("/wave_spectrum")
+            return self.get_logger().error(f"rejected {problem}")
         if self.policy is None:
             self.wave_msg = msg
 
@@ -92,12 +99,13 @@ class FlapDynamicsNode(TwinNode):
             return
         rules = {name: self.p[name] for name in ("mode", "command_timeout", "fallback")}
         self.policy = SteppingPolicy(self.hydro, wave_from_msg(self.wave_msg), self.dt, self.n_steps,
-                                     now=time.monotonic(), **rules)
+                                     now=time.monotonic(), run_id=self.gate.run_id,
+                                     foreign=self.gate.foreign, **rules)
         self.get_logger().info(f"{self.mode} run: {self.n_steps} steps of {self.dt} s")
         self.publish(self.policy.output)
 
     def publish(self, out) -> None:
-        self.state_pub.publish(flap_state_msg(out))  # first: the controller's answer is the critical path
+        self.state_pub.publish(flap_state_msg(out, self.gate.run_id))  # first: the controller's answer is the critical path
         self.clock_pub.publish(Clock(clock=to_time(out.t)))
 
     def apply(self, step: Advance | None) -> bool:
@@ -110,7 +118,7 @@ class FlapDynamicsNode(TwinNode):
         return step is not None and not self.done
 
     def on_command(self, msg: PtoCommand) -> None:
-        if self.policy is not None:
+        if self.gate.admit(PTO_TOPIC, msg.run_id) and self.policy is not None:
             try:
                 cmd = command_from_msg(msg)
             except ValueError as e:
@@ -127,6 +135,8 @@ class FlapDynamicsNode(TwinNode):
                 return
 
     def finish(self) -> None:
+        if self.gate.text():
+            self.get_logger().warning(self.gate.text())
         if self.policy is None or self.policy.steps_done == 0:
             return self.get_logger().error("no step was completed: no summary")
         result, summary = self.policy.outcome()

@@ -39,6 +39,8 @@ class FollowsRun:
     End: ``done`` is set once /clock had a publisher (or a step message came) and has none
     any more, and nothing came for ``idle_timeout``.
     Loss: a gap in a topic's publication sequence numbers is counted in ``lost``.
+    Runs: a handler returns False for a message it did not take (another run's, an invalid
+    one); only the ones taken count for the gaps and the end of the run.
     """
 
     done = False
@@ -80,9 +82,9 @@ class FollowsRun:
             self._arm()
         for topic, sub, handler in self._subs:
             taken = BatchReader.take(sub)
-            for msg, info in taken:
+            taken = [(msg, info) for msg, info in taken if handler(msg, info)]
+            for _, info in taken:
                 self._count_gap(topic, info["publication_sequence_number"])
-                handler(msg, info)
             if taken:
                 self.started = self.started or topic in RUN_TOPICS
                 self.last_message = time.monotonic()

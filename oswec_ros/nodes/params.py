@@ -31,6 +31,8 @@ DEVICE_PARAM = Param("device", str(CONFIG_DIR / "devices" / "wecsim_oswec.yaml")
                      "device YAML (geometry, mass, hydro settings, PTO)")
 DT_PARAM = Param("dt", 0.1, "simulation time step [s]", positive, "> 0 [s]")
 HYDRO_CACHE_PARAM = Param("hydro_cache", "", "hydro database cache folder; empty = the default")
+# Every node of a run shares it (params file /** section): messages of another run are ignored.
+RUN_ID_PARAM = Param("run_id", "", "the run's id; empty = sea_state makes one, the others adopt it")
 
 INT64_MAX = 2**63 - 1  # the end of a ROS IntegerRange open upwards
 

@@ -3,8 +3,9 @@
 Subscribes to ``/flap_state`` (and ``/wave_spectrum`` for laws tuned to the
 sea); answers every flap state with a ``/pto_command`` (PtoCommand) from the
 control law of its :class:`oswec_ros.config.PtoConfig`, and publishes the power
-meter's ``/power`` (PowerReport). A flap state with NaN fields is rejected and
-counted.
+meter's ``/power`` (PowerReport). A flap state with NaN fields (or one whose
+command would not be finite) is rejected and counted; so is an unusable
+``/wave_spectrum``. Messages of another run (``run_id``) are ignored and counted.
 
 The PtoConfig's fields are the node's ``pto.*`` parameters (``pto.kind``,
 ``pto.damping``, ``pto.stiffness``, ``pto.torque_limit``, ``pto.stroke_limit``;
@@ -17,14 +18,18 @@ state for ``optimal_passive``): ``flap_dynamics`` starts when it sees it.
 
 from __future__ import annotations
 
+import math
+
+from std_msgs.msg import Header
+
 from oswec_interfaces.msg import FlapState, PowerReport, PtoCommand, WaveSpectrum
 
 from ..config import PtoConfig
 from ..power import PowerMeter, absorbed_power, capture_factor, capture_width
 from ..pto import fixed_command, pto_from_config
 from .base import LATCHED_QOS, STEP_QOS, TwinNode, run
-from .convert import from_time, invalid_flap_state, pto_command_msg, wave_from_msg
-from .params import (DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, declare_model, load_device_param,
+from .convert import RunGate, invalid_flap_state, invalid_wave_spectrum, pto_command_msg, stamp_of, wave_from_msg
+from .params import (DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, declare_model, load_device_param,
                      load_hydro_param, model_params)
 
 NAME = "pto_controller"
@@ -33,7 +38,7 @@ NAME = "pto_controller"
 class PtoControllerNode(TwinNode):
     """Answers each /flap_state with a /pto_command and publishes /power."""
 
-    PARAMS = (DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM)
+    PARAMS = (DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM)
     PTO_PREFIX = "pto."  # the PtoConfig fields, defaults from the device file
 
     @classmethod
@@ -51,6 +56,7 @@ class PtoControllerNode(TwinNode):
         self.wave = None
         self.meter: PowerMeter | None = None
         self.rejected = 0
+        self.gate = RunGate(self.p["run_id"])
         self.cmd_pub = None
         self.power_pub = self.create_publisher(PowerReport, "/power", STEP_QOS)
         self.create_subscription(WaveSpectrum, "/wave_spectrum", self.on_wave, LATCHED_QOS)
@@ -60,6 +66,12 @@ class PtoControllerNode(TwinNode):
         self.get_logger().info(f"control law {self.law.name} {self.law.gains or ''}")
 
     def on_wave(self, msg: WaveSpectrum) -> None:
+        if not self.gate.admit("/wave_spectrum", msg.run_id):
+            return
+        problem = invalid_wave_spectrum(msg)
+        if problem:
+            self.gate.reject("/wave_spectrum")
+            return self.get_logger().error(f"rejected {problem}")
         self.wave = wave_from_msg(msg)
         self.flux = msg.energy_flux
         self.meter = PowerMeter()
@@ -69,29 +81,44 @@ class PtoControllerNode(TwinNode):
             self.cmd_pub = self.create_publisher(PtoCommand, "/pto_command", STEP_QOS)
 
     def on_flap_state(self, msg: FlapState) -> None:
-        if self.cmd_pub is None:
+        if self.cmd_pub is None or not self.gate.admit("/flap_state", msg.run_id):
             return
-        problem = invalid_flap_state(msg)
+        out, problem = self.answer(msg)
         if problem:
             self.rejected += 1
             self.get_logger().warning(f"rejected {problem}", throttle_duration_sec=5.0)
             return
-        cmd = self.law.command(msg, self.wave)
-        out = pto_command_msg(cmd, self.law, msg)
         self.cmd_pub.publish(out)
         if self.meter is not None:
             self.power_pub.publish(self.power_report(msg))
 
+    def answer(self, msg: FlapState) -> tuple[PtoCommand | None, str | None]:
+        """The command answering a flap state, or why there is none (a non-finite state field, or
+        a law whose command would not be finite there: huge states)."""
+        problem = invalid_flap_state(msg)
+        if problem:
+            return None, problem
+        try:
+            out = pto_command_msg(self.law.command(msg, self.wave), self.law, msg)
+        except (ValueError, OverflowError) as e:
+            return None, f"step {msg.step}: no valid command ({e})"
+        if not math.isfinite(out.torque):
+            return None, f"step {msg.step}: command torque {out.torque} N m"
+        return out, None
+
     def power_report(self, msg: FlapState) -> PowerReport:
         power = float(absorbed_power(msg.torque_pto, msg.pitch_rate))
-        mean, energy = self.meter.update(from_time(msg.stamp), power)
-        return PowerReport(stamp=msg.stamp, step=msg.step, power=power, power_mean=mean, energy=energy,
+        mean, energy = self.meter.update(stamp_of(msg), power)
+        return PowerReport(header=Header(stamp=msg.header.stamp, frame_id=msg.header.frame_id),
+                           run_id=msg.run_id, step=msg.step, power=power, power_mean=mean, energy=energy,
                            wave_power_per_metre=self.flux, capture_width=capture_width(mean, self.flux),
                            capture_factor=capture_factor(mean, self.flux, self.device.flap.width))
 
     def finish(self) -> None:
         if self.rejected:
             self.get_logger().warning(f"rejected {self.rejected} invalid flap states")
+        if self.gate.text():
+            self.get_logger().warning(self.gate.text())
 
 
 NODE_CLASS = PtoControllerNode

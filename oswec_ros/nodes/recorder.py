@@ -9,6 +9,15 @@ the run's provenance (params file, device, git commit, seed, hydro database
 hash, package versions) as MCAP metadata. Each message's log time is its own
 simulation stamp, its publish time and sequence number the publisher's.
 
+Only the run's messages are written (``run_id``, read from the payload without
+deserializing it; by hand, the first message's run): the others are counted in
+``metadata.yaml`` (``oswec_ros.foreign_messages``). ``/clock`` cannot say whose
+it is, so the bag's ``/clock`` is made from the run's flap states (the very
+bytes flap_dynamics publishes: the same stamp). What the bag lacks of the run,
+per topic, is counted by :class:`oswec_ros.record.loss.LossLedger` and written
+in ``metadata.yaml`` (``oswec_ros.lost_messages``, ``lost_by_topic``,
+``publisher_restarts``; ``complete`` is false when anything is lost).
+
 With ``stop_with_clock`` (what ``oswec twin`` sets) it stops by itself once the
 run is over: ``/clock``'s publisher has gone and nothing came for
 ``idle_timeout``, so the last messages of the run are never cut off.
@@ -16,18 +25,24 @@ run is over: ``/clock``'s publisher has gone and nothing came for
 
 from __future__ import annotations
 
+import json
+import struct
 import time
 from pathlib import Path
 
 from ..config import ConfigError, read_yaml
-from ..record import TWIN_TOPICS, BagExistsError, BagWriter, TopicInfo, stamp_ns
+from ..messages import RunGate
+from ..record import TWIN_TOPICS, BagExistsError, BagWriter, TopicInfo, run_id_of, stamp_ns
+from ..record.loss import LossLedger, expected_steps
 from ..record.provenance import run_provenance
 from ..record.schema import LATCHED_TOPICS
 from .base import LATCHED_QOS, Param, ParameterError, TwinNode, message_class, positive, run
 from .follow import FOLLOW_PARAMS, FOLLOW_QOS, FollowsRun
-from .params import DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, load_device_param, load_hydro_param, resolve_path
+from .params import (DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, load_device_param, load_hydro_param,
+                     resolve_path)
 
 NAME = "recorder"
+CLOCK_BYTES = 12  # a serialized Clock: the CDR header and one builtin_interfaces/Time
 
 
 def _twin_topics(v) -> bool:
@@ -38,7 +53,7 @@ class RecorderNode(FollowsRun, TwinNode):
     """Records the twin's topics into <bags_dir>/<run_name>/ (rosbag2 layout, MCAP)."""
 
     PARAMS = (
-        DEVICE_PARAM, DT_PARAM,
+        DEVICE_PARAM, DT_PARAM, RUN_ID_PARAM,
         Param("bag", "", "bag folder to write; empty = <bags_dir>/<run_name>"),
         Param("bags_dir", "bags", "folder of the bags"),
         Param("run_name", "", "run name; empty = run-<UTC date and time>"),
@@ -63,6 +78,8 @@ class RecorderNode(FollowsRun, TwinNode):
             self.bag = BagWriter(bag_dir, [TopicInfo.for_twin_topic(t) for t in self.p["topics"]], provenance)
         except BagExistsError as e:
             raise ParameterError(f"{NAME}: parameter 'bag'/'run_name': {e}") from None
+        self.gate = RunGate(self.p["run_id"])
+        self.ledger = LossLedger(self.p["topics"], self.p["dt"], expected_steps(provenance)[1])
         self.follow({topic: (message_class(TWIN_TOPICS[topic]), self._writer(topic),
                              LATCHED_QOS if topic in LATCHED_TOPICS else FOLLOW_QOS, True)
                      for topic in self.p["topics"]})
@@ -78,19 +95,41 @@ class RecorderNode(FollowsRun, TwinNode):
             raise ParameterError(f"{NAME}: parameter 'params_file': {e}") from None
 
     def _writer(self, topic: str):
-        def write(data: bytes, info: dict) -> None:
-            self.bag.write(topic, data, log_time=stamp_ns(data), publish_time=info["source_timestamp"],
-                           sequence=info["publication_sequence_number"])
+        def write(data: bytes, info: dict) -> bool:
+            if topic == "/clock":
+                return False  # whose? unknown: written from the run's flap states instead
+            try:
+                run_id, log_time = run_id_of(data), stamp_ns(data)
+            except (ValueError, struct.error):
+                self.gate.reject(topic)
+                return False
+            if not self.gate.admit(topic, run_id):
+                return False
+            self._write(topic, data, log_time, info)
+            if topic == "/flap_state" and "/clock" in self.p["topics"]:
+                self._write("/clock", data[:CLOCK_BYTES], log_time, info)
+            return True
         return write
+
+    def _write(self, topic: str, data: bytes, log_time: int, info: dict) -> None:
+        sequence = info["publication_sequence_number"]
+        self.bag.write(topic, data, log_time=log_time, publish_time=info["source_timestamp"], sequence=sequence)
+        self.ledger.note(topic, log_time, sequence)
 
     def finish(self) -> None:
         self.stop_following()
-        lost = {t: n for t, n in self.lost.items() if n}
-        self.bag.close(extra={"oswec_ros.lost_messages": str(sum(lost.values()))})
+        extra = {**self.ledger.metadata(), "oswec_ros.run_id": self.gate.run_id,
+                 "oswec_ros.foreign_messages": json.dumps(self.gate.foreign),
+                 "oswec_ros.invalid_messages": json.dumps(self.gate.invalid)}
+        if self.ledger.total_lost:
+            extra["oswec_ros.complete"] = "false"
+        self.bag.close(extra=extra)
         counts = ", ".join(f"{t} {n}" for t, n in self.bag.counts().items())
         self.get_logger().info(f"recorded {self.bag.message_count} messages to {self.bag.bag_dir}: {counts}")
-        if lost:
-            self.get_logger().error(f"LOST messages (gaps in the publishers' sequence numbers): {lost}")
+        if self.ledger.total_lost:
+            self.get_logger().error("the bag lacks messages of the run:\n" + self.ledger.text())
+        if self.gate.text():
+            self.get_logger().warning(self.gate.text())
 
 
 NODE_CLASS = RecorderNode

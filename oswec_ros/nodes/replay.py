@@ -8,7 +8,9 @@ transient-local). ``rate`` 1.0 plays simulation time in real time, 2.0 twice
 as fast; ``rate=None`` (``--fast``) as fast as the middleware takes them.
 ``/clock`` is republished as recorded; when it is not replayed (not recorded,
 or left out of ``topics``) one is made at each new message time, so nodes with
-``use_sim_time`` follow the replay either way.
+``use_sim_time`` follow the replay either way. Messages of another run than the
+bag's (its first /wave_spectrum's ``run_id``; a bag recorded before the filter)
+are not replayed, and counted (``ReplayStats.foreign``).
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
 from ..progress import Progress, report
-from ..record import Bag, BagError
+from ..record import Bag, BagError, run_id_of
 from ..rosenv import apply_defaults
 from .base import message_class, not_yet_listening
 
@@ -44,6 +46,7 @@ class ReplayStats:
     sim_start: float = 0.0                        # [s]
     sim_end: float = 0.0                          # [s]
     interrupted: bool = False
+    foreign: dict = field(default_factory=dict)   # topic -> messages of another run, not replayed
 
     @property
     def rate(self) -> float:
@@ -54,7 +57,9 @@ class ReplayStats:
         how = "INTERRUPTED after" if self.interrupted else "replayed"
         return (f"{how} {self.messages} messages (sim time {self.sim_start:.1f}-{self.sim_end:.1f} s) in "
                 f"{self.wall_time:.2f} s wall ({self.rate:.0f} messages/s): "
-                + ", ".join(f"{t} {n}" for t, n in self.counts.items()))
+                + ", ".join(f"{t} {n}" for t, n in self.counts.items())
+                + (f"; skipped {sum(self.foreign.values())} messages of another run: {self.foreign}"
+                   if self.foreign else ""))
 
 
 def _qos(channel_metadata: dict) -> QoSProfile:
@@ -83,6 +88,8 @@ class Player:
                            for t in self.topics}
         self.clock_pub = None if "/clock" in self.publishers else self.node.create_publisher(
             Clock, "/clock", _qos(metadata.get("/clock", {})))
+        first = next(bag.messages(["/wave_spectrum"]), None) if "/wave_spectrum" in types else None
+        self.run_id = _run_id(first.data) if first is not None else None
 
     def wait_for(self, nodes, timeout: float = WAIT_TIMEOUT) -> None:
         """Block until every node in ``nodes`` listens, as flap_dynamics waits for its followers
@@ -107,6 +114,9 @@ class Player:
         wall0, sim0, last_clock = time.perf_counter(), None, None
         try:
             for m in self.bag.messages(self.topics):
+                if self.run_id is not None and _run_id(m.data) not in (None, self.run_id):
+                    stats.foreign[m.topic] = stats.foreign.get(m.topic, 0) + 1
+                    continue
                 sim0 = m.log_time if sim0 is None else sim0
                 if rate is not None:
                     _sleep_until(wall0 + (m.log_time - sim0) * 1e-9 / rate)
@@ -132,6 +142,14 @@ class Player:
 
     def destroy(self) -> None:
         self.node.destroy_node()
+
+
+def _run_id(data: bytes) -> str | None:
+    """The run id of a twin message; None for one without (/clock)."""
+    try:
+        return run_id_of(data)
+    except ValueError:
+        return None
 
 
 def _clock(ns: int) -> bytes:

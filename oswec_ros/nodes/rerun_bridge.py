@@ -15,7 +15,8 @@ from oswec_interfaces.msg import FlapState, PowerReport, SeaState
 
 from .. import viz
 from .base import Param, ParameterError, TwinNode, one_of, positive, run
-from .params import DEVICE_PARAM, load_device_param
+from .convert import RunGate, invalid_flap_state
+from .params import DEVICE_PARAM, RUN_ID_PARAM, load_device_param
 from .follow import FOLLOW_PARAMS, FOLLOW_QOS, FollowsRun
 
 NAME = "rerun_bridge"
@@ -26,7 +27,7 @@ class RerunBridgeNode(FollowsRun, TwinNode):
     """Logs the twin's flap, PTO, power and sea to Rerun (a viewer or an .rrd file)."""
 
     PARAMS = (
-        DEVICE_PARAM,
+        DEVICE_PARAM, RUN_ID_PARAM,
         Param("sink", "connect", "connect | save", one_of("connect", "save"), "'connect' or 'save'"),
         Param("url", viz.grpc_url(9876), "viewer gRPC URL (sink connect)"),
         Param("rrd_path", "", "recording file (sink save)"),
@@ -44,14 +45,21 @@ class RerunBridgeNode(FollowsRun, TwinNode):
                                       rrd_path=self.p["rrd_path"])
         viz.log_scene(self.rec, scene)
         self.logger = viz.TwinLogger(self.rec)
+        self.gate = RunGate(self.p["run_id"])
         self.follow({topic: (cls, self._on(topic), FOLLOW_QOS, False) for topic, cls in TOPICS.items()})
         self.create_timer(self.p["flush_period"], self.logger.flush)
         where = self.p["rrd_path"] if self.p["sink"] == "save" else self.p["url"]
         self.get_logger().info(f"logging to Rerun ({self.p['sink']} {where})")
 
     def _on(self, topic: str):
-        def add(msg, info) -> None:
+        def add(msg, info) -> bool:
+            if not self.gate.admit(topic, msg.run_id):
+                return False
+            if topic == "/flap_state" and invalid_flap_state(msg):
+                self.gate.reject(topic)
+                return False
             self.logger.add(topic, msg)
+            return True
         return add
 
     def finish(self) -> None:
@@ -60,6 +68,8 @@ class RerunBridgeNode(FollowsRun, TwinNode):
         self.rec.flush(timeout_sec=10.0)
         self.rec.disconnect()  # a saved .rrd gets its footer
         self.get_logger().info(f"sent {self.logger.sent} rows to Rerun")
+        if self.gate.text():
+            self.get_logger().warning(self.gate.text())
 
 
 NODE_CLASS = RerunBridgeNode

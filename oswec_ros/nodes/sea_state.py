@@ -4,24 +4,30 @@ The sea state is a :class:`oswec_ros.config.WaveSpec`: its fields are the node's
 ``wave.*`` parameters (``wave.kind``, ``wave.hs``, ``wave.tp``, ...; see ``--help``).
 
 Publishes ``/wave_spectrum`` (WaveSpectrum) once, transient-local, so late
-joiners get it; then ``/sea_state`` (SeaState) at every step of ``/clock``,
-the simulation time owned by ``flap_dynamics``. It takes ``/clock`` in batches
-(every ``POLL_PERIOD``, 20 ms of wall time) and computes their sea states
-together: the lockstep loop does not wait for this node, and on a 2-core
-machine the CPU it saves is the loop's.
+joiners get it; then ``/sea_state`` (SeaState) at every step of the run's
+``/flap_state`` (simulation time is owned by ``flap_dynamics``; its ``/clock``
+cannot say which run it belongs to, a flap state can: its ``run_id``). It takes
+the flap states raw, in batches (every ``POLL_PERIOD``, 20 ms of wall time),
+reads only their stamp and run id, and computes their sea states together: the
+lockstep loop does not wait for this node, and on a 2-core machine the CPU it
+saves is the loop's. The run id is the ``run_id`` parameter, or a new one when
+it is empty (it goes out in ``/wave_spectrum``, and the other nodes adopt it).
 """
 
 from __future__ import annotations
 
-from rosgraph_msgs.msg import Clock
+import math
+import struct
 
-from oswec_interfaces.msg import SeaState, WaveSpectrum
+from oswec_interfaces.msg import FlapState, SeaState, WaveSpectrum
 
 from ..config import WaveSpec
 from ..power import incident_energy_flux
 from .base import LATCHED_QOS, STEP_QOS, BatchReader, TwinNode, run
-from .convert import from_time, sea_state_msgs, wave_to_msg
-from .params import DEVICE_PARAM, DT_PARAM, declare_model, load_device_param, model_params
+from ..messages import new_run_id
+from ..record import run_id_of, stamp_ns
+from .convert import RunGate, sea_state_msgs, wave_to_msg
+from .params import DEVICE_PARAM, DT_PARAM, RUN_ID_PARAM, declare_model, load_device_param, model_params
 
 NAME = "sea_state"
 
@@ -29,7 +35,7 @@ NAME = "sea_state"
 class SeaStateNode(TwinNode):
     """Publishes the wave field (/wave_spectrum, once) and the sea at the flap (/sea_state)."""
 
-    PARAMS = (DEVICE_PARAM, DT_PARAM)
+    PARAMS = (DEVICE_PARAM, DT_PARAM, RUN_ID_PARAM)
     WAVE_PREFIX = "wave."  # the WaveSpec fields: wave.kind, wave.hs, ...
 
     @classmethod
@@ -42,39 +48,59 @@ class SeaStateNode(TwinNode):
         spec = declare_model(self, WaveSpec, self.WAVE_PREFIX)
         self.wave = spec.build(water_depth=device.water_depth)
         self.dt = self.p["dt"]
+        self.gate = RunGate(self.p["run_id"] or new_run_id())
         self.last_step, self.missed, self.published = None, 0, 0
         self.spectrum_pub = self.create_publisher(WaveSpectrum, "/wave_spectrum", LATCHED_QOS)
         self.sea_pub = self.create_publisher(SeaState, "/sea_state", STEP_QOS)
         flux = incident_energy_flux(self.wave, water_depth=device.water_depth, rho=device.hydro.rho,
                            g=device.hydro.g)
-        self.spectrum_pub.publish(wave_to_msg(self.wave, flux))
+        self.spectrum_pub.publish(wave_to_msg(self.wave, flux, self.gate.run_id))
         self.reader = BatchReader(self, self.on_poll)
-        self.clock_sub = self.reader.subscribe(Clock, "/clock", STEP_QOS)
-        self.get_logger().info(f"{self.wave.kind} sea: Hs {self.wave.hs} m, Tp {self.wave.tp} s, "
+        self.state_sub = self.reader.subscribe(FlapState, "/flap_state", STEP_QOS, raw=True)
+        self.get_logger().info(f"run {self.gate.run_id}, {self.wave.kind} sea: Hs {self.wave.hs} m, Tp {self.wave.tp} s, "
                                f"{len(self.wave.omega)} components, J {flux / 1e3:.2f} kW/m")
 
     def on_poll(self) -> None:
-        self.on_clocks([msg for msg, _ in BatchReader.take(self.clock_sub)])
+        self.on_flap_states([data for data, _ in BatchReader.take(self.state_sub)])
 
-    def on_clocks(self, clocks: list[Clock]) -> None:
-        """Publish the sea state of each step in ``clocks`` (in the order they came)."""
-        times = [from_time(msg.clock) for msg in clocks]
+    def on_flap_states(self, payloads: list[bytes]) -> None:
+        """The serialized flap states taken: this run's go to :meth:`on_times`, the others are counted."""
+        times = []
+        for data in payloads:
+            try:
+                run_id, t = run_id_of(data), stamp_ns(data) * 1e-9
+            except (ValueError, struct.error):
+                self.gate.reject("/flap_state")
+                continue
+            if self.gate.admit("/flap_state", run_id):
+                times.append(t)
+        self.on_times(times)
+
+    def on_times(self, times: list[float]) -> None:
+        """Publish the sea state at each simulation time [s] of ``times`` (in the order they came);
+        a time that is no step of a run (negative, not finite) is counted as invalid."""
+        valid = [t for t in times if math.isfinite(t) and t >= 0]
+        for _ in range(len(times) - len(valid)):
+            self.gate.reject("/flap_state")
+        times = valid
         if not times:
             return
         steps = [int(round(t / self.dt)) for t in times]
         for step in steps:
             if self.last_step is not None and step > self.last_step + 1:
-                self.missed += step - self.last_step - 1  # a /clock we never got: no sea state for it
+                self.missed += step - self.last_step - 1  # a flap state we never got: no sea state for it
             self.last_step = step
-        for msg in sea_state_msgs(self.wave, steps, times):
+        for msg in sea_state_msgs(self.wave, steps, times, self.gate.run_id):
             self.sea_pub.publish(msg)
         self.published += len(steps)
 
     def finish(self) -> None:
         self.reader.close()  # the last steps' clocks may still be waiting
         if self.missed:
-            self.get_logger().error(f"MISSED {self.missed} /clock steps (this node fell behind the run): "
+            self.get_logger().error(f"MISSED {self.missed} steps (this node fell behind the run): "
                                     f"no /sea_state for them; published {self.published}")
+        if self.gate.text():
+            self.get_logger().warning(self.gate.text())
 
 
 NODE_CLASS = SeaStateNode

@@ -13,13 +13,19 @@ and type hash in the channel metadata), messages in zstd chunks. On top:
 - **Provenance** goes in an MCAP metadata record (:data:`PROVENANCE`) written
   before any message.
 - **Times.** ``log_time`` is the message's own simulation stamp (every twin
-  message starts with a ``builtin_interfaces/Time``), so each message sits at
-  its step; ``publish_time`` is the wall-clock time [ns] the recorder got it.
+  message starts with a ``std_msgs/Header``, whose first field is the stamp;
+  /clock with its ``builtin_interfaces/Time``), so each message sits at its
+  step; ``publish_time`` is the wall-clock time [ns] the recorder got it.
+- **A live bag is locked.** The writer holds an advisory lock (``fcntl.flock``)
+  on :data:`LOCK_NAME` in the bag folder from start to close; the kernel drops
+  it when the recorder dies, however it dies. Recovery refuses a locked bag
+  (:func:`bag_is_being_recorded`): it would rename a file still being written.
 - **Sequence numbers** count the messages of each topic from 1 (unless given).
 """
 
 from __future__ import annotations
 
+import fcntl
 import os
 import struct
 from dataclasses import dataclass
@@ -34,6 +40,7 @@ from .schema import TopicInfo
 PROVENANCE = "oswec_ros.provenance"   # MCAP metadata record with the run's provenance
 ROSBAG2_VERSION = 9                   # metadata.yaml format of rosbag2 in Jazzy
 CHUNK_SIZE = 1 << 20                  # [bytes] a chunk closes at this size, or at a flush
+LOCK_NAME = "recording.lock"            # held by the recorder for the bag's lifetime
 _CDR_LE = b"\x00\x01"
 
 
@@ -58,6 +65,49 @@ def stamp_ns(data: bytes) -> int:
     builtin_interfaces/Time (int32 sec, uint32 nanosec) right after the 4-byte CDR header."""
     sec, nanosec = struct.unpack_from("<iI" if data[:2] == _CDR_LE else ">iI", data, 4)
     return sec * 1_000_000_000 + nanosec
+
+
+def run_id_span(data: bytes) -> tuple[int, int]:
+    """Where the ``run_id`` characters are in a serialized twin message: (start, end) byte indices.
+
+    The layout every twin message shares: the 4-byte CDR header, ``header.stamp`` (8 bytes),
+    ``header.frame_id`` (uint32 length with the NUL, then the characters), then ``run_id`` at the
+    next 4-byte boundary (alignment counts from the end of the CDR header). ValueError when the
+    payload is too short for that.
+    """
+    order = "<I" if data[:2] == _CDR_LE else ">I"
+    try:
+        (frame_len,) = struct.unpack_from(order, data, 12)
+        pos = 4 + -(-(12 + frame_len) // 4) * 4
+        (n,) = struct.unpack_from(order, data, pos)
+    except struct.error:
+        raise ValueError(f"a {len(data)}-byte payload has no run_id") from None
+    start, end = pos + 4, pos + 4 + n - 1  # the length counts the NUL
+    if n < 1 or end >= len(data):
+        raise ValueError(f"a {len(data)}-byte payload has no run_id (length field {n})")
+    return start, end
+
+
+def run_id_of(data: bytes) -> str:
+    """The ``run_id`` of a serialized twin message (no deserialization)."""
+    start, end = run_id_span(data)
+    return data[start:end].decode("utf-8", errors="replace")
+
+
+def bag_is_being_recorded(bag_dir: Path) -> bool:
+    """True while a recorder holds the bag folder's lock (it is alive and writing)."""
+    path = Path(bag_dir) / LOCK_NAME
+    try:
+        f = open(path, "r")
+    except FileNotFoundError:
+        return False
+    with f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return True
+        fcntl.flock(f, fcntl.LOCK_UN)
+    return False
 
 
 def mcap_name(bag_dir: Path) -> str:
@@ -87,6 +137,14 @@ class BagWriter:
         if (self.bag_dir / "metadata.yaml").exists() or self.mcap_path.exists():
             raise BagExistsError(f"{self.bag_dir} holds a bag already (choose another run name)")
         self.bag_dir.mkdir(parents=True, exist_ok=True)  # (a Rerun .rrd may be there first)
+        self._lock = open(self.bag_dir / LOCK_NAME, "w")
+        try:
+            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._lock.close()
+            raise BagExistsError(f"{self.bag_dir} is being recorded by another recorder") from None
+        self._lock.write(f"{os.getpid()}\n")
+        self._lock.flush()
         self._file = open(self.mcap_path, "wb")
         self._mcap = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
         self._mcap.start(profile="ros2", library=f"oswec_ros {__version__} (mcap python)")
@@ -146,6 +204,8 @@ class BagWriter:
         self._mcap.finish()
         self._file.close()
         write_metadata_yaml(self.bag_dir, metadata)
+        (self.bag_dir / LOCK_NAME).unlink(missing_ok=True)
+        self._lock.close()  # releases the lock
 
     def metadata(self, complete: bool, extra: dict | None = None) -> dict:
         return bag_metadata(self.mcap_path.name, [(t.info, t.count) for t in self._topics.values()],

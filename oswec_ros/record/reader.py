@@ -169,6 +169,13 @@ class Bag:
         return data
 
     @property
+    def custom_data(self) -> dict:
+        """metadata.yaml's custom_data (completeness, losses, foreign messages, run id); {} without one."""
+        if self.metadata is None:
+            return {}
+        return self.metadata["rosbag2_bagfile_information"].get("custom_data") or {}
+
+    @property
     def name(self) -> str:
         return self.mcap_path.parent.name if self.metadata is not None else self.mcap_path.stem
 

@@ -5,8 +5,12 @@ A recorder killed mid-run leaves an MCAP file without its summary and footer
 chunk. :func:`recover` keeps every complete chunk, rewrites the file as a
 finished one (the original is kept as ``<file>.unfinished``), rewrites
 metadata.yaml from what is really there and reports the loss: the bytes of the
-torn chunk, and the steps of the run the bag does not hold (the provenance
-record says how many the run was configured for).
+torn chunk, the steps of the run the bag does not hold (the provenance record
+says how many the run was configured for; a recorder killed before its first
+chunk loses all of them) and, per topic, the messages it lacks
+(:class:`oswec_ros.record.loss.LossLedger`). A bag whose recorder is still
+alive (it holds the bag's lock) is refused: recovering it would rename the file
+being written.
 """
 
 from __future__ import annotations
@@ -17,8 +21,10 @@ from pathlib import Path
 
 from mcap.writer import CompressionType, Writer
 
-from .bag import bag_metadata, write_metadata_yaml
+from .bag import LOCK_NAME, bag_is_being_recorded, bag_metadata, write_metadata_yaml
+from .loss import ledger_of
 from .reader import Bag, BagError, scan_records
+from ..messages import stamp_of
 from .schema import TopicInfo
 
 
@@ -34,11 +40,16 @@ class Recovery:
     last_time: float | None     # [s] its simulation time
     expected_steps: int | None  # steps the run was configured for (provenance)
     backup: Path | None         # the original file, kept
+    lost: dict = None           # topic -> messages the bag lacks (LossLedger.lost)
+    loss_text: str = ""         # LossLedger.text()
 
     @property
     def lost_steps(self) -> int | None:
-        if self.expected_steps is None or self.last_step is None:
+        """Flap states of the run after the last one kept (all n + 1 when none was kept) [-]."""
+        if self.expected_steps is None:
             return None
+        if self.last_step is None:
+            return self.expected_steps + 1
         return max(0, self.expected_steps - self.last_step)
 
     def text(self) -> str:
@@ -46,9 +57,14 @@ class Recovery:
                  f"chunks; {self.discarded_bytes} bytes of a torn chunk discarded"]
         if self.last_step is not None:
             lines.append(f"  /flap_state up to step {self.last_step} (t = {self.last_time:.1f} s)")
+        first = 0 if self.last_step is None else self.last_step + 1
         if self.lost_steps:
-            lines.append(f"  LOST: steps {self.last_step + 1}-{self.expected_steps} of the "
+            lines.append(f"  LOST: steps {first}-{self.expected_steps} of the "
                          f"{self.expected_steps}-step run are not in the bag")
+        elif self.expected_steps is None:
+            lines.append("  the run's length is unknown (no dt/duration in the provenance): lost steps not counted")
+        if self.loss_text:
+            lines.append(self.loss_text)
         if self.backup is not None:
             lines.append(f"  the unfinished original is kept as {self.backup}")
         return "\n".join(lines)
@@ -57,6 +73,9 @@ class Recovery:
 def recover(path: str | Path) -> Recovery:
     """Finalise an unfinished bag in place (folder or .mcap). A finished bag is left as it is."""
     bag = Bag(path)
+    if bag_is_being_recorded(bag.mcap_path.parent):
+        raise BagError(f"{bag.mcap_path}: a recorder is still writing it (it holds "
+                       f"{bag.mcap_path.parent / LOCK_NAME}): stop it first")
     if bag.finished:
         raise BagError(f"{bag.mcap_path}: finished already, nothing to recover")
     scan = scan_records(bag.mcap_path)
@@ -66,24 +85,17 @@ def recover(path: str | Path) -> Recovery:
     unfinished = Bag(backup)
     counts, span = _rewrite(unfinished, tmp)
     os.replace(tmp, bag.mcap_path)
+    ledger = ledger_of(unfinished)
     if bag.metadata is not None:
         topics = [(_topic_info(unfinished, c), counts[c.topic]) for c in unfinished.channels.values()]
         write_metadata_yaml(bag.path, bag_metadata(bag.mcap_path.name, topics, *span, complete=False,
-                                                   extra={"oswec_ros.recovered": "true"}))
+                                                   extra={"oswec_ros.recovered": "true", **ledger.metadata()}))
     last = unfinished.last("/flap_state")
-    dt, duration = (_float(unfinished.provenance.get(k)) for k in ("dt", "duration"))
     return Recovery(
         path=bag.path, messages=counts, chunks=scan.chunks, discarded_bytes=scan.size - scan.valid_bytes,
         last_step=None if last is None else int(last.step),
-        last_time=None if last is None else last.stamp.sec + last.stamp.nanosec * 1e-9,
-        expected_steps=int(round(duration / dt)) if dt and duration else None, backup=backup)
-
-
-def _float(value) -> float | None:
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        return None
+        last_time=None if last is None else stamp_of(last),
+        expected_steps=ledger.expected_steps, backup=backup, lost=ledger.lost(), loss_text=ledger.text())
 
 
 def _topic_info(bag: Bag, channel) -> TopicInfo:

@@ -17,12 +17,13 @@ readers the live nodes use (nothing of ``nodes/`` is imported: no ROS here).
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..messages import from_time, step_output, wave_from_msg
+from ..messages import stamp_of, step_output, wave_from_msg
 from ..run import RunRecord, TwinSummary
 from .provenance import HYDRO_SCALARS
 from .reader import Bag, BagError
@@ -79,13 +80,13 @@ def load_run(bag: Bag) -> BagRun:
     states = [(raw.publish_time, msg) for raw, msg in bag.decoded(["/flap_state"])]
     if len(states) < 2:
         raise BagError(f"{bag.mcap_path}: {len(states)} /flap_state message(s): nothing to summarise")
-    dt = _float(bag, "dt") or from_time(states[1][1].stamp) - from_time(states[0][1].stamp)
+    dt = _float(bag, "dt") or stamp_of(states[1][1]) - stamp_of(states[0][1])
     record = RunRecord(hydro_from_provenance(bag), wave_from_msg(wave_msg), dt,
                        mode=bag.provenance.get("mode", "unknown"))
     for _, msg in states:
         t = msg.step * dt  # as the simulator computes it; the stamp is t rounded to the ns
-        if abs(from_time(msg.stamp) - t) > 1e-9 * max(1.0, t):
-            raise BagError(f"{bag.mcap_path}: /flap_state step {msg.step} stamped {from_time(msg.stamp)} s, "
+        if abs(stamp_of(msg) - t) > 1e-9 * max(1.0, t):
+            raise BagError(f"{bag.mcap_path}: /flap_state step {msg.step} stamped {stamp_of(msg)} s, "
                            f"not step x dt = {t} s (dt {dt} s)")
         record.append(step_output(msg, t))
     commanded = set()
@@ -117,7 +118,15 @@ def bag_summary(bag: Bag) -> TwinSummary:
         steps=steps, wall_time=wall, steps_per_second=steps / wall if wall > 0 else math.nan,
         faults={"no_command": run.no_command}, fault_examples={},
         jitter_p50=pct(50), jitter_p99=pct(99),
-        jitter_max=float(jitter.max()) if jitter is not None else math.nan)
+        jitter_max=float(jitter.max()) if jitter is not None else math.nan,
+        run_id=(bag.custom_data.get("oswec_ros.run_id") or wave_run_id(bag)),
+        foreign=json.loads(bag.custom_data.get("oswec_ros.foreign_messages") or "{}"))
+
+
+def wave_run_id(bag: Bag) -> str:
+    """The run id of a bag's first /wave_spectrum ("" without one)."""
+    msg = bag.first("/wave_spectrum")
+    return getattr(msg, "run_id", "") if msg is not None else ""
 
 
 def compare_with_live(bag_run: dict, live_run: dict) -> dict[str, float]:
