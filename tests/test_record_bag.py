@@ -68,9 +68,10 @@ def test_rosbags_reads_the_rosbag2_layout(tmp_path):
 
 def test_schema_is_the_installed_msg_with_its_dependencies():
     text = message_definition("oswec_interfaces/msg/FlapState")
-    root, dep = text.split(SEPARATOR + "\n")
+    root, header, time = text.split(SEPARATOR + "\n")  # the dependencies depth first, each once
     assert "float64 torque_pto" in root and "std_msgs/Header header" in root
-    assert dep.startswith("MSG: builtin_interfaces/Time\n") and "uint32 nanosec" in dep
+    assert header.startswith("MSG: std_msgs/Header\n") and "string frame_id" in header
+    assert time.startswith("MSG: builtin_interfaces/Time\n") and "uint32 nanosec" in time
 
 
 def test_sequence_numbers_provenance_and_publish_times(tmp_path):
