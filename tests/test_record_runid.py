@@ -203,7 +203,7 @@ def test_node_handlers_survive_nan_inf_huge_and_negative_fields_and_count_them(t
         def times(ts):
             published, invalid = sea.published, sea.gate.invalid.get("/flap_state", 0)
             sea.on_times(ts)
-            good = sum(1 for t in ts if math.isfinite(t) and t >= 0)
+            good = sum(1 for t in ts if 0 <= t < 2.0**31)
             assert sea.published - published == good
             assert sea.gate.invalid.get("/flap_state", 0) - invalid == len(ts) - good
 

@@ -16,7 +16,6 @@ it is empty (it goes out in ``/wave_spectrum``, and the other nodes adopt it).
 
 from __future__ import annotations
 
-import math
 import struct
 
 from oswec_interfaces.msg import FlapState, SeaState, WaveSpectrum
@@ -30,6 +29,7 @@ from .convert import RunGate, sea_state_msgs, wave_to_msg
 from .params import DEVICE_PARAM, DT_PARAM, RUN_ID_PARAM, declare_model, load_device_param, model_params
 
 NAME = "sea_state"
+MAX_TIME = 2.0**31  # [s] the range of a builtin_interfaces/Time (int32 seconds)
 
 
 class SeaStateNode(TwinNode):
@@ -78,8 +78,9 @@ class SeaStateNode(TwinNode):
 
     def on_times(self, times: list[float]) -> None:
         """Publish the sea state at each simulation time [s] of ``times`` (in the order they came);
-        a time that is no step of a run (negative, not finite) is counted as invalid."""
-        valid = [t for t in times if math.isfinite(t) and t >= 0]
+        a time that is no step of a run (negative, not finite, beyond what a stamp holds) is counted
+        as invalid."""
+        valid = [t for t in times if 0 <= t < MAX_TIME]
         for _ in range(len(times) - len(valid)):
             self.gate.reject("/flap_state")
         times = valid

@@ -108,10 +108,23 @@ def expected_steps(provenance: dict) -> tuple[float | None, int | None]:
     return dt, int(round(duration / dt)) if dt and duration else None
 
 
-def ledger_of(bag, dt: float | None = None) -> LossLedger:
-    """The ledger of what a :class:`oswec_ros.record.Bag` holds (its provenance gives the run length)."""
-    prov_dt, n = expected_steps(bag.provenance)
-    ledger = LossLedger(bag.topic_types(), dt or prov_dt or 1.0, n)
+def recorded_topics(bag) -> list[str]:
+    """The topics a bag was recording: its channels, and those its metadata.yaml lists (a recorder
+    killed before its first chunk leaves no channel record, but the metadata of its start)."""
+    topics = list(bag.topic_types())
+    info = (bag.metadata or {}).get("rosbag2_bagfile_information", {})
+    for entry in info.get("topics_with_message_count") or []:
+        name = entry.get("topic_metadata", {}).get("name")
+        if name and name not in topics:
+            topics.append(name)
+    return topics
+
+
+def ledger_of(bag, topics=None) -> LossLedger:
+    """The ledger of what a :class:`oswec_ros.record.Bag` holds (its provenance gives the run length);
+    ``topics``: the topics it was recording (default :func:`recorded_topics`)."""
+    dt, n = expected_steps(bag.provenance)
+    ledger = LossLedger(topics or recorded_topics(bag), dt or 1.0, n)
     for m in bag.messages():
         ledger.note(m.topic, m.log_time, m.sequence)
     return ledger

@@ -22,7 +22,7 @@ from pathlib import Path
 from mcap.writer import CompressionType, Writer
 
 from .bag import LOCK_NAME, bag_is_being_recorded, bag_metadata, write_metadata_yaml
-from .loss import ledger_of
+from .loss import ledger_of, recorded_topics
 from .reader import Bag, BagError, scan_records
 from ..messages import stamp_of
 from .schema import TopicInfo
@@ -79,13 +79,14 @@ def recover(path: str | Path) -> Recovery:
     if bag.finished:
         raise BagError(f"{bag.mcap_path}: finished already, nothing to recover")
     scan = scan_records(bag.mcap_path)
+    topics = recorded_topics(bag)  # before metadata.yaml is rewritten from what is left
     backup = bag.mcap_path.with_name(bag.mcap_path.name + ".unfinished")
     os.replace(bag.mcap_path, backup)
     tmp = bag.mcap_path.with_name(bag.mcap_path.name + ".tmp")
     unfinished = Bag(backup)
     counts, span = _rewrite(unfinished, tmp)
     os.replace(tmp, bag.mcap_path)
-    ledger = ledger_of(unfinished)
+    ledger = ledger_of(unfinished, topics)
     if bag.metadata is not None:
         topics = [(_topic_info(unfinished, c), counts[c.topic]) for c in unfinished.channels.values()]
         write_metadata_yaml(bag.path, bag_metadata(bag.mcap_path.name, topics, *span, complete=False,
