@@ -91,6 +91,12 @@ class SteppingPolicy:
         """The current state (at start: step 0, to publish before any command)."""
         return self.sim.output
 
+    def begin(self, now: float) -> StepOutput:
+        """State 0 goes out at wall time ``now`` [s]: the command timeout counts from here, not from
+        construction (building the simulator can take seconds on a loaded machine). Returns it."""
+        self.waiting_since = self.last_heard = now
+        return self.sim.output
+
     @property
     def steps_per_tick(self) -> int:
         """How often the node may call :meth:`on_tick` in a row while it advances."""

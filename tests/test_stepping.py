@@ -204,3 +204,11 @@ def test_policy_driven_run_equals_the_batch_core(mode):
     assert summary.run.power.mean_power == pytest.approx(headless.summary.power.mean_power, rel=1e-12)
     assert summary.run.max_abs_pitch == pytest.approx(headless.summary.max_abs_pitch, rel=1e-12)
     assert summary.run.pto == "damper" and summary.complete
+
+
+def test_the_command_timeout_counts_from_the_first_state_not_from_construction():
+    """Building the simulator can take seconds on a loaded machine (JIT): step 0 must not fall back."""
+    p = policy()  # built at wall time 0
+    p.begin(ms(5000.0))  # state 0 goes out 5 s later
+    assert p.on_tick(ms(6000.0), True) is None and faults(p) == {}
+    assert p.on_tick(ms(7100.0), True).fallback is not None

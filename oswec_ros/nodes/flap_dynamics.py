@@ -102,7 +102,7 @@ class FlapDynamicsNode(TwinNode):
                                      now=time.monotonic(), run_id=self.gate.run_id,
                                      foreign=self.gate.foreign, **rules)
         self.get_logger().info(f"{self.mode} run: {self.n_steps} steps of {self.dt} s")
-        self.publish(self.policy.output)
+        self.publish(self.policy.begin(time.monotonic()))
 
     def publish(self, out) -> None:
         self.state_pub.publish(flap_state_msg(out, self.gate.run_id))  # first: the controller's answer is the critical path
