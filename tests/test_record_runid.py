@@ -45,9 +45,11 @@ def test_a_stray_sea_state_on_the_domain_is_ignored_and_counted(tmp_path, hydro_
     stray = subprocess.Popen([sys.executable, "-m", "oswec_ros.nodes.sea_state", "--ros-args",
                               "-p", f"device:={DEVICE}", "-p", "run_id:=stray", "-p", "wave.hs:=3.3",
                               "-p", "wave.n_components:=20"], env=launch.ros_environment(log_dir=str(tmp_path)),
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
-        time.sleep(3.0)  # its latched /wave_spectrum is out before the twin starts
+        deadline = time.monotonic() + 60  # its latched /wave_spectrum is out before the twin starts
+        while "run stray" not in stray.stderr.readline():
+            assert time.monotonic() < deadline and stray.poll() is None, "the stray sea_state never started"
         result, bag = _recorded_run(tmp_path, hydro_cache, "twin-a")
     finally:
         stray.send_signal(signal.SIGINT)
