@@ -14,7 +14,7 @@ The bag folder is reserved (created) before anything else, so two runs never sha
 failed start removes it again. Exit status (docs/twin.md, "Faults"): 0 a complete run without
 faults, 1 an incomplete or failed run (Ctrl-C, SIGTERM, SIGHUP, a full disk), 2 bad input or a
 refused start, 3 a complete run with faults (fallbacks, late/stale/rejected commands, a node
-that died, lost messages) unless ``--allow-faults``.
+that died, lost messages, messages of another run) unless ``--allow-faults``.
 """
 
 from __future__ import annotations
@@ -67,6 +67,11 @@ def twin(
     keep: bool = typer.Option(False, help="Keep the work folder (params file, node logs)."),
     allow_faults: bool = typer.Option(False, "--allow-faults", help="Exit 0, not 3, for a complete run "
                                       "with faults (fallbacks, lost messages, a node that died)."),
+    standard_topics: bool = typer.Option(True, "--standard-topics/--no-standard-topics",
+                                         help="Publish (and record) /joint_states, /markers, /diagnostics "
+                                         "for RViz, Foxglove and PlotJuggler."),
+    foxglove: int = typer.Option(None, "--foxglove", help="Serve the run live to Foxglove on "
+                                 "ws://127.0.0.1:PORT (e.g. 8765)."),
 ) -> None:
     """Run the digital twin: sea_state, pto_controller and flap_dynamics nodes over ROS 2, recorded."""
     from rich.console import Console
@@ -85,9 +90,12 @@ def twin(
     if record:
         _reserve(console, bag_dir)
     run = TwinCommand(console, config, name, bag_dir if record else None, target, in_process, keep)
+    overrides = _overrides(set_, device, mode, duration, output)
+    if standard_topics or foxglove:
+        run.extra_followers = ("standard_topics",)
+        overrides += [f"standard_topics.foxglove_port={foxglove}"] if foxglove else []
     with _signals_as_interrupt() as stopped:
-        code = run.execute(_overrides(set_, device, mode, duration, output), domain_id, json_out,
-                           allow_faults, stopped)
+        code = run.execute(overrides, domain_id, json_out, allow_faults, stopped)
     raise typer.Exit(code)
 
 
@@ -157,6 +165,7 @@ class TwinCommand:
         self.target, self.in_process, self.keep = target, in_process, keep
         self.work_dir = Path(tempfile.mkdtemp(prefix="oswec-twin-"))
         self.viewer, self.started = None, False
+        self.extra_followers: tuple[str, ...] = ()  # e.g. standard_topics
 
     def execute(self, overrides: list[str], domain_id, json_out, allow_faults: bool, stopped) -> int:
         from ..nodes import launch
@@ -181,13 +190,16 @@ class TwinCommand:
 
     def _run(self, overrides: list[str], domain_id):
         from ..nodes import launch
+        from ..record import TWIN_TOPICS
         from ..rosenv import discovery_range
         from .progress import progress_bar
 
-        extra = []
+        extra = list(self.extra_followers)
         if self.bag_dir is not None:
             extra.append("recorder")
             overrides += [f"recorder.bag={self.bag_dir}", f"recorder.run_name={self.name}"]
+            if "standard_topics" in extra:  # record them like the rest
+                overrides.append(f"recorder.topics=[{', '.join(TWIN_TOPICS)}]")
         cfg = launch.TwinConfig(self.config, overrides)
         env = launch.ros_environment(domain_id)
         params = launch.checked_node_params(cfg, tuple(extra) + (("rerun_bridge",) if self.target else ()))
@@ -287,7 +299,10 @@ def _report(console, result, json_out: Path | None) -> None:
 
 def _node_faults(console, result) -> list[str]:
     """The run's faults: the simulator's counts, and nodes that did not end cleanly (-2: SIGINT)."""
-    faults = [f"{count} {kind}" for kind, count in (result.summary or {}).get("faults", {}).items() if count]
+    summary = result.summary or {}
+    faults = [f"{count} {kind}" for kind, count in summary.get("faults", {}).items() if count]
+    faults += [f"{count} {topic} of another run ignored" for topic, count in summary.get("foreign", {}).items()
+               if count]
     for node, code in result.exit_codes.items():
         if code not in (0, None, -2):
             faults.append(f"{node} exited with code {code}")

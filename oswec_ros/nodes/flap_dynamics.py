@@ -36,7 +36,6 @@ class FlapDynamicsNode(TwinNode):
               "'zero' or 'hold'"),
         Param("startup_timeout", 60.0, "wall time to wait for the other nodes [s]", positive, "> 0 [s]"),
         Param("summary_path", "", "write the run summary here (JSON); empty = don't"),
-        Param("run_id", "", "written into the summary: the launcher reads only its own run's"),
         Param("output_path", "", "write the time series here (NetCDF); empty = don't"),
         HYDRO_CACHE_PARAM,
         Param("realtime_priority", 50, "realtime mode: SCHED_FIFO priority 1-99 for the stepping "
@@ -143,7 +142,7 @@ class FlapDynamicsNode(TwinNode):
         result, summary = self.policy.outcome()
         self.get_logger().info("\n" + summary.text())
         if self.p["summary_path"]:
-            Path(self.p["summary_path"]).write_text(json.dumps({**summary.as_dict(), "run_id": self.p["run_id"]}, indent=2))
+            Path(self.p["summary_path"]).write_text(json.dumps(summary.as_dict(), indent=2))
         if self.p["output_path"]:
             result.to_netcdf(self.p["output_path"])
 

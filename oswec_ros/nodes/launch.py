@@ -47,7 +47,7 @@ FOLLOW_GRACE = 15.0  # [s] for the followers to take the run's last messages and
 POLL = 0.1  # [s] between the launcher's looks at its nodes
 # One value for every node, set once under /** (or an option): a per-node dt would label one
 # node's steps with another's times, a per-node device would mix two flaps in one run.
-SHARED = ("device", "dt", "hydro_cache")
+SHARED = ("device", "dt", "hydro_cache", "run_id")
 
 
 class TwinError(RuntimeError):
@@ -307,8 +307,8 @@ def _write_params(cfg: TwinConfig, work_dir: Path, extra_nodes: tuple[str, ...],
     fd = data.setdefault("flap_dynamics", {}).setdefault("ros__parameters", {})
     fd.setdefault("summary_path", str(work_dir / "summary.json"))
     fd["wait_for"] = list(NODES[:-1] + tuple(extra_nodes))
-    if run_id:
-        fd["run_id"] = run_id
+    if run_id:  # every node's: they ignore (and count) messages of any other run
+        data.setdefault("/**", {}).setdefault("ros__parameters", {})["run_id"] = run_id
     params_file = work_dir / "params.yaml"
     for node in set(extra_nodes) & set(FOLLOWERS):
         data.setdefault(node, {}).setdefault("ros__parameters", {}).setdefault("stop_with_clock", True)
