@@ -55,7 +55,7 @@ class LiveTwin:
             "flap_dynamics.mode=realtime", "flap_dynamics.duration=120", "flap_dynamics.realtime_priority=0",
             f"recorder.bag={self.bag}", f"recorder.topics={json.dumps(ALL_TOPICS)}",
             "rerun_bridge.sink=save", f"rerun_bridge.rrd_path={tmp / 'run.rrd'}",
-            "standard_topics.run_id=live-test", f"standard_topics.foxglove_port={self.port}",
+            f"standard_topics.foxglove_port={self.port}",
             "standard_topics.marker_period=0.1", "standard_topics.diagnostics_period=0.2"])
         env = launch.ros_environment(log_dir=str(tmp))
         self.started = threading.Event()
@@ -211,7 +211,7 @@ def test_standard_topics_carry_the_hinge_the_scene_and_the_diagnostics(live, ros
     assert {m.ns for m in markers.markers} >= {"flap", "base", "seabed", "water_line"}
     (diag,) = _receive(ros, "/diagnostics", DiagnosticArray)
     values = {kv.key: kv.value for kv in diag.status[0].values}
-    assert values["run id"] == "live-test" and int(values["steps"]) > 0
+    assert len(values["run id"]) == 32 and int(values["steps"]) > 0  # the launcher's run id
     assert float(values["step rate [steps/s]"]) == pytest.approx(10.0, rel=0.5)  # realtime, 0.1 s steps
     assert values["steps without a PTO command"] == "0"
 

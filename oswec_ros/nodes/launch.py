@@ -27,7 +27,6 @@ import subprocess
 import sys
 import tempfile
 import time
-import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,6 +34,7 @@ import yaml
 
 from ..config import ConfigError, PtoConfig, WaveSpec, load_device, read_yaml
 from ..domain import HOLDER_ENV, DomainError, hold_domain_id, holder_pid, reserve_domain_id
+from ..messages import new_run_id
 from ..progress import Progress
 from ..rosenv import apply_defaults
 from .base import LAUNCHER_PID, ParameterError
@@ -361,7 +361,7 @@ def run_processes(cfg: TwinConfig, *, work_dir: Path, env: dict, extra_nodes: tu
     started, e.g. to kill and restart one in a test. TwinError (nothing ran) if a node refused
     its start.
     """
-    run_id = uuid.uuid4().hex
+    run_id = new_run_id()
     params_file, summary_path = _write_params(cfg, work_dir, extra_nodes, run_id)
     nodes = NodeProcesses(params_file, env, work_dir)
     try:
@@ -387,7 +387,7 @@ def run_in_process(cfg: TwinConfig, *, work_dir: Path, extra_nodes: tuple[str, .
 
     from .base import make_executor
 
-    run_id = uuid.uuid4().hex
+    run_id = new_run_id()
     params_file, summary_path = _write_params(cfg, work_dir, extra_nodes, run_id)
     if env is not None:
         os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]  # rclpy.init reads it from the environment

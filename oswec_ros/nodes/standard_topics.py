@@ -30,12 +30,12 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from oswec_interfaces.msg import FlapState, PowerReport, PtoCommand, SeaState
 
-from ..messages import from_time, invalid_flap_state
+from ..messages import RunGate, from_time, invalid_flap_state
 from ..record.schema import STANDARD_TOPICS, TWIN_TOPICS
 from ..viz import FlapScene
 from .base import STEP_QOS, Param, TwinNode, non_negative, positive, run
 from .follow import FOLLOW_PARAMS, FOLLOW_QOS, FollowsRun
-from .params import DEVICE_PARAM, load_device_param
+from .params import DEVICE_PARAM, RUN_ID_PARAM, load_device_param
 
 NAME = "standard_topics"
 FRAME = "world"
@@ -87,7 +87,7 @@ class StandardTopicsNode(FollowsRun, TwinNode):
 
     PARAMS = (
         DEVICE_PARAM,
-        Param("run_id", "", "run name reported in /diagnostics"),
+        RUN_ID_PARAM,
         Param("marker_period", 0.5, "simulation time between /markers [s]", positive, "> 0 [s]"),
         Param("diagnostics_period", 1.0, "wall time between /diagnostics [s]", positive, "> 0 [s]"),
         Param("foxglove_port", 0, "Foxglove WebSocket server port on 127.0.0.1 (0 = off)",
@@ -107,6 +107,7 @@ class StandardTopicsNode(FollowsRun, TwinNode):
         self.commands: set[int] = set()
         self.elevation, self.next_marker, self.last = 0.0, 0.0, None
         self.rate = _StepRate()
+        self.gate = RunGate(self.p["run_id"])
         self.foxglove = FoxgloveBridge(self.p["foxglove_port"]) if self.p["foxglove_port"] else None
         topics = {"/sea_state": (SeaState, self.on_sea_state, FOLLOW_QOS, False),
                   "/pto_command": (PtoCommand, self.on_command, FOLLOW_QOS, False),
@@ -121,32 +122,44 @@ class StandardTopicsNode(FollowsRun, TwinNode):
         if self.foxglove is not None:
             self.foxglove.log(topic, serialize_message(msg), stamp_ns)
 
-    def on_sea_state(self, msg: SeaState, info) -> None:
+    def on_sea_state(self, msg: SeaState, info) -> bool:
+        if not self.gate.admit("/sea_state", msg.run_id):
+            return False
         self.elevation = msg.elevation
+        return True
 
-    def on_command(self, msg: PtoCommand, info) -> None:
+    def on_command(self, msg: PtoCommand, info) -> bool:
+        if not self.gate.admit("/pto_command", msg.run_id):
+            return False
         _match(msg.step, self.waiting, self.commands)
+        return True
 
-    def on_power(self, data: bytes, info) -> None:
+    def on_power(self, data: bytes, info) -> bool:
         self.foxglove.log("/power", data, info["source_timestamp"])
+        return True
 
-    def on_flap_state(self, msg: FlapState, info) -> None:
+    def on_flap_state(self, msg: FlapState, info) -> bool:
+        if not self.gate.admit("/flap_state", msg.run_id):
+            return False
         if invalid_flap_state(msg):
             self.invalid += 1
-            return
+            self.gate.reject("/flap_state")
+            return False
         _match(msg.step, self.commands, self.waiting)
         self.steps += 1
         self.rate.add(1)
-        stamp_ns = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
+        stamp = msg.header.stamp
+        stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         self._publish(self.joint_pub, "/joint_states", JointState(
-            header=Header(stamp=msg.stamp), name=[JOINT], position=[msg.pitch],
+            header=Header(stamp=stamp), name=[JOINT], position=[msg.pitch],
             velocity=[msg.pitch_rate], effort=[msg.torque_pto]), stamp_ns)
-        t = from_time(msg.stamp)
+        t = from_time(stamp)
         if t >= self.next_marker:
             self.next_marker = t + self.p["marker_period"]
             self._publish(self.marker_pub, "/markers",
-                          scene_markers(self.scene, msg.pitch, self.elevation, msg.stamp), stamp_ns)
+                          scene_markers(self.scene, msg.pitch, self.elevation, stamp), stamp_ns)
         self.last = msg
+        return True
 
     def _count_uncommanded(self) -> None:
         """A step whose command has not come ``COMMAND_HORIZON`` steps later got none (fallback, late)."""
@@ -159,15 +172,15 @@ class StandardTopicsNode(FollowsRun, TwinNode):
 
     def publish_diagnostics(self) -> None:
         self._count_uncommanded()
-        stamp = self.last.stamp if self.last is not None else Time()
+        stamp = self.last.header.stamp if self.last is not None else Time()
         faults = {"steps without a PTO command": self.uncommanded, "invalid flap states": self.invalid,
                   "lost messages": sum(self.lost.values())}
-        values = {"run id": self.p["run_id"], "steps": self.steps,
+        values = {"run id": self.gate.run_id, "steps": self.steps,
                   "simulation time [s]": f"{from_time(stamp):.3f}",
                   "step rate [steps/s]": f"{self.rate.per_second():.1f}", **faults}
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if any(faults.values()) else DiagnosticStatus.OK,
-            name="oswec_ros: twin run", hardware_id=self.p["run_id"] or "oswec_twin",
+            name="oswec_ros: twin run", hardware_id=self.gate.run_id or "oswec_twin",
             message="faults seen" if any(faults.values()) else "running",
             values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
         self._publish(self.diag_pub, "/diagnostics", DiagnosticArray(header=Header(stamp=stamp), status=[status]),
