@@ -23,7 +23,7 @@ app = typer.Typer(
 # command name -> its module under oswec_ros.commands (one module may register several)
 COMMANDS: dict[str, str] = {
     "site": "site", "design": "site", "hydro": "hydro", "simulate": "simulate", "twin": "twin",
-    "replay": "replay", "study": "study", "aep": "aep",
+    "replay": "replay", "study": "study", "aep": "aep", "score": "score",
 }
 
 

@@ -4,6 +4,7 @@
         (--wave regular --height H --period T | --wave irregular --hs HS --tp TP
          --spectrum pm|jonswap --seed N) [--duration 400] [--dt 0.1] [--ramp 100]
         [--pto damper --damping 12000] [--radiation convolution|state_space]
+        [--controller SPEC [--controller-param k=v ...]]
         [--out run.nc] [--json summary.json]
 
 The sea is a :class:`oswec_ros.config.WaveSpec` and the PTO a
@@ -102,12 +103,21 @@ def summary_rows(device_name: str, result, wall_time: float) -> list[tuple[str, 
     ]
 
 
+def controller_pto(spec: str, pairs, hydro, dt: float, sea, pto_cfg):
+    """The controller ``spec`` (see :mod:`oswec_ros.control.loader`) as a PTO law, under the PTO
+    configuration's torque and stroke limits."""
+    from ..control import ControllerPto, Limits, load_controller, parse_params, plant_description
+    limits = Limits(torque_limit=pto_cfg.torque_limit or math.inf, stroke_limit=pto_cfg.stroke_limit or math.inf)
+    law = load_controller(spec, parse_params(pairs))
+    return ControllerPto(law, plant_description(hydro, dt, limits=limits, sea_state=sea))
+
+
 def run(device: Path, *, wave: str = "regular", height=None, period=None, hs=None, tp=None, spectrum=None,
         gamma=None, seed=None, n_components=None, discretisation=None, ramp=None, direction=None,
         duration: float = 400.0, dt: float = 0.1, pto: Optional[str] = None, damping=None, stiffness=None,
         torque_limit=None, stroke_limit=None, drag: float = 0.0, radiation: str = "convolution",
         out: Optional[Path] = None, json_path: Optional[Path] = None, cache_dir: Optional[Path] = None,
-        progress: bool = True) -> int:
+        progress: bool = True, controller: Optional[str] = None, controller_params=()) -> int:
     """Do the work of the command; returns the exit code. The wave and PTO options are the
     fields of :class:`WaveSpec` and :class:`PtoConfig` (None: the model's or the device's value)."""
     from rich.console import Console
@@ -131,7 +141,9 @@ def run(device: Path, *, wave: str = "regular", height=None, period=None, hs=Non
                              stroke_limit=stroke_limit)
         with progress_bar(err, enabled=progress) as bars:
             h = hydro_pkg.get_hydro(dev, cache_dir=cache_dir, progress=bars)
-            result = simulate(h, sea, pto_from_config(pto_cfg, h), duration, dt, drag=drag,
+            law = (pto_from_config(pto_cfg, h) if controller is None
+                   else controller_pto(controller, controller_params, h, dt, sea, pto_cfg))
+            result = simulate(h, sea, law, duration, dt, drag=drag,
                               water_depth=dev.water_depth, radiation=radiation, progress=bars)
     except (ConfigError, ValueError, DivergenceError) as e:  # HydroError is a ValueError
         err.print(f"[red]error:[/] {escape(str(e))}")
@@ -187,13 +199,19 @@ def command(
     json_path: Optional[Path] = typer.Option(None, "--json", help="write the summary to this JSON file"),
     cache_dir: Optional[Path] = typer.Option(None, "--cache-dir", help="hydro cache folder"),
     no_progress: bool = typer.Option(False, "--no-progress", help="no progress bars"),
+    controller: Optional[str] = typer.Option(None, "--controller",
+                                             help="a controller instead of --pto: a built-in name, "
+                                                  "path/to/file.py:Class or package.module:Class (docs/control.md)"),
+    controller_param: list[str] = typer.Option([], "--controller-param",
+                                               help="a controller parameter KEY=VALUE (repeatable)"),
 ) -> None:
     """Headless Cummins time-domain run of a device in regular or irregular waves."""
     code = run(device, wave=wave, height=height, period=period, hs=hs, tp=tp, spectrum=spectrum, gamma=gamma,
                seed=seed, n_components=n_components, discretisation=discretisation, ramp=ramp,
                direction=direction, duration=duration, dt=dt, pto=pto, damping=damping, stiffness=stiffness,
                torque_limit=torque_limit, stroke_limit=stroke_limit, drag=drag, radiation=radiation, out=out,
-               json_path=json_path, cache_dir=cache_dir, progress=not no_progress)
+               json_path=json_path, cache_dir=cache_dir, progress=not no_progress, controller=controller,
+               controller_params=controller_param)
     if code:
         raise typer.Exit(code)
 

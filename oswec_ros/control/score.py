@@ -1,0 +1,189 @@
+"""The scorecard: a controller in a fixed set of sea states against the theoretical limits (no ROS).
+
+:func:`score_controller` runs the controller headless (:func:`oswec_ros.chain.simulate`) in every
+sea of a seas file (config/score/seas.yaml) under the limits of a limits file
+(config/score/limits.yaml) and returns one :class:`SeaScore` per sea; :func:`write_report`
+writes score.json, score.md and PNG plots; :func:`rank` orders several reports.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..chain import simulate
+from ..config import WaveSpec
+from .adapter import ControllerPto, plant_description
+from .base import Limits
+from .limits import constrained_bound, unconstrained_limit
+from .loader import ControllerError, load_controller
+
+
+@dataclass(frozen=True)
+class SeaScore:
+    """One sea state's figures. Powers [W], torque [N m], pitch [rad], times [s]."""
+
+    sea: str
+    mean_power: float
+    unconstrained_limit: float
+    constrained_bound: float
+    ratio_unconstrained: float
+    ratio_constrained: float
+    peak_to_mean: float
+    torque_p95: float
+    pitch_p95: float
+    torque_violations: int     # steps with |torque| above the limit (the PTO saturates: expect 0)
+    stroke_violations: int     # steps with |pitch| above the stroke limit
+    passivity_violations: int  # steps with absorbed power < 0 (reactive power)
+    step_time_mean: float
+    step_time_max: float
+
+
+def read_seas(path: str | Path) -> tuple[list[WaveSpec], list[str], float]:
+    """(wave specs, names, scored duration [s]) of a seas file; ValueError naming the file and sea."""
+    data = _yaml(path)
+    ramp = float(data.get("ramp_time", 100.0))
+    specs, names = [], []
+    for i, entry in enumerate(data.get("seas") or []):
+        entry = dict(entry)
+        name = entry.pop("name", f"sea_{i}")
+        try:
+            specs.append(WaveSpec(ramp_time=ramp, **entry))
+        except Exception as e:  # noqa: BLE001 - pydantic's message, on one line
+            raise ValueError(f"{path}: sea {name!r}: {' '.join(str(e).split())}") from None
+        names.append(name)
+    if not specs:
+        raise ValueError(f"{path}: no seas (expected a 'seas' list)")
+    return specs, names, float(data.get("duration", 600.0))
+
+
+def read_limits(path: str | Path) -> tuple[Limits, str | None]:
+    """(Limits, device file or None) of a limits file."""
+    data = _yaml(path)
+    try:
+        limits = Limits(torque_limit=float(data.get("torque_limit", math.inf)),
+                        stroke_limit=float(data.get("stroke_limit", math.inf)))
+    except ValueError as e:
+        raise ValueError(f"{path}: {e}") from None
+    return limits, data.get("device")
+
+
+def _yaml(path):
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except FileNotFoundError:
+        raise ValueError(f"{path}: file not found") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a mapping")
+    return data
+
+
+def score_sea(hydro, wave, name: str, spec: str, params: dict, limits: Limits, duration: float,
+              dt: float = 0.1) -> tuple[SeaScore, object]:
+    """Run ``spec`` in ``wave`` for ramp + ``duration`` [s]; (its SeaScore, the SimulationResult)."""
+    plant = plant_description(hydro, dt, limits=limits, sea_state=wave)
+    pto = ControllerPto(load_controller(spec, params), plant)
+    total = round((wave.ramp_time + duration) / dt) * dt
+    result = simulate(hydro, wave, pto, total, dt, water_depth=wave.water_depth)
+    ds = result.dataset.sel(time=slice(wave.ramp_time, None))
+    power, torque, pitch = (np.asarray(ds[k]) for k in ("power", "torque_pto", "pitch"))
+    mean = result.summary.power.mean_power
+    window = (wave.ramp_time, wave.ramp_time + min(duration, 200.0))
+    p_lim = unconstrained_limit(hydro, wave)
+    p_con = constrained_bound(hydro, wave, torque_limit=limits.torque_limit, stroke_limit=limits.stroke_limit,
+                              window=window)
+    times = np.asarray(pto.step_times)
+    score = SeaScore(
+        sea=name, mean_power=mean, unconstrained_limit=p_lim, constrained_bound=p_con,
+        ratio_unconstrained=mean / p_lim, ratio_constrained=mean / p_con,
+        peak_to_mean=float(np.max(power) / mean) if mean > 0 else math.nan,
+        torque_p95=float(np.percentile(np.abs(torque), 95)), pitch_p95=float(np.percentile(np.abs(pitch), 95)),
+        torque_violations=int(np.sum(np.abs(torque) > limits.torque_limit * (1 + 1e-9))),
+        stroke_violations=int(np.sum(np.abs(pitch) > limits.stroke_limit)),
+        passivity_violations=int(np.sum(power < 0)),
+        step_time_mean=float(times.mean()), step_time_max=float(times.max()))
+    return score, result
+
+
+def score_controller(hydro, spec: str, params: dict, seas_file, limits: Limits, dt: float = 0.1):
+    """[(SeaScore, SimulationResult)] of ``spec`` in every sea of ``seas_file``."""
+    load_controller(spec, params)  # fail before any run
+    specs, names, duration = read_seas(seas_file)
+    return [score_sea(hydro, s.build(water_depth=hydro.water_depth), n, spec, params, limits, duration, dt)
+            for s, n in zip(specs, names)]
+
+
+def write_report(out: Path, spec: str, params: dict, limits: Limits, runs, device: str) -> dict:
+    """score.json, score.md and PNG plots in ``out``; returns the JSON document."""
+    out.mkdir(parents=True, exist_ok=True)
+    scores = [s for s, _ in runs]
+    doc = {"controller": spec, "params": params, "device": device, "limits": asdict(limits),
+           "runner": "headless (chain.simulate)",
+           "mean_ratio_unconstrained": float(np.mean([s.ratio_unconstrained for s in scores])),
+           "mean_ratio_constrained": float(np.mean([s.ratio_constrained for s in scores])),
+           "seas": [asdict(s) for s in scores]}
+    (out / "score.json").write_text(json.dumps(doc, indent=2, default=_json) + "\n")
+    (out / "score.md").write_text(markdown(doc))
+    _plots(out, scores, runs)
+    return doc
+
+
+def _json(v):
+    return None if isinstance(v, float) and not math.isfinite(v) else str(v)
+
+
+def markdown(doc: dict) -> str:
+    """The report's markdown table."""
+    lines = [f"# Scorecard: {doc['controller']}", "",
+             f"Device {doc['device']}; limits {doc['limits']}; {doc['runner']}.", "",
+             "| sea | mean power [kW] | / unconstrained | / constrained | peak/mean | p95 torque [kN m] | "
+             "p95 pitch [deg] | stroke viol. | passivity viol. | ms/step |", "|" + "---|" * 10]
+    for s in doc["seas"]:
+        lines.append(f"| {s['sea']} | {s['mean_power'] / 1e3:.4g} | {s['ratio_unconstrained']:.3f} | "
+                     f"{s['ratio_constrained']:.3f} | {s['peak_to_mean']:.3g} | {s['torque_p95'] / 1e3:.4g} | "
+                     f"{math.degrees(s['pitch_p95']):.3g} | {s['stroke_violations']} | "
+                     f"{s['passivity_violations']} | {1e3 * s['step_time_mean']:.3g} |")
+    lines += ["", f"Mean ratio to the unconstrained limit: {doc['mean_ratio_unconstrained']:.3f}; "
+                  f"to the constrained bound: {doc['mean_ratio_constrained']:.3f}.", ""]
+    return "\n".join(lines)
+
+
+def _plots(out: Path, scores, runs) -> None:
+    import matplotlib.pyplot as plt
+    names = [s.sea for s in scores]
+    fig, ax = plt.subplots(figsize=(8, 4))
+    x = np.arange(len(names))
+    ax.bar(x - 0.2, [s.ratio_unconstrained for s in scores], 0.4, label="/ unconstrained limit")
+    ax.bar(x + 0.2, [s.ratio_constrained for s in scores], 0.4, label="/ constrained bound")
+    ax.set_xticks(x, names, rotation=45, ha="right")
+    ax.set_ylabel("mean absorbed power ratio [-]")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "ratios.png", dpi=100)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for (s, r) in runs:
+        ax.plot(r.dataset.time, r.dataset.power_mean / 1e3, label=s.sea)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("running mean power [kW]")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "power.png", dpi=100)
+    plt.close(fig)
+
+
+def rank(dirs: list[Path]) -> list[tuple[str, float, float, str]]:
+    """(controller, mean ratio to the unconstrained limit, to the constrained bound, dir), best first."""
+    rows = []
+    for d in dirs:
+        path = Path(d) / "score.json"
+        if not path.is_file():
+            raise ControllerError(f"--compare {d}: no score.json there")
+        doc = json.loads(path.read_text())
+        rows.append((doc["controller"], doc["mean_ratio_unconstrained"], doc["mean_ratio_constrained"], str(d)))
+    return sorted(rows, key=lambda r: -r[1])
