@@ -74,7 +74,7 @@ def constrained_bound(hydro, sea, *, torque_limit: float = math.inf, stroke_limi
     solver = osqp.OSQP()
     solver.setup(P=p, q=q, A=sparse.csc_matrix(np.vstack(rows)), l=np.concatenate(lo), u=np.concatenate(hi),
                  verbose=False, eps_abs=1e-7, eps_rel=1e-7, max_iter=20000, polishing=True)
-    res = solver.solve()
+    res = solver.solve(raise_error=False)
     if res.x is None or not np.all(np.isfinite(res.x)):
         raise RuntimeError(f"constrained_bound: the QP failed ({res.info.status})")
     y = res.x[:n] + 1j * res.x[n:]

@@ -267,7 +267,7 @@ class MPC(Controller):
         f = self._excitation_forecast()
         q, l, u = self._linear_terms(x0, obs.pitch, f, self._bounds())
         self.solver.update(q=q, l=l, u=u)
-        res = self.solver.solve()
+        res = self.solver.solve(raise_error=False)
         ok = res.x is not None and np.all(np.isfinite(res.x))
         u_opt = res.x[:self.n] * self.u_scale if ok else np.zeros(self.n)
         theta = self.powers[:, 0, :] @ x0 + self.g_theta @ (u_opt + f)
