@@ -236,7 +236,7 @@ def run(node_name: str, cls: type[TwinNode], args: list[str] | None = None) -> i
     die_with_launcher()
     apply_defaults()
     rclpy.init(args=argv)
-    node = None
+    node = executor = None
     try:
         node = cls()
         executor = make_executor()
@@ -257,6 +257,9 @@ def run(node_name: str, cls: type[TwinNode], args: list[str] | None = None) -> i
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         if node is not None:
             node.finish()
+        if executor is not None:  # its threads end before the node goes (a hang at exit otherwise)
+            executor.shutdown(timeout_sec=2.0)
+        if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return int(getattr(node, "exit_code", 0) or 0)
