@@ -17,9 +17,9 @@ import xarray as xr
 
 from .dynamics import OUTPUT_FIELDS, OUTPUT_UNITS, ExcitationSeries, FlapSimulator, RadiationKernel
 from .hydro.coefficients import HingeHydro
-from .power import PowerSummary, incident_energy_flux, running_mean, cumulative_energy, summarize
+from .power import PowerSummary, capture_factor, incident_energy_flux, running_mean, cumulative_energy, summarize
 from .progress import Progress
-from .pto import PtoModel
+from .pto import PtoModel, optimal_passive_damping, passive_mean_power
 from .waves import WaveField
 
 _DESCRIPTIONS = {
@@ -62,6 +62,9 @@ class RunSummary:
     flap_width: float     # [m]
     rho: float            # [kg/m^3]
     g: float              # [m/s^2]
+    #: [-] what the same flap would capture in the same sea with its optimal passive damping
+    #: (frequency domain, :func:`optimal_passive_capture_factor`); NaN without a wave field
+    optimal_passive_capture_factor: float = math.nan
 
     def to_dict(self) -> dict:
         """Flat JSON-ready dict (power figures at the top level)."""
@@ -79,6 +82,20 @@ class SimulationResult:
     def to_netcdf(self, path: str | Path) -> None:
         """Write the time series (NetCDF4) with the summary in the global attributes."""
         self.dataset.to_netcdf(path)
+
+
+def optimal_passive_capture_factor(hydro: HingeHydro, wave, flux: float) -> float:
+    """Capture factor [-] of the flap ``hydro`` in ``wave`` with its optimal passive damping
+    (:func:`oswec_ros.pto.optimal_passive_damping`): the frequency-domain mean power
+    (:func:`oswec_ros.pto.passive_mean_power`) over ``flux`` [W/m] x the flap width.
+
+    The yardstick a run's own capture factor is read against; NaN for anything but a
+    :class:`WaveField` with wave energy (still water, a given excitation series).
+    """
+    if not isinstance(wave, WaveField) or not np.any(np.asarray(wave.amplitude) > 0) or not flux > 0:
+        return math.nan
+    power = passive_mean_power(hydro, wave, optimal_passive_damping(hydro, wave))
+    return capture_factor(power, flux, hydro.flap_width)
 
 
 def _wave_info(wave):
@@ -147,6 +164,7 @@ def result_from_rows(rows: np.ndarray, hydro: HingeHydro, wave: WaveField | Exci
         max_abs_pitch=float(np.max(np.abs(rows[:, _col("pitch")]))),
         max_abs_torque_pto=float(np.max(np.abs(rows[:, _col("torque_pto")]))),
         flap_width=hydro.flap_width, rho=rho, g=g,
+        optimal_passive_capture_factor=optimal_passive_capture_factor(hydro, wave, flux),
     )
     return SimulationResult(_dataset(rows, _elevation(wave, t), summary, hydro, radiation), summary)
 

@@ -126,6 +126,14 @@ class SpringDamper:
         return self.fixed_command(sea_state)
 
 
+def passive_mean_power(hydro: HingeHydro, sea_state: WaveField, damping: float) -> float:
+    """Frequency-domain mean absorbed power [W] of a passive damper ``damping`` [N m s/rad] in ``sea_state``:
+    ``P(c) = sum_j c |X_j a_j|^2 / (2 |Z_i(w_j) + c|^2)`` (linear theory, no PTO stiffness)."""
+    omega, amp = np.asarray(sea_state.omega, float), np.asarray(sea_state.amplitude, float)
+    f2 = np.abs(hydro.excitation_at(omega, sea_state.direction) * amp) ** 2
+    return float(np.sum(damping * f2 / (2.0 * np.abs(intrinsic_impedance(hydro, omega) + damping) ** 2)))
+
+
 def optimal_passive_damping(hydro: HingeHydro, sea_state: WaveField, method: str = "spectral") -> float:
     """Passive damping [N m s/rad] that maximises the mean absorbed power in ``sea_state``.
 
@@ -149,13 +157,11 @@ def optimal_passive_damping(hydro: HingeHydro, sea_state: WaveField, method: str
     if method != "spectral":
         raise ValueError(f"unknown optimal-damping method {method!r}; known: spectral, peak, energy")
     z = intrinsic_impedance(hydro, omega)
-    f2 = np.abs(hydro.excitation_at(omega, sea_state.direction) * amp) ** 2
     if omega.size == 1:
         return float(abs(z[0]))
 
     def minus_power(log_c):
-        c = np.exp(log_c)
-        return -np.sum(c * f2 / np.abs(z + c) ** 2)
+        return -passive_mean_power(hydro, sea_state, np.exp(log_c))
 
     # P(c) is smooth and unimodal in log c; bracket it by the component impedances
     lo, hi = np.log(np.min(np.abs(z))) - 2.0, np.log(np.max(np.abs(z))) + 2.0

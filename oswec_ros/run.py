@@ -60,7 +60,8 @@ def summary_text(s: dict) -> str:
         f"  mean absorbed power {r['mean_power'] / 1e3:.4g} kW over {r['window_start']:.0f}-"
         f"{r['window_end']:.0f} s, incident {r['incident_power'] / 1e3:.4g} kW "
         f"(J {r['energy_flux'] / 1e3:.4g} kW/m x {r['flap_width']} m)",
-        f"  capture width {r['capture_width']:.4g} m, capture factor {100 * r['capture_factor']:.4g} %",
+        f"  capture width {r['capture_width']:.4g} m, capture factor {100 * r['capture_factor']:.4g} % "
+        f"(with its optimal passive damping: {100 * r['optimal_passive_capture_factor']:.3g} %)",
         f"  max |pitch| {r['max_abs_pitch']:.4g} rad, max |PTO torque| "
         f"{r['max_abs_torque_pto'] / 1e3:.4g} kN m",
         "  faults: " + ", ".join(f"{k} {v}" for k, v in s["faults"].items()),

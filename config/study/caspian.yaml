@@ -31,7 +31,8 @@ runs:
   twin_config: config/twin/default.yaml
   mode: lockstep
 pto_cases:
-  - {name: study, law: damper, damping: 12000.0}   # [N m s/rad], the study's
+  - {name: study, law: damper, damping: 12000.0}   # [N m s/rad], Table 4-2 as printed (WEC-Sim's OSWEC example value)
+  - {name: study-kilo, law: damper, damping: 1.2e7}  # [N m s/rad], Table 4-2 read as 12000 kN m s/rad
   - {name: optimal, law: optimal_passive}          # tuned to each port's sea state
 width_sweep:            # headless chain runs
   widths: [18, 19, 20, 21, 22, 23]   # [m]

@@ -15,6 +15,7 @@ bem: {panel_size: 1.8, n_omega: 12, omega_min: 0.2, omega_max: 5.5}
 runs: {duration: 40.0, ramp_time: 10.0, dt: 0.1, twin_config: config/twin/default.yaml, mode: lockstep}
 pto_cases:
   - {name: study, law: damper, damping: 12000.0}
+  - {name: study-kilo, law: damper, damping: 1.2e7}
   - {name: optimal, law: optimal_passive}
 width_sweep:
   widths: [18, 23]

@@ -95,8 +95,9 @@ def summary_rows(device_name: str, result, wall_time: float) -> list[tuple[str, 
         ("wave power J", f"{p.energy_flux / 1e3:.4g} kW/m; incident J x {s.flap_width:g} m = "
                          f"{p.incident_power / 1e3:.4g} kW"),
         ("capture width", f"{p.capture_width:.4g} m"),
-        ("capture factor", f"{100 * p.capture_factor:.4g} % (study's per-step series mean: "
-                           f"{100 * p.capture_factor_series_mean:.4g} %)"),
+        ("capture factor", f"{100 * p.capture_factor:.4g} % (with its optimal passive damping: "
+                           f"{100 * s.optimal_passive_capture_factor:.3g} %, frequency domain; study's "
+                           f"per-step series mean: {100 * p.capture_factor_series_mean:.4g} %)"),
         ("max |pitch|", f"{math.degrees(s.max_abs_pitch):.3g} deg"),
         ("max |PTO torque|", f"{s.max_abs_torque_pto / 1e3:.4g} kN m"),
     ]

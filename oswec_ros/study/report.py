@@ -18,11 +18,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..config import CONFIG_DIR, REPO_ROOT
 from ..design import STUDY_DESIGNS
 from . import figures, tables
-from .tables import STUDY_DEVICE, STUDY_TABLE_4_4, CaseData, to_markdown
+from .tables import STUDY_DEVICE, STUDY_MAXIMA, STUDY_MAXIMA_PORTS, STUDY_TABLE_4_4, CaseData, to_markdown
 
 RANKING_PREFIX = "**Ranking by capture factor"
+WECSIM_DEVICE = CONFIG_DIR / "devices" / "wecsim_oswec.yaml"
 
 
 @dataclass(frozen=True)
@@ -47,24 +49,52 @@ def _rms_after_ramp(c: CaseData, name: str) -> float:
 
 
 def damping_account(cases: list[CaseData]) -> list[str]:
-    """Why the study's damping cannot give its capture factors in linear theory, with this run's numbers."""
+    """Why no damper case (the study's 12000, and 1.2e7 for the '12000 kN m s/rad' reading) can give
+    the study's capture factors in linear theory, with this run's numbers."""
     lines = []
     for port in dict.fromkeys(c.port for c in cases):
-        study, best = _case(cases, port, "damper"), _case(cases, port, "optimal_passive")
-        if study is None or best is None or port not in STUDY_TABLE_4_4:
+        best = _case(cases, port, "optimal_passive")
+        if best is None or port not in STUDY_TABLE_4_4:
             continue
-        c_s, c_o = study.summary["pto_gains"]["damping"], best.summary["pto_gains"]["damping"]
         cf, _, absorbed = STUDY_TABLE_4_4[port]
-        lines.append(
-            f"- **{port}**: the optimal passive damping in this sea state is {c_o:.4g} N m s/rad, so "
-            f"{c_s:g} N m s/rad is {c_s / c_o:.2g} of it. With {c_s:g} the flap absorbs "
-            f"{study.summary['mean_power'] / 1e3:.4g} kW (capture factor {100 * study.summary['capture_factor']:.3g} %); "
-            f"with the optimum {best.summary['mean_power'] / 1e3:.4g} kW ({100 * best.summary['capture_factor']:.3g} %). "
-            f"The optimum is the most any constant damping absorbs in linear theory, and {c_s:g} gets "
-            f"{study.summary['mean_power'] / best.summary['mean_power']:.2g} of it, so it cannot give the study's "
-            f"{cf:g} %. Absorbing the study's {absorbed:g} kW through {c_s:g} N m s/rad would take an rms pitch "
-            f"rate of {math.sqrt(absorbed * 1e3 / c_s):.3g} rad/s; the twin's is "
-            f"{_rms_after_ramp(study, 'pitch_rate'):.3g} rad/s.")
+        c_o, p_o = best.summary["pto_gains"]["damping"], best.summary["mean_power"]
+        parts = [f"- **{port}**: the optimal passive damping in this sea state is {c_o:.4g} N m s/rad; with it the "
+                 f"flap absorbs {p_o / 1e3:.4g} kW ({100 * best.summary['capture_factor']:.3g} %), the most any "
+                 f"constant damping absorbs in linear theory, so no damper gives the study's {cf:g} %."]
+        for study in (c for c in cases if c.port == port and c.law == "damper"):
+            c_s, p_s = study.summary["pto_gains"]["damping"], study.summary["mean_power"]
+            parts.append(
+                f"With {c_s:.4g} N m s/rad (case `{study.case}`, {c_s / c_o:.2g} of the optimum) it absorbs "
+                f"{p_s / 1e3:.4g} kW (capture factor {100 * study.summary['capture_factor']:.3g} %, "
+                f"{p_s / p_o:.2g} of the optimum's); absorbing the study's {absorbed:g} kW through {c_s:.4g} would "
+                f"take an rms pitch rate of {math.sqrt(absorbed * 1e3 / c_s):.3g} rad/s, the twin's is "
+                f"{_rms_after_ramp(study, 'pitch_rate'):.3g} rad/s.")
+        lines.append(" ".join(parts))
+    return lines
+
+
+def _paper_maxima(name: str, sign: int) -> tuple:
+    return next(m[6] for m in STUDY_MAXIMA if m[0] == name and m[1] == sign)
+
+
+def quoted_rates_account(cases: list[CaseData]) -> list[str]:
+    """What the study's own rotation rates (paper line 474) give through each damper case: P = c rate^2,
+    an upper bound (the peak rate held all the time), beside Table 4-4's absorbed power."""
+    dampings = sorted({c.summary["pto_gains"]["damping"] for c in cases if c.law == "damper"})
+    rates = dict(zip(STUDY_MAXIMA_PORTS, _paper_maxima("pitch_rate", 0)))
+    rotation = dict(zip(STUDY_MAXIMA_PORTS, _paper_maxima("pitch", -1)))
+    lines = []
+    for port, rate in rates.items():
+        if port not in STUDY_TABLE_4_4:
+            continue
+        absorbed = STUDY_TABLE_4_4[port][2]
+        powers = "; ".join(f"c = {c:.4g} N m s/rad: P = c rate^2 = {c * rate ** 2 / 1e3:.3g} kW, "
+                           f"{c * rate ** 2 / (absorbed * 1e3):.2g} of the {absorbed:g} kW" for c in dampings)
+        omega_p = 2 * math.pi / 4.0
+        lines.append(f"- {port}: the paper's rotation rate {rate:g} rad/s (line 474): {powers}. Its own maximum "
+                     f"rotation {rotation[port]:g} rad at the ~4 s peak period (line 217) implies a rate near "
+                     f"w theta = {omega_p * rotation[port]:.2g} rad/s, {omega_p * rotation[port] / rate:.0f} times "
+                     "the rate it quotes.")
     return lines
 
 
@@ -103,6 +133,17 @@ def width_account(sweep: pd.DataFrame) -> list[str]:
                      f"power {first['mean_power'] / 1e3:.4g} -> {last['mean_power'] / 1e3:.4g} kW; natural period "
                      f"{first['natural_period']:.2f} -> {last['natural_period']:.2f} s.")
     return lines
+
+
+#: the project's reading of the paper's sizing and wave-height rules (also README and docs/site.md)
+HEIGHT_RULE = ("**Height rule (the project's reading of the paper).** The flap height is the depth plus a 1 m "
+               "freeboard (paper line 236), measured from the rotation point (the heading of Table 4-2's "
+               "height column, line 268), with the hinge 2 m above the bed (line 278): H = depth - 2 + 1 m, "
+               "which gives Table 4-2's 7.2, 8.7 and 7.0 m (lines 269-271) at depths of 8.2, 9.7 and 8.0 m. "
+               "The flap starts at its hinge, 0.2 m over the 1.8 m base (line 277).")
+HS_METHOD = ("**Hs per input type** (`oswec_ros.site.assess`). For individual wave heights the paper's rule: "
+             "Hrms = sqrt(mean H^2), Hs = sqrt(2) Hrms (lines 174-178); for spectral inputs (Hm0 given per "
+             "record) the mean of the records' Hm0.")
 
 
 def _section(title: str, *body: str) -> str:
@@ -152,6 +193,7 @@ def write_report(result, out_dir: Path | None = None) -> Report:
     power_ranking = tables.ranking(power, "absorbed power [kW]")
     width = tables.width_effect(result.width_sweep)
     provenance = tables.provenance_table(cases, result.runs, result.hydro)
+    maxima = tables.maxima_table(cases)
 
     fig_dir = out_dir / "figures"
     run_figs = [figures.run_figure(c.dataset, f"{c.port}, PTO case '{c.case}' "
@@ -198,10 +240,10 @@ def write_report(result, out_dir: Path | None = None) -> Report:
                  "not the flux of the mean sea state (J grows with Hm0^2 Tp).",
                  to_markdown(site.drop(columns="source"), ".3f"), f"Source: `{result.assessment_json}`."),
         _section("Designs beside the study's",
-                 "Height: 1 m above still water, hinge 2 m above the bed (the study's rule). Width from the "
-                 f"`{cfg.design.criterion}` criterion of `oswec_ros.design`. Mass and inertia are scaled from the "
-                 "WEC-Sim flap with the size (the study kept WEC-Sim's 127000 kg and 1.85e6 kg m^2 for all three "
-                 "flaps); the base is WEC-Sim's 1.5 m high one, as wide as the flap (the study: 18 x 1.8 x 1.8 m).",
+                 HEIGHT_RULE, HS_METHOD,
+                 f"Width from the `{cfg.design.criterion}` criterion of `oswec_ros.design`. Mass and inertia are "
+                 "scaled from the WEC-Sim flap with the size (the study kept WEC-Sim's 127000 kg and 1.85e6 kg m^2 "
+                 "for all three flaps); the base is the study's 18 x 1.8 x 1.8 m for every width.",
                  to_markdown(tables.by_quantity(design[design_cols]), ".4g"),
                  "\n".join(f"- {row['port']}: device `{row['device file']}`, hydro database `{row['hydro file']}`"
                            for row in design.to_dict("records"))),
@@ -219,6 +261,10 @@ def write_report(result, out_dir: Path | None = None) -> Report:
         _section("Why the numbers differ from the study's",
                  "**Damping.** The study's PTO damping cannot give its capture factors in linear theory:",
                  "\n".join(damping_account(cases)),
+                 "**The paper's own rotation rates.** Even the '12000 kN m s/rad' reading of Table 4-2's unit "
+                 "(1.2e7 N m s/rad) cannot give Table 4-4: through it, the rotation rates the paper quotes "
+                 "give a few kW, not MW:",
+                 "\n".join(quoted_rates_account(cases)),
                  "**Incident power.** The study's Table 4-4 implies an incident energy flux far above the "
                  "southern Caspian's (means of 2-5 kW/m, at most ~18.5 kW/m in the stormiest month, "
                  "see docs/site.md):",
@@ -233,6 +279,19 @@ def write_report(result, out_dir: Path | None = None) -> Report:
                  "not the study's SWAN hindcast; the flaps' masses and inertias are scaled with their size "
                  "instead of the study's fixed WEC-Sim values; the base differs as stated above; the BEM is "
                  "Capytaine's with the base modelled, at the resolution given above."),
+        _section("The study's parameters are WEC-Sim's OSWEC example",
+                 "Table 4-2's common values and the run settings beside WEC-Sim's OSWEC example "
+                 "(WEC-Sim/WEC-Sim `examples/OSWEC/wecSimInputFile.m`: `pto(1).damping = 12000; % PTO Damping "
+                 "Coeff [Nsm/rad]`, the unit the paper prints). The WEC-Sim device values are read from "
+                 f"`{WECSIM_DEVICE.relative_to(REPO_ROOT)}`. 12000 N m s/rad is the damping WEC-Sim ships for its "
+                 "own 18 m flap in 10.9 m of water (T = 8 s waves), not a value tuned to the Caspian flaps.",
+                 to_markdown(tables.wecsim_table(WECSIM_DEVICE), ".4g")),
+        _section("The paper's quoted maxima beside the twin's",
+                 "The maxima the paper quotes in its text (line in the 'paper line' column; where it gives one "
+                 "value, the largest of the ports) beside each twin run's over the whole run, ramp included: "
+                 "crest = the largest value towards +x (the wave's direction), trough/return = the largest "
+                 "towards -x, otherwise the largest magnitude. Sources: the runs' bags, as above.",
+                 to_markdown(maxima, ".3g")),
         _section("Effect of flap width (18-23 m) on capture factor",
                  "Headless chain runs (`oswec_ros.chain.simulate`, the same solver as the twin's flap_dynamics "
                  "node, no ROS), the same sea state and PTO cases as the twin runs, at each port's design depth; "
@@ -262,7 +321,8 @@ def write_report(result, out_dir: Path | None = None) -> Report:
                "ranking_by_absorbed_power": power_ranking, "study_ranking": tables.study_ranking(),
                "sites": _json_rows(site), "designs": _json_rows(design), "power": _json_rows(power),
                "width_sweep": _json_rows(result.width_sweep), "provenance": _json_rows(provenance),
-               "study_table_4_4": STUDY_TABLE_4_4,
+               "study_table_4_4": STUDY_TABLE_4_4, "maxima": _json_rows(maxima),
+               "wecsim_example": _json_rows(tables.wecsim_table(WECSIM_DEVICE)),
                "study_device": STUDY_DEVICE, "timings_s": result.timings}
     json_path = out_dir / "results.json"
     json_path.write_text(json.dumps(results, indent=2, default=str))

@@ -23,6 +23,43 @@ STUDY_TABLE_4_4 = {"Nowshahr": (62.99, 5376.66, 3358.76), "Anzali": (48.84, 4471
 STUDY_DEVICE = {"thickness": 1.8, "base": (18.0, 1.8, 1.8), "hinge_height": 2.0, "pitch_inertia": 1.85e6,
                 "mass": 127000.0, "damping": 12000.0}
 
+#: the study's quoted maxima (paper lines 364, 383, 419, 474), per port (Nowshahr, Anzali, Amirabad);
+#: a single value is the largest of the three ports. (dataset variable, sign: +1 crest / wave-ward
+#: push, -1 trough / return, 0 either), label, unit, scale from SI, paper line, values
+STUDY_MAXIMA = (
+    ("force_surge_radiation", 0, "radiation damping force (surge)", "MN", 1e-6, 364, (1.42,)),
+    ("torque_radiation", 0, "radiation damping torque (pitch)", "MN m", 1e-6, 364, (1.29,)),
+    ("force_surge_added_mass", 0, "added-mass force (surge)", "MN", 1e-6, 383, (1.1,)),
+    ("torque_added_mass", 0, "added-mass torque (pitch)", "MN m", 1e-6, 383, (5.55,)),
+    ("torque_total", 1, "total torque, wave crest", "kN m", 1e-3, 419, (832.0, 630.0, 621.0)),
+    ("torque_total", -1, "total torque, return (trough)", "kN m", 1e-3, 419, (881.0, 598.0, 588.0)),
+    ("surge_top", 1, "flap top surge, crest", "m", 1.0, 474, (2.624, 1.78, 1.64)),
+    ("surge_top", -1, "flap top surge, trough", "m", 1.0, 474, (2.96, 2.12, 2.04)),
+    ("pitch", 1, "rotation, crest", "rad", 1.0, 474, (0.54, 0.34, 0.32)),
+    ("pitch", -1, "rotation, trough", "rad", 1.0, 474, (0.619, 0.42, 0.4)),
+    ("pitch_rate", 0, "rotation rate", "rad/s", 1.0, 474, (0.025, 0.02, 0.021)),
+)
+STUDY_MAXIMA_PORTS = ("Nowshahr", "Anzali", "Amirabad")
+
+#: WEC-Sim's OSWEC example (WEC-Sim/WEC-Sim examples/OSWEC/wecSimInputFile.m) beside the study's
+#: Table 4-2 and run settings: (quantity, unit, study value, paper line, key in the WEC-Sim device
+#: file or None, WEC-Sim value when not a device-file entry)
+WECSIM_EXAMPLE = (
+    ("PTO damping", "N m s/rad (both print 'Nsm/rad')", 12000.0, 280, "pto.damping", None),
+    ("flap mass", "kg", 127000.0, 281, "mass.mass", None),
+    ("pitch inertia", "kg m^2", 1.85e6, 279, "mass.pitch_inertia_cog", None),
+    ("centre of gravity", "m (z)", -3.9, 282, "mass.cog_z", None),
+    ("hinge above the bed", "m", 2.0, 278, "flap.hinge_height", None),
+    ("flap thickness", "m", 1.8, 273, "flap.thickness", None),
+    ("flap width (Anzali's; WEC-Sim's only one)", "m", 18.0, 270, "flap.width", None),
+    ("base width", "m", 18.0, 274, "base.width", None),
+    ("base thickness", "m", 1.8, 276, "base.length", None),
+    ("base height", "m", 1.8, 277, "base.height", None),
+    ("run time", "s", 400.0, 455, None, 400.0),
+    ("ramp time", "s", 100.0, 217, None, 100.0),
+    ("time step", "s", 0.1, 455, None, 0.1),
+)
+
 
 @dataclass(frozen=True)
 class CaseData:
@@ -130,6 +167,44 @@ def power_table(cases: list[CaseData]) -> pd.DataFrame:
                     "absorbed power [kW]": s["mean_power"] / 1e3, "J [kW/m]": s["energy_flux"] / 1e3,
                     "study capture factor [%]": study[0], "study incident power [kW]": study[1],
                     "study absorbed power [kW]": study[2], "source": str(c.source)})
+    return pd.DataFrame(out)
+
+
+def _extreme(values, sign: int) -> float:
+    """Largest push (sign +1), largest return as a magnitude (-1) or largest magnitude (0)."""
+    return float(values.max() if sign > 0 else -values.min() if sign < 0 else abs(values).max())
+
+
+def maxima_table(cases: list[CaseData]) -> pd.DataFrame:
+    """The study's quoted maxima (:data:`STUDY_MAXIMA`) beside each twin run's over the whole run
+    (ramp included, as the study's figures), one row per quantity and port, one column per PTO case."""
+    out = []
+    for name, sign, label, unit, scale, line, values in STUDY_MAXIMA:
+        for i, port in enumerate(STUDY_MAXIMA_PORTS):
+            runs = [c for c in cases if c.port == port]
+            if not runs:
+                continue
+            row = {"quantity": f"{label} [{unit}]", "port": port, "paper line": line,
+                   "paper": values[i] if len(values) > 1 else (values[0] if i == 0 else float("nan"))}
+            row.update({f"twin, {c.case}": scale * _extreme(c.dataset[name].values, sign) for c in runs})
+            out.append(row)
+    return pd.DataFrame(out)
+
+
+def wecsim_table(device_file: Path) -> pd.DataFrame:
+    """The study's Table 4-2 and run settings beside WEC-Sim's OSWEC example (:data:`WECSIM_EXAMPLE`),
+    the device values read from ``device_file`` (config/devices/wecsim_oswec.yaml)."""
+    from ..config import load_device
+
+    device = load_device(device_file)
+    out = []
+    for quantity, unit, study, line, key, value in WECSIM_EXAMPLE:
+        if key is not None:
+            part, field = key.split(".")
+            value = getattr(getattr(device, part), field)
+        out.append({"quantity": quantity, "unit": unit, "study (Table 4-2 / text)": study,
+                    "paper line": line, "WEC-Sim OSWEC example": value,
+                    "same": "yes" if abs(value - study) <= 0.01 * abs(study) else "no"})
     return pd.DataFrame(out)
 
 
