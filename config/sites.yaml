@@ -1,6 +1,8 @@
 # The study's three ports on the southern Caspian coast and the boxes of hindcast
-# points that represent them [degrees]. The study's table printed the Anzali and
-# Nowshahr boxes swapped; these are the geographically right ones.
+# points that represent them [degrees]. The study's table (paper lines 158-163) printed
+# Nowshahr's longitude and latitude swapped (longitude 36.6-37.00, latitude 51.30-51.70,
+# line 162); its Anzali and Amirabad rows are as printed. Nowshahr's box here is the
+# geographically right one: longitude 51.30-51.70, latitude 36.60-37.00.
 rho: 1025.0   # [kg/m^3] sea water, for wave energy flux
 g: 9.81       # [m/s^2]
 sites:

@@ -14,9 +14,9 @@ from oswec_ros.chain import simulate
 from oswec_ros.commands import simulate as simulate_cmd
 from oswec_ros.config import CONFIG_DIR
 from oswec_ros.dynamics import OUTPUT_FIELDS
-from oswec_ros.frequency import frequency_response
+from oswec_ros.frequency import frequency_response, intrinsic_impedance
 from oswec_ros.hydro.analytic import analytic_hydro
-from oswec_ros.pto import LinearDamper
+from oswec_ros.pto import LinearDamper, OptimalPassiveDamper
 from oswec_ros.waves import group_velocity, irregular_wave, regular_wave
 
 HYDRO = analytic_hydro()
@@ -45,6 +45,19 @@ def test_regular_run_dataset_and_summary():
     # the running mean ends at the whole-run mean; elevation is the wave's
     assert float(ds.power_mean[-1]) == pytest.approx(s.power.energy_total / 400.0)
     np.testing.assert_allclose(ds.elevation, regular_wave(h, period, ramp_time=48.0).elevation(ds.time.values))
+
+
+def test_optimal_passive_capture_factor_matches_an_optimal_passive_run():
+    """The summary's optimal-passive estimate (frequency domain) of a run with the study's tiny damping
+    against the time-domain capture factor of an optimal_passive run of the same sea (another code path:
+    the Cummins stepping and the power window)."""
+    wave = irregular_wave(1.0, 6.0, seed=4, n_components=200, ramp_time=60.0, water_depth=10.9)
+    study = simulate(HYDRO, wave, LinearDamper(12000.0), 660.0).summary
+    best = simulate(HYDRO, wave, OptimalPassiveDamper(HYDRO), 660.0).summary
+    assert study.power.capture_factor < 0.01 * best.power.capture_factor  # the estimate is needed
+    assert study.optimal_passive_capture_factor == pytest.approx(best.power.capture_factor, rel=0.04)
+    assert best.optimal_passive_capture_factor == study.optimal_passive_capture_factor  # a property of the sea
+    assert math.isnan(simulate(HYDRO, None, LinearDamper(12000.0), 10.0).summary.optimal_passive_capture_factor)
 
 
 def test_netcdf_round_trip(tmp_path):
@@ -88,7 +101,14 @@ def test_cli_regular_writes_netcdf_and_json(cli, tmp_path):
     assert res.exit_code == 0, res.output
     assert calls == ["wecsim_oswec"]
     assert "capture factor" in res.output and "mean power" in res.output
+    assert "with its optimal passive damping" in res.output
     summary = json.loads(js.read_text())
+    # regular wave: the optimum is |Z_i(w)|, the power |X a|^2 / (4 (B + |Z_i|))
+    w = 2 * math.pi / 8.0
+    z = intrinsic_impedance(HYDRO, w)
+    best = abs(HYDRO.excitation_at(np.array([w]))[0] * 1.25) ** 2 / (4 * (z.real + abs(z)))
+    assert summary["optimal_passive_capture_factor"] == pytest.approx(
+        best / (summary["energy_flux"] * summary["flap_width"]), rel=1e-6)
     assert summary["device"] == "wecsim_oswec" and summary["pto_gains"] == {"damping": 12000.0}
     assert summary["n_steps"] == 2000 and summary["mean_power"] > 0
     ds = xr.load_dataset(out)

@@ -55,12 +55,15 @@ def test_report_has_every_table_and_figure(study_run):
     report = study_run["report"]
     for title in ("Sites: chosen point per port", "Designs beside the study's",
                   "beside the study's Table 4-4", "Ranking of the ports", "Why the numbers differ",
-                  "Effect of flap width (18-23 m)", "Time series per port"):
+                  "Effect of flap width (18-23 m)", "Time series per port",
+                  "The study's parameters are WEC-Sim's OSWEC example", "The paper's quoted maxima beside the twin's",
+                  "Height rule (the project's reading of the paper)", "Hs per input type",
+                  "The paper's own rotation rates"):
         assert title in report, title
-    for port in PORTS:  # a row of the site table, two of the power table, a column of the design table
+    for port in PORTS:  # a row of the site table, three of the power table, a column of the design table
         assert report.count(f"| {port} |") >= 4, port
     figures = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", report)
-    assert len(figures) == 3 * 2 + 2  # per port and PTO case, the width sweep, the ports' capture factors
+    assert len(figures) == 3 * 3 + 2  # per port and PTO case, the width sweep, the ports' capture factors
     for rel in figures:
         path = study_run["out"] / rel
         assert path.stat().st_size > 10_000, rel
@@ -91,7 +94,8 @@ def test_every_twin_run_is_a_complete_bag(study_run):
     from oswec_ros.record import Bag
 
     power = study_run["results"]["power"]
-    assert {(r["port"], r["case"]) for r in power} == {(p, c) for p in PORTS for c in ("study", "optimal")}
+    assert {(r["port"], r["case"]) for r in power} == {(p, c) for p in PORTS
+                                                          for c in ("study", "study-kilo", "optimal")}
     provenance = {(p["port"], p["case"]): p for p in study_run["results"]["provenance"]}
     for row in power:
         assert row["source"] in study_run["report"]
@@ -157,6 +161,40 @@ def test_optimal_passive_damping_absorbs_more_than_the_studys_at_every_port(stud
 
 
 @pytest.mark.ros
+def test_the_kilo_reading_of_the_damping_sits_between_the_studys_and_the_optimum(study_run):
+    """1.2e7 N m s/rad ('12000 kN m s/rad') is below each flap's optimal damping, so it absorbs more than
+    12000 and less than the optimum: far from Table 4-4 still, and the report says by how much."""
+    power = {(r["port"], r["case"]): r for r in study_run["results"]["power"]}
+    for port in PORTS:
+        study, kilo, best = power[port, "study"], power[port, "study-kilo"], power[port, "optimal"]
+        assert kilo["PTO damping [N m s/rad]"] == 1.2e7 < best["PTO damping [N m s/rad]"]
+        assert study["absorbed power [kW]"] < kilo["absorbed power [kW]"] < best["absorbed power [kW]"]
+        assert kilo["capture factor [%]"] < 0.8 * STUDY_TABLE_4_4[port][0]
+        assert f"With 1.2e+07 N m s/rad (case `study-kilo`" in study_run["report"]
+
+
+@pytest.mark.ros
+def test_maxima_table_is_read_from_the_bags(study_run):
+    """The twin's maxima beside the paper's (lines 364-474): each one recomputed from the run's bag."""
+    from oswec_ros.record import Bag
+    from oswec_ros.record.summary import load_run
+
+    maxima = study_run["results"]["maxima"]
+    power = {(r["port"], r["case"]): r for r in study_run["results"]["power"]}
+    rate = next(m for m in maxima if m["quantity"] == "rotation rate [rad/s]" and m["port"] == "Nowshahr")
+    trough = next(m for m in maxima if m["quantity"] == "rotation, trough [rad]" and m["port"] == "Anzali")
+    assert (rate["paper"], rate["paper line"], trough["paper"]) == (0.025, 474, 0.42)
+    for row, name, sign in ((rate, "pitch_rate", 0), (trough, "pitch", -1)):
+        source = Path(power[row["port"], "study-kilo"]["source"])
+        if not source.is_dir():
+            continue  # no usable bag: the NetCDF was used (test_every_twin_run_is_a_complete_bag says why)
+        values = load_run(Bag(source)).record.result().dataset[name].values
+        expected = abs(values).max() if sign == 0 else -values.min()
+        assert row["twin, study-kilo"] == pytest.approx(expected, rel=1e-12)
+    assert len(maxima) == 3 * 11  # 11 quantities x 3 ports (4 of them the paper gives once, for all)
+
+
+@pytest.mark.ros
 def test_width_sweep_and_summary(study_run):
     sweep = study_run["results"]["width_sweep"]
     assert {(r["port"], r["width"]) for r in sweep} == {(p, w) for p in PORTS for w in (18.0, 23.0)}
@@ -175,10 +213,39 @@ def test_study_table_4_4_as_published():
     assert 100 * absorbed / incident == pytest.approx(cf, abs=0.005)
 
 
+def test_wecsim_example_table_is_the_studys_table_4_2():
+    """Table 4-2's common values are WEC-Sim's OSWEC example's (read from its device file), except
+    the base height (WEC-Sim's 1.5 m)."""
+    from oswec_ros.study.report import WECSIM_DEVICE
+    from oswec_ros.study.tables import wecsim_table
+
+    table = wecsim_table(WECSIM_DEVICE).set_index("quantity")
+    assert table.loc["PTO damping", "WEC-Sim OSWEC example"] == 12000.0 == table.loc["PTO damping", "study (Table 4-2 / text)"]
+    assert table.loc["PTO damping", "paper line"] == 280 and table.loc["flap mass", "same"] == "yes"
+    assert table.loc["base height", "WEC-Sim OSWEC example"] == 1.5 and table.loc["base height", "same"] == "no"
+    assert set(table["same"]) == {"yes", "no"} and list(table["same"]).count("no") == 1
+
+
+def test_the_papers_rotation_rates_give_kilowatts_through_the_kilo_damping():
+    """P = c rate^2 with the paper's own rates (line 474): 1.2e7 x 0.025^2 = 7.5 kW at Nowshahr, 0.22 %
+    of Table 4-4's 3358.76 kW; 12000 gives 7.5 W."""
+    from types import SimpleNamespace
+
+    from oswec_ros.study.report import quoted_rates_account
+
+    cases = [SimpleNamespace(port="Nowshahr", law="damper", summary={"pto_gains": {"damping": c}})
+             for c in (12000.0, 1.2e7)]
+    nowshahr = next(line for line in quoted_rates_account(cases) if line.startswith("- Nowshahr"))
+    assert "c = 1.2e+07 N m s/rad: P = c rate^2 = 7.5 kW, 0.0022 of the 3358.76 kW" in nowshahr
+    assert "c = 1.2e+04 N m s/rad: P = c rate^2 = 0.0075 kW" in nowshahr
+    assert "w theta = 0.97 rad/s, 39 times the rate it quotes" in nowshahr
+
+
 def test_both_configurations_load():
     full, ci = load_study_config(FULL_CONFIG), load_study_config(CI_CONFIG)
     assert (full.runs.duration, full.runs.ramp_time, full.runs.dt) == (400.0, 100.0, 0.1)
-    assert [(c.law, c.damping) for c in full.pto_cases] == [("damper", 12000.0), ("optimal_passive", 0.0)]
+    assert [(c.law, c.damping) for c in full.pto_cases] == [("damper", 12000.0), ("damper", 1.2e7),
+                                                                ("optimal_passive", 0.0)]
     assert full.width_sweep.widths == [18, 19, 20, 21, 22, 23]
     assert ci.hindcast.is_file() and ci.runs.twin_config.is_file()
 
