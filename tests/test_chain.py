@@ -50,12 +50,14 @@ def test_regular_run_dataset_and_summary():
 def test_optimal_passive_capture_factor_matches_an_optimal_passive_run():
     """The summary's optimal-passive estimate (frequency domain) of a run with the study's tiny damping
     against the time-domain capture factor of an optimal_passive run of the same sea (another code path:
-    the Cummins stepping and the power window)."""
-    wave = irregular_wave(1.0, 6.0, seed=4, n_components=200, ramp_time=60.0, water_depth=10.9)
-    study = simulate(HYDRO, wave, LinearDamper(12000.0), 660.0).summary
-    best = simulate(HYDRO, wave, OptimalPassiveDamper(HYDRO), 660.0).summary
+    the Cummins stepping and the power window). The window is the sea's repeat period 2 pi / d_omega
+    = 300 s, so the cross terms between components average out of the time-domain mean."""
+    wave = irregular_wave(1.0, 6.0, seed=4, n_components=150, omega_min=0.3, omega_max=0.3 + math.pi,
+                          ramp_time=40.0, water_depth=10.9)
+    study = simulate(HYDRO, wave, LinearDamper(12000.0), 340.0).summary
+    best = simulate(HYDRO, wave, OptimalPassiveDamper(HYDRO), 340.0).summary
     assert study.power.capture_factor < 0.01 * best.power.capture_factor  # the estimate is needed
-    assert study.optimal_passive_capture_factor == pytest.approx(best.power.capture_factor, rel=0.04)
+    assert study.optimal_passive_capture_factor == pytest.approx(best.power.capture_factor, rel=0.02)
     assert best.optimal_passive_capture_factor == study.optimal_passive_capture_factor  # a property of the sea
     assert math.isnan(simulate(HYDRO, None, LinearDamper(12000.0), 10.0).summary.optimal_passive_capture_factor)
 
