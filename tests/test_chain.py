@@ -17,6 +17,7 @@ from oswec_ros.dynamics import OUTPUT_FIELDS
 from oswec_ros.frequency import frequency_response, intrinsic_impedance
 from oswec_ros.hydro.analytic import analytic_hydro
 from oswec_ros.pto import LinearDamper, OptimalPassiveDamper
+from oswec_ros.run import TwinSummary
 from oswec_ros.waves import group_velocity, irregular_wave, regular_wave
 
 HYDRO = analytic_hydro()
@@ -59,6 +60,10 @@ def test_optimal_passive_capture_factor_matches_an_optimal_passive_run():
     assert study.power.capture_factor < 0.01 * best.power.capture_factor  # the estimate is needed
     assert study.optimal_passive_capture_factor == pytest.approx(best.power.capture_factor, rel=0.02)
     assert best.optimal_passive_capture_factor == study.optimal_passive_capture_factor  # a property of the sea
+    twin = TwinSummary(run=study, mode="lockstep", complete=True, steps=study.n_steps, wall_time=1.0,
+                       steps_per_second=1.0, faults={}, fault_examples={})
+    assert (f"capture factor {100 * study.power.capture_factor:.4g} % (with its optimal passive damping: "
+            f"{100 * study.optimal_passive_capture_factor:.3g} %)") in twin.text()
     assert math.isnan(simulate(HYDRO, None, LinearDamper(12000.0), 10.0).summary.optimal_passive_capture_factor)
 
 
