@@ -90,9 +90,11 @@ def optimal_passive_capture_factor(hydro: HingeHydro, wave, flux: float) -> floa
     (:func:`oswec_ros.pto.passive_mean_power`) over ``flux`` [W/m] x the flap width.
 
     The yardstick a run's own capture factor is read against; NaN for anything but a
-    :class:`WaveField` with wave energy (still water, a given excitation series).
+    :class:`WaveField` with wave energy (still water, a given excitation series), and without the
+    database's coefficients (a summary rebuilt from a bag's hydro scalars, :mod:`oswec_ros.record.summary`).
     """
-    if not isinstance(wave, WaveField) or not np.any(np.asarray(wave.amplitude) > 0) or not flux > 0:
+    if not isinstance(hydro, HingeHydro) or not isinstance(wave, WaveField) or not flux > 0 \
+            or not np.any(np.asarray(wave.amplitude) > 0):
         return math.nan
     power = passive_mean_power(hydro, wave, optimal_passive_damping(hydro, wave))
     return capture_factor(power, flux, hydro.flap_width)
