@@ -163,13 +163,14 @@ def test_optimal_passive_damping_absorbs_more_than_the_studys_at_every_port(stud
 @pytest.mark.ros
 def test_the_kilo_reading_of_the_damping_sits_between_the_studys_and_the_optimum(study_run):
     """1.2e7 N m s/rad ('12000 kN m s/rad') is below each flap's optimal damping, so it absorbs more than
-    12000 and less than the optimum: far from Table 4-4 still, and the report says by how much."""
+    12000 and less than the optimum: a capture factor of the study's order, but a power far from
+    Table 4-4's, and the report says by how much."""
     power = {(r["port"], r["case"]): r for r in study_run["results"]["power"]}
     for port in PORTS:
         study, kilo, best = power[port, "study"], power[port, "study-kilo"], power[port, "optimal"]
         assert kilo["PTO damping [N m s/rad]"] == 1.2e7 < best["PTO damping [N m s/rad]"]
         assert study["absorbed power [kW]"] < kilo["absorbed power [kW]"] < best["absorbed power [kW]"]
-        assert kilo["capture factor [%]"] < 0.8 * STUDY_TABLE_4_4[port][0]
+        assert kilo["absorbed power [kW]"] < 0.05 * STUDY_TABLE_4_4[port][2]
         assert f"With 1.2e+07 N m s/rad (case `study-kilo`" in study_run["report"]
 
 

@@ -58,9 +58,13 @@ def damping_account(cases: list[CaseData]) -> list[str]:
             continue
         cf, _, absorbed = STUDY_TABLE_4_4[port]
         c_o, p_o = best.summary["pto_gains"]["damping"], best.summary["mean_power"]
+        cf_o = 100 * best.summary["capture_factor"]
+        reach = (f"so no constant damping gives the study's {cf:g} %" if cf_o < cf else
+                 f"so the study's {cf:g} % is within reach, but not its {absorbed:g} kW: that takes Table 4-4's "
+                 "incident power (below)")
         parts = [f"- **{port}**: the optimal passive damping in this sea state is {c_o:.4g} N m s/rad; with it the "
-                 f"flap absorbs {p_o / 1e3:.4g} kW ({100 * best.summary['capture_factor']:.3g} %), the most any "
-                 f"constant damping absorbs in linear theory, so no damper gives the study's {cf:g} %."]
+                 f"flap absorbs {p_o / 1e3:.4g} kW ({cf_o:.3g} %), the most any constant damping absorbs in "
+                 f"linear theory, {reach}."]
         for study in (c for c in cases if c.port == port and c.law == "damper"):
             c_s, p_s = study.summary["pto_gains"]["damping"], study.summary["mean_power"]
             parts.append(
@@ -261,9 +265,11 @@ def write_report(result, out_dir: Path | None = None) -> Report:
         _section("Why the numbers differ from the study's",
                  "**Damping.** The study's PTO damping cannot give its capture factors in linear theory:",
                  "\n".join(damping_account(cases)),
-                 "**The paper's own rotation rates.** Even the '12000 kN m s/rad' reading of Table 4-2's unit "
-                 "(1.2e7 N m s/rad) cannot give Table 4-4: through it, the rotation rates the paper quotes "
-                 "give a few kW, not MW:",
+                 "**The paper's own rotation rates.** The '12000 kN m s/rad' reading of Table 4-2's unit "
+                 "(1.2e7 N m s/rad, case `study-kilo` where configured) is close enough to these flaps' optimum to "
+                 "give capture factors of the study's order, but it cannot give Table 4-4's powers: through it, "
+                 "the rotation rates the paper quotes give a few kW, not MW, and Table 4-4's incident powers "
+                 "imply fluxes far above the sea's (below):",
                  "\n".join(quoted_rates_account(cases)),
                  "**Incident power.** The study's Table 4-4 implies an incident energy flux far above the "
                  "southern Caspian's (means of 2-5 kW/m, at most ~18.5 kW/m in the stormiest month, "
