@@ -191,7 +191,7 @@ def test_maxima_table_is_read_from_the_bags(study_run):
             continue  # no usable bag: the NetCDF was used (test_every_twin_run_is_a_complete_bag says why)
         values = load_run(Bag(source)).record.result().dataset[name].values
         expected = abs(values).max() if sign == 0 else -values.min()
-        assert row["twin, study-kilo"] == pytest.approx(expected, rel=1e-12)
+        assert row["twin, study-kilo"] == pytest.approx(expected, rel=1e-9)  # results.json keeps 10 digits
     assert len(maxima) == 3 * 11  # 11 quantities x 3 ports (4 of them the paper gives once, for all)
 
 
