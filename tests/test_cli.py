@@ -49,7 +49,7 @@ def test_twin_log_tail_keeps_node_prefixes():
     from oswec_ros.commands.twin import _report
 
     class FailedRun:
-        summary = None
+        summary, problem = None, ""
         exit_codes = {"flap_dynamics": 1}
 
         def log_tail(self, node):

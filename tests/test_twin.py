@@ -196,10 +196,12 @@ def test_nodes_end_when_the_launcher_is_killed(tmp_path, hydro_cache):
         [sys.executable, "-m", "oswec_ros.cli", "twin", "--mode", "realtime", "--duration", "120",
          "--bags", str(tmp_path / "bags"), "--set", f"/**.device={DEVICE}", "--set", f"/**.hydro_cache={cache}"],
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    _wait_for_clock(ticks=10, timeout=120.0)
-    assert len(_nodes_of(proc.pid)) == 4  # three nodes and the recorder
-    proc.kill()
-    proc.wait()
+    try:
+        _wait_for_clock(ticks=10, timeout=120.0)
+        assert len(_nodes_of(proc.pid)) == 5  # three nodes, the recorder and standard_topics
+    finally:  # never leave a twin running into the next test's domain
+        proc.kill()
+        proc.wait()
     deadline = time.monotonic() + 20
     while _nodes_of(proc.pid) and time.monotonic() < deadline:
         time.sleep(0.2)

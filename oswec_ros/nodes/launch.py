@@ -294,6 +294,12 @@ class NodeProcesses:
                 p.wait()
 
 
+def _run_id(cfg: TwinConfig) -> str:
+    """The run's id: the config's ``/**.run_id`` if it sets one, else a new one."""
+    shared = cfg.parameters().get("/**", {}).get("ros__parameters", {})
+    return str(shared.get("run_id") or new_run_id())
+
+
 def _write_params(cfg: TwinConfig, work_dir: Path, extra_nodes: tuple[str, ...],
                   run_id: str = "") -> tuple[Path, Path]:
     """The merged params file (checked, :func:`check_parameters`), and where flap_dynamics writes
@@ -361,7 +367,7 @@ def run_processes(cfg: TwinConfig, *, work_dir: Path, env: dict, extra_nodes: tu
     started, e.g. to kill and restart one in a test. TwinError (nothing ran) if a node refused
     its start.
     """
-    run_id = new_run_id()
+    run_id = _run_id(cfg)
     params_file, summary_path = _write_params(cfg, work_dir, extra_nodes, run_id)
     nodes = NodeProcesses(params_file, env, work_dir)
     try:
@@ -387,7 +393,7 @@ def run_in_process(cfg: TwinConfig, *, work_dir: Path, extra_nodes: tuple[str, .
 
     from .base import make_executor
 
-    run_id = new_run_id()
+    run_id = _run_id(cfg)
     params_file, summary_path = _write_params(cfg, work_dir, extra_nodes, run_id)
     if env is not None:
         os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]  # rclpy.init reads it from the environment

@@ -98,6 +98,8 @@ class RecorderNode(FollowsRun, TwinNode):
         def write(data: bytes, info: dict) -> bool:
             if topic == "/clock":
                 return False  # whose? unknown: written from the run's flap states instead
+            if topic in STANDARD_TOPICS:  # no run id: standard_topics sends only its run's steps
+                return self._write_standard(topic, data, info)
             try:
                 run_id, log_time = run_id_of(data), stamp_ns(data)
             except (ValueError, struct.error):
@@ -110,6 +112,15 @@ class RecorderNode(FollowsRun, TwinNode):
                 self._write("/clock", data[:CLOCK_BYTES], log_time, info)
             return True
         return write
+
+    def _write_standard(self, topic: str, data: bytes, info: dict) -> bool:
+        try:
+            log_time = stamp_ns(data, 8 if topic == "/markers" else 4)
+        except struct.error:
+            self.gate.reject(topic)
+            return False
+        self._write(topic, data, log_time, info)
+        return True
 
     def _write(self, topic: str, data: bytes, log_time: int, info: dict) -> None:
         sequence = info["publication_sequence_number"]

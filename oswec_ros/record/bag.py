@@ -60,10 +60,11 @@ class BagExistsError(FileExistsError):
     """The folder holds a bag already: runs are never overwritten."""
 
 
-def stamp_ns(data: bytes) -> int:
+def stamp_ns(data: bytes, offset: int = 4) -> int:
     """The simulation stamp [ns] of a serialized twin message: its first field, a
-    builtin_interfaces/Time (int32 sec, uint32 nanosec) right after the 4-byte CDR header."""
-    sec, nanosec = struct.unpack_from("<iI" if data[:2] == _CDR_LE else ">iI", data, 4)
+    builtin_interfaces/Time (int32 sec, uint32 nanosec) right after the 4-byte CDR header
+    (``offset`` 8 for a MarkerArray: its first marker's, after the array length)."""
+    sec, nanosec = struct.unpack_from("<iI" if data[:2] == _CDR_LE else ">iI", data, offset)
     return sec * 1_000_000_000 + nanosec
 
 
