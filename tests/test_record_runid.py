@@ -50,7 +50,10 @@ def test_a_stray_sea_state_on_the_domain_is_ignored_and_counted(tmp_path, hydro_
         deadline = time.monotonic() + 60  # its latched /wave_spectrum is out before the twin starts
         while "run stray" not in stray.stderr.readline():
             assert time.monotonic() < deadline and stray.poll() is None, "the stray sea_state never started"
-        result, bag = _recorded_run(tmp_path, hydro_cache, "twin-a")
+        # realtime, so that the twin's nodes have discovered the stray (a lockstep run of 5 s can be
+        # over in less wall time than DDS discovery takes on a loaded machine)
+        result, bag = _recorded_run(tmp_path, hydro_cache, "twin-a", "flap_dynamics.mode=realtime",
+                                    "flap_dynamics.realtime_priority=0")
     finally:
         stray.send_signal(signal.SIGINT)
         stray.wait(20)

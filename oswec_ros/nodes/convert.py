@@ -22,7 +22,7 @@ from ..pto import ImpedanceCommand
 from ..waves import WaveField
 
 __all__ = ["FLAP_FIELDS", "TERMS", "RunGate", "command_from_msg", "flap_state_msg", "from_time", "header",
-           "invalid_flap_state", "invalid_wave_spectrum", "pto_command_msg", "sea_state_msgs", "stamp_of",
+           "admit_spectrum", "invalid_flap_state", "invalid_wave_spectrum", "pto_command_msg", "sea_state_msgs", "stamp_of",
            "to_time", "wave_from_msg", "wave_to_msg"]
 
 
@@ -68,3 +68,16 @@ def pto_command_msg(cmd: ImpedanceCommand, law, state: FlapState) -> PtoCommand_
         control_law=law.name, damping=cmd.damping, stiffness=cmd.stiffness,
         torque_offset=cmd.torque_offset, torque_limit=cmd.torque_limit,
         gain_names=list(gains), gain_values=[float(v) for v in gains.values()])
+
+
+def admit_spectrum(gate: RunGate, msg: WaveSpectrum, logger) -> bool:
+    """Whether a node takes ``msg``: this run's (else counted foreign) and usable (else counted
+    rejected and logged)."""
+    if not gate.admit("/wave_spectrum", msg.run_id):
+        return False
+    problem = invalid_wave_spectrum(msg)
+    if problem:
+        gate.reject("/wave_spectrum")
+        logger.error(f"rejected {problem}")
+        return False
+    return True

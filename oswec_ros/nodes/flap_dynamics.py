@@ -16,7 +16,7 @@ from oswec_interfaces.msg import FlapState, PtoCommand, WaveSpectrum
 
 from ..stepping import Advance, SteppingPolicy
 from .base import LATCHED_QOS, STEP_QOS, Param, TwinNode, not_yet_listening, one_of, positive, run
-from .convert import RunGate, command_from_msg, flap_state_msg, invalid_wave_spectrum, to_time, wave_from_msg
+from .convert import RunGate, admit_spectrum, command_from_msg, flap_state_msg, to_time, wave_from_msg
 from .params import DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, load_device_param, load_hydro_param
 
 NAME = "flap_dynamics"
@@ -26,8 +26,7 @@ PTO_TOPIC = "/pto_command"
 class FlapDynamicsNode(TwinNode):
     """Steps the flap (Cummins equation) and publishes /clock and /flap_state."""
 
-    PARAMS = (
-        DEVICE_PARAM, DT_PARAM, RUN_ID_PARAM,
+    PARAMS = (DEVICE_PARAM, DT_PARAM, RUN_ID_PARAM, HYDRO_CACHE_PARAM,
         Param("duration", 400.0, "simulated time [s]", positive, "> 0 [s]"),
         Param("mode", "lockstep", "lockstep | realtime", one_of("lockstep", "realtime"),
               "'lockstep' or 'realtime'"),
@@ -37,7 +36,6 @@ class FlapDynamicsNode(TwinNode):
         Param("startup_timeout", 60.0, "wall time to wait for the other nodes [s]", positive, "> 0 [s]"),
         Param("summary_path", "", "write the run summary here (JSON); empty = don't"),
         Param("output_path", "", "write the time series here (NetCDF); empty = don't"),
-        HYDRO_CACHE_PARAM,
         Param("realtime_priority", 50, "realtime mode: SCHED_FIFO priority 1-99 for the stepping "
               "threads (0 = normal scheduling)", lambda v: 0 <= v <= 99, "0-99"),
         Param("wait_for", ["sea_state", "pto_controller"],
@@ -46,16 +44,14 @@ class FlapDynamicsNode(TwinNode):
 
     def __init__(self):
         super().__init__(NAME)
-        self.done = False
         self.device = load_device_param(self.p["device"])
         self.hydro = load_hydro_param(self.device, self.p["hydro_cache"])
-        self.dt, self.mode = self.p["dt"], self.p["mode"]
-        self.n_steps = int(round(self.p["duration"] / self.dt))
+        self.dt, self.mode, self.n_steps = self.p["dt"], self.p["mode"], round(self.p["duration"] / self.p["dt"])
         self.clock_pub = self.create_publisher(Clock, "/clock", STEP_QOS)
         self.state_pub = self.create_publisher(FlapState, "/flap_state", STEP_QOS)
         self.create_subscription(WaveSpectrum, "/wave_spectrum", self.on_wave, LATCHED_QOS)
         self.create_subscription(PtoCommand, PTO_TOPIC, self.on_command, STEP_QOS)
-        self.policy, self.wave_msg = None, None  # a SteppingPolicy once the run starts
+        self.done, self.policy, self.wave_msg = False, None, None  # policy: a SteppingPolicy once running
         self.gate = RunGate(self.p["run_id"])  # by hand (no run_id): the first spectrum's run
         self.started = time.monotonic()
         if self.mode == "realtime" and self.p["realtime_priority"]:
@@ -69,14 +65,8 @@ class FlapDynamicsNode(TwinNode):
         except (PermissionError, OSError) as e:
             self.get_logger().warning(f"no real-time scheduling ({e}); ticks may jitter under load")
 
-    def on_wave(self, msg: WaveSpectrum) -> None:
-        if not self.gate.admit("/wave_spectrum", msg.run_id):
-            return
-        problem = invalid_wave_spectrum(msg)
-        if problem:
-            self.gate.reject("/wave_spectrum")
-            return self.get_logger().error(f"rejected {problem}")
-        if self.policy is None:
+    def on_wave(self, msg: WaveSpectrum) -> None:  # (another run's is counted, also once running)
+        if admit_spectrum(self.gate, msg, self.get_logger()) and self.policy is None:
             self.wave_msg = msg
 
     def missing_peers(self) -> list[str]:
@@ -105,7 +95,8 @@ class FlapDynamicsNode(TwinNode):
         self.publish(self.policy.begin(time.monotonic()))
 
     def publish(self, out) -> None:
-        self.state_pub.publish(flap_state_msg(out, self.gate.run_id))  # first: the controller's answer is the critical path
+        # the state first: the controller's answer to it is the lockstep loop's critical path
+        self.state_pub.publish(flap_state_msg(out, self.gate.run_id))
         self.clock_pub.publish(Clock(clock=to_time(out.t)))
 
     def apply(self, step: Advance | None) -> bool:

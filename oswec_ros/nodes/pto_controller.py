@@ -35,7 +35,7 @@ from ..config import PtoConfig
 from ..power import PowerMeter, absorbed_power, capture_factor, capture_width
 from ..pto import fixed_command, pto_from_config
 from .base import LATCHED_QOS, STEP_QOS, ParameterError, TwinNode, run
-from .convert import RunGate, invalid_flap_state, invalid_wave_spectrum, pto_command_msg, stamp_of, wave_from_msg
+from .convert import RunGate, admit_spectrum, invalid_flap_state, pto_command_msg, stamp_of, wave_from_msg
 from .params import (DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, build_model, declare_model,
                      load_device_param, load_hydro_param, model_params)
 
@@ -109,12 +109,8 @@ class PtoControllerNode(TwinNode):
         return cfg, law
 
     def on_wave(self, msg: WaveSpectrum) -> None:
-        if not self.gate.admit("/wave_spectrum", msg.run_id):
+        if not admit_spectrum(self.gate, msg, self.get_logger()):
             return
-        problem = invalid_wave_spectrum(msg)
-        if problem:
-            self.gate.reject("/wave_spectrum")
-            return self.get_logger().error(f"rejected {problem}")
         self.wave = wave_from_msg(msg)
         self.flux = msg.energy_flux
         self.meter = PowerMeter()
