@@ -224,9 +224,11 @@ class Viewer:
     url: str            # gRPC URL loggers connect to
     web_url: str = ""   # the page to open (web)
 
-    def wait(self) -> None:
-        """Until the viewer ends, or Ctrl-C (which stops it)."""
+    def serve(self, announce) -> None:
+        """``announce(text)``, then wait until the viewer ends or Ctrl-C (which stops it); a Ctrl-C
+        that lands while announcing stops it too."""
         try:
+            announce(f"serving the Rerun web viewer at {self.web_url} (Ctrl-C to stop)")
             self.process.wait()
         except KeyboardInterrupt:
             self.stop()

@@ -140,8 +140,7 @@ def _replay(console, bag, *, rate, topics, wait_for, rerun, rerun_url, rrd, doma
             watcher.close()
         console.print(stats.text())
         if watcher is not None and watcher.viewer is not None and watcher.viewer.web_url:
-            console.print(f"serving the Rerun web viewer at {watcher.viewer.web_url} (Ctrl-C to stop)")
-            watcher.viewer.wait()
+            watcher.viewer.serve(lambda text: console.print(text, soft_wrap=True))
 
 
 class _RerunWatcher:

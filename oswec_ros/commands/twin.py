@@ -172,9 +172,7 @@ class TwinCommand:
         try:
             result = self._run(overrides, domain_id)
             code = self._report(result, json_out, allow_faults)
-            if self.viewer is not None and self.viewer.web_url and stopped.signum is None:
-                self.console.print(f"serving the Rerun web viewer at {self.viewer.web_url} (Ctrl-C to stop)")
-                self.viewer.wait()
+            self._serve_viewer(stopped)
             return code
         except launch.TwinError as e:
             _error(self.console, e)
@@ -187,6 +185,13 @@ class TwinCommand:
             return EXIT_INCOMPLETE
         finally:
             self._clean_up(stopped)
+
+    def _serve_viewer(self, stopped) -> None:
+        """After a run, serve the web viewer until Ctrl-C, SIGTERM or SIGHUP: the run's exit status
+        stands (the signal only ends the serving)."""
+        if self.viewer is None or not self.viewer.web_url or stopped.signum is not None:
+            return
+        self.viewer.serve(lambda text: self.console.print(text, soft_wrap=True))
 
     def _run(self, overrides: list[str], domain_id):
         from ..nodes import launch
