@@ -19,7 +19,7 @@ import uuid
 
 import numpy as np
 
-from .dynamics import StepOutput
+from .dynamics import FlapMotion, StepOutput
 from .power import absorbed_power
 from .pto import ImpedanceCommand
 from .waves import WaveField
@@ -34,6 +34,8 @@ FLAP_FIELDS = {
     **{f"force_surge_{n}": f"force_{n}" for n in TERMS},
 }
 
+
+TORQUE_AGREEMENT = 1e-9  # relative: an impedance command's torque field vs its gains at the state
 
 FRAME_SEA = "world"   # frame_id of WaveSpectrum and SeaState
 FRAME_FLAP = "hinge"  # frame_id of FlapState, PtoCommand and PowerReport
@@ -108,10 +110,39 @@ def step_output(msg, t: float) -> StepOutput:
                       power=float(absorbed_power(msg.torque_pto, msg.pitch_rate)))
 
 
-def command_from_msg(msg) -> ImpedanceCommand:
-    """The core command of a ImpedanceCommand message; ValueError (NaN, infinite gains, limit <= 0) when invalid."""
-    return ImpedanceCommand(damping=msg.damping, stiffness=msg.stiffness,
-                      torque_offset=msg.torque_offset, torque_limit=msg.torque_limit)
+def command_from_msg(msg, state=None) -> ImpedanceCommand:
+    """The core command of a PtoCommand message (the lockstep protocol, docs/control.md).
+
+    A message whose gains (``damping``, ``stiffness``, ``torque_offset``) are all 0 is a *torque
+    command*: its ``torque`` [N m] is applied, held over the step. Otherwise it is an *impedance
+    command* and ``torque`` must be the law's torque at the answered state: given ``state`` (a
+    flap state of that step: ``pitch``, ``pitch_rate``), a disagreement is refused rather than one
+    of the two silently dropped. ``torque_limit`` 0 means none (as a message's default).
+    ValueError, naming the field: NaN or infinite values, a negative limit, a disagreement.
+    """
+    if not math.isfinite(msg.torque):
+        raise ValueError(f"PtoCommand.torque = {msg.torque}")
+    if msg.torque_limit < 0 or math.isnan(msg.torque_limit):
+        raise ValueError(f"PtoCommand.torque_limit = {msg.torque_limit} (must be >= 0 [N m]; 0 or inf = none)")
+    limit = msg.torque_limit or math.inf
+    if msg.damping == 0 and msg.stiffness == 0 and msg.torque_offset == 0:
+        return ImpedanceCommand(torque_offset=msg.torque, torque_limit=limit)
+    cmd = ImpedanceCommand(damping=msg.damping, stiffness=msg.stiffness, torque_offset=msg.torque_offset,
+                           torque_limit=limit)
+    if state is not None:
+        law = cmd.torque(state.pitch, state.pitch_rate)
+        if abs(law - msg.torque) > TORQUE_AGREEMENT * max(1.0, abs(law)):
+            raise ValueError(f"PtoCommand.torque {msg.torque:.6g} N m disagrees with its gains' "
+                             f"{law:.6g} N m at the state of step {msg.step} (send damping = stiffness "
+                             "= torque_offset = 0 for a torque command)")
+    return cmd
+
+
+def flap_motion(msg) -> FlapMotion:
+    """A FlapState message as the core's :class:`oswec_ros.dynamics.FlapMotion` (what a PTO law
+    and a controller see)."""
+    return FlapMotion(t=stamp_of(msg), step=msg.step, pitch=msg.pitch, pitch_rate=msg.pitch_rate,
+                      pitch_acc=msg.pitch_acceleration)
 
 
 def invalid_wave_spectrum(msg) -> str | None:

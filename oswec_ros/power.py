@@ -103,6 +103,31 @@ class PowerMeter:
 
 
 @dataclass(frozen=True)
+class PowerReading:
+    """The power meter at one step (what ``/power`` carries). Absorbed power > 0.
+
+    power [W]: instantaneous absorbed power; power_mean [W]: running mean since t = 0;
+    energy [J]: absorbed since t = 0; energy_flux [W/m]: incident wave energy flux;
+    capture_width [m] = power_mean / energy_flux; capture_factor [-] = capture_width / flap width.
+    """
+
+    power: float
+    power_mean: float
+    energy: float
+    energy_flux: float
+    capture_width: float
+    capture_factor: float
+
+
+def meter_reading(meter: PowerMeter, t: float, power: float, *, flux: float, width: float) -> PowerReading:
+    """Add ``power`` [W] at ``t`` [s] to ``meter``; the reading, with incident ``flux`` [W/m] and
+    flap ``width`` [m]."""
+    mean, energy = meter.update(t, power)
+    return PowerReading(power=power, power_mean=mean, energy=energy, energy_flux=flux,
+                        capture_width=capture_width(mean, flux), capture_factor=capture_factor(mean, flux, width))
+
+
+@dataclass(frozen=True)
 class PowerSummary:
     """Power figures of one run; means over the analysis window [window_start, window_end] [s]."""
 

@@ -20,7 +20,7 @@ from .dynamics import StepOutput
 from .hydro.coefficients import HingeHydro
 from .waves import WaveField
 
-FAULTS = ("fallback", "late", "stale", "rejected")
+FAULTS = ("fallback", "late", "stale", "rejected", "refused")  # refused: the run was ended (why: examples)
 _KEEP_DETAILS = 5  # first few details of each fault kind, for the summary
 
 
@@ -68,6 +68,12 @@ def summary_text(s: dict) -> str:
         f"{r['max_abs_torque_pto'] / 1e3:.4g} kN m",
         "  faults: " + ", ".join(f"{k} {v}" for k, v in s["faults"].items()),
     ]
+    lines += [f"  REFUSED: {why}" for why in s.get("fault_examples", {}).get("refused", [])]
+    c = s.get("controller")
+    if c and c.get("commands"):
+        lines.append(f"  controller {c['controller'] or c['law']}: {c['commands']} commands, compute "
+                     f"{1e3 * c['compute_time_mean']:.3g} ms mean, {1e3 * c['compute_time_p95']:.3g} ms p95, "
+                     f"{1e3 * c['compute_time_max']:.3g} ms max")
     foreign = s.get("foreign") or {}
     if any(foreign.values()):
         lines.append(f"  FOREIGN: ignored {sum(foreign.values())} messages of another run on this ROS domain "

@@ -22,17 +22,26 @@ Modes
 Fallback ``zero`` is no PTO torque, ``hold`` the last command applied. Commands
 with invalid gains are counted as *rejected*, commands for another step as
 *stale*; both are ignored. A controller that comes back rejoins at the next step.
+Every command is clipped to the plant's ``torque_limit`` (the PTO machine's, if set).
+A second command for a step that already has one means two controllers command the
+flap at once: the run ends there, counted *refused* and incomplete, rather than let
+them race (:meth:`SteppingPolicy.refuse` ends a run so for any reason).
+
+The policy is also the plant's power meter: :attr:`SteppingPolicy.reading` is the
+:class:`oswec_ros.power.PowerReading` of the current state, whatever the controller.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .chain import SimulationResult
 from .dynamics import FlapSimulator, StepOutput
 from .hydro.coefficients import HingeHydro
+from .power import PowerMeter, PowerReading, meter_reading
 from .pto import ImpedanceCommand
 from .run import RunRecord, TwinSummary
 from .waves import WaveField
@@ -62,12 +71,14 @@ class SteppingPolicy:
     hydro, wave, dt [s]: the simulation (:class:`FlapSimulator`); n_steps: run length [-];
     mode: 'lockstep' | 'realtime'; command_timeout [s] of wall time; fallback: 'zero' | 'hold';
     run_id: the run's id; foreign: the node's live count of other runs' messages (topic -> n),
-    reported in the summary.
+    reported in the summary; torque_limit [N m]: the plant's (inf: none); energy_flux [W/m] and
+    width [m]: the incident flux and flap width of the power meter's capture figures.
     """
 
     def __init__(self, hydro: HingeHydro, wave: WaveField, dt: float, n_steps: int, *, now: float,
                  mode: str = "lockstep", command_timeout: float = 2.0, fallback: str = "zero",
-                 run_id: str = "", foreign: dict | None = None):
+                 run_id: str = "", foreign: dict | None = None, torque_limit: float = math.inf,
+                 energy_flux: float = math.nan, width: float = math.nan):
         if mode not in MODES:
             raise ValueError(f"stepping mode must be one of {', '.join(MODES)}, got {mode!r}")
         if fallback not in FALLBACKS:
@@ -76,12 +87,15 @@ class SteppingPolicy:
         self.record = RunRecord(hydro, wave, dt, mode=mode, run_id=run_id)
         if foreign is not None:
             self.record.foreign = foreign  # the node's gate keeps counting into it
-        self.record.append(self.sim.output)
+        self.torque_limit, self.flux, self.width = torque_limit, energy_flux, width
+        self.meter = PowerMeter()
+        self._append(self.sim.output)
         self.n_steps, self.mode = n_steps, mode
         self.command_timeout, self.fallback_kind = command_timeout, fallback
         self.finished = False
         self.last_command = ImpedanceCommand()
         self.pending: dict[int, ImpedanceCommand] = {}  # realtime: the command waiting for its tick
+        self.answered = -1                        # the last step a command came for
         self.waiting_since = now                  # lockstep: when the last state went out [s]
         self.last_heard = now                     # realtime: when a command was last used [s]
         self.tick_times: list[float] = []         # realtime: wall time of each step [s]
@@ -115,9 +129,13 @@ class SteppingPolicy:
         if isinstance(command, str):
             self.record.count("rejected", f"step {step}: {command}")
             return None
+        if step == self.answered:
+            self.refuse(f"a second command for step {step}: two controllers are commanding the flap")
+            return None
         if step != k:
             self.record.count("stale", f"command for step {step} while at step {k}")
             return None
+        self.answered = step
         self.record.pto_name, self.record.pto_gains = law, dict(gains or {})
         if self.mode == "lockstep":
             return self._advance(command, now)
@@ -160,10 +178,22 @@ class SteppingPolicy:
         command = self.last_command if self.fallback_kind == "hold" else ImpedanceCommand()
         return self._advance(command, now, f"{detail}: applying the {self.fallback_kind} fallback torque")
 
+    def refuse(self, reason: str) -> None:
+        """End the run here, incomplete: it cannot go on honestly (``reason``, counted *refused*)."""
+        if not self.finished:
+            self.record.count("refused", reason)
+            self.finished = True
+
+    def _append(self, out: StepOutput) -> None:
+        self.record.append(out)  # the final state too: the node publishes every step
+        self.reading: PowerReading = meter_reading(self.meter, out.t, out.power, flux=self.flux, width=self.width)
+
     def _advance(self, command: ImpedanceCommand, now: float, fallback: str | None = None) -> Advance:
+        if command.torque_limit > self.torque_limit:
+            command = replace(command, torque_limit=self.torque_limit)
         out = self.sim.step(command)
         self.last_command = command
-        self.record.append(out)  # the final state too: the node publishes every step
+        self._append(out)
         self.waiting_since = now
         self.finished = out.step >= self.n_steps
         return Advance(command, out, fallback, self.finished)
@@ -179,4 +209,5 @@ class SteppingPolicy:
         if self.tick_times:
             self.record.jitter = np.diff(self.tick_times) - self.sim.dt
         result = self.record.result()
-        return result, self.record.summary(self.sim.step_index >= self.n_steps, result)
+        complete = self.sim.step_index >= self.n_steps and not self.record.faults["refused"]
+        return result, self.record.summary(complete, result)

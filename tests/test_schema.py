@@ -191,6 +191,6 @@ def test_simulate_and_the_twin_give_the_same_power_for_every_device(device, tmp_
     assert res.exit_code == 0, res.output
     twin = json.loads(twin_json.read_text())
     headless = json.loads(sim_json.read_text())
-    assert twin["faults"] == {"fallback": 0, "late": 0, "stale": 0, "rejected": 0}
+    assert twin["faults"] == {"fallback": 0, "late": 0, "stale": 0, "rejected": 0, "refused": 0}
     assert headless["pto"] == load_device(device).pto.kind
     assert twin["run"]["mean_power"] == pytest.approx(headless["mean_power"], rel=1e-9)

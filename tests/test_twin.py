@@ -57,7 +57,7 @@ def test_lockstep_through_three_processes_equals_the_headless_core(tmp_path, hyd
     cfg = twin_config(hydro_cache, "flap_dynamics.duration=60", f"flap_dynamics.output_path={out}")
     result = run_twin(tmp_path, cfg)
     assert result.summary["complete"] and result.summary["steps"] == 600
-    assert result.summary["faults"] == {"fallback": 0, "late": 0, "stale": 0, "rejected": 0}
+    assert result.summary["faults"] == {"fallback": 0, "late": 0, "stale": 0, "rejected": 0, "refused": 0}
 
     _, hydro = hydro_cache
     wave = WaveSpec(hs=2.5, tp=8.0, seed=1, n_components=100).build(water_depth=hydro.water_depth)
@@ -151,7 +151,8 @@ def test_nan_commands_are_rejected_and_counted(tmp_path, hydro_cache):
 
         def answer(msg):
             pub.publish(PtoCommand(header=msg.header, run_id=msg.run_id, step=msg.step, damping=math.nan, torque_limit=math.inf))
-            pub.publish(PtoCommand(header=msg.header, run_id=msg.run_id, step=msg.step, damping=12000.0, torque_limit=math.inf))
+            pub.publish(PtoCommand(header=msg.header, run_id=msg.run_id, step=msg.step, damping=12000.0,
+                                   torque=-12000.0 * msg.pitch_rate, torque_limit=math.inf))
 
         bad.create_subscription(FlapState, "/flap_state", answer, STEP_QOS)
         executor = make_executor()

@@ -110,13 +110,14 @@ def summary_rows(device_name: str, result, wall_time: float) -> list[tuple[str, 
     ]
 
 
-def controller_pto(spec: str, pairs, hydro, dt: float, sea, pto_cfg):
-    """The controller ``spec`` (see :mod:`oswec_ros.control.loader`) as a PTO law, under the PTO
-    configuration's torque and stroke limits."""
-    from ..control import ControllerPto, Limits, load_controller, parse_params, plant_description
-    limits = Limits(torque_limit=pto_cfg.torque_limit or math.inf, stroke_limit=pto_cfg.stroke_limit or math.inf)
-    law = load_controller(spec, parse_params(pairs))
-    return ControllerPto(law, plant_description(hydro, dt, limits=limits, sea_state=sea))
+def _law(pto_cfg, hydro, dt: float, sea, controller: str | None, controller_params):
+    """The device's PTO law (its ``pto`` block with the options), or the controller ``controller``
+    (:mod:`oswec_ros.control.loader`) under that PTO's limits."""
+    if controller is None:
+        from ..pto import pto_from_config
+        return pto_from_config(pto_cfg, hydro)
+    from ..control import Limits, controller_pto, parse_params
+    return controller_pto(controller, parse_params(controller_params), hydro, dt, sea, Limits.of_pto(pto_cfg))
 
 
 def run(device: Path, *, wave: str = "regular", height=None, period=None, hs=None, tp=None, spectrum=None,
@@ -134,7 +135,6 @@ def run(device: Path, *, wave: str = "regular", height=None, period=None, hs=Non
     from ..chain import simulate
     from ..config import ConfigError, load_device
     from ..dynamics import DivergenceError
-    from ..pto import pto_from_config
     from .progress import progress_bar
 
     err = Console(stderr=True)
@@ -150,8 +150,7 @@ def run(device: Path, *, wave: str = "regular", height=None, period=None, hs=Non
                              stroke_limit=stroke_limit)
         with progress_bar(err, enabled=progress) as bars:
             h = hydro_pkg.get_hydro(dev, cache_dir=cache_dir, progress=bars)
-            law = (pto_from_config(pto_cfg, h) if controller is None
-                   else controller_pto(controller, controller_params, h, dt, sea, pto_cfg))
+            law = _law(pto_cfg, h, dt, sea, controller, controller_params)
             result = simulate(h, sea, law, duration, dt, drag=drag,
                               water_depth=dev.water_depth, radiation=radiation, progress=bars)
     except (ConfigError, ValueError, DivergenceError) as e:  # HydroError is a ValueError

@@ -3,12 +3,16 @@
     oswec twin [--config FILE] [--device FILE] [--set NODE.PARAM=VALUE ...] [--mode lockstep|realtime]
                [--duration S] [--name RUN] [--bags DIR] [--no-record] [--allow-faults]
                [--rerun spawn|web|save|connect|URL] [--rerun-url URL] [--in-process]
+               [--controller SPEC [--controller-param K=V ...] | --no-controller]
 
 By default the recorder node writes the run to ``<bags>/<name>/`` (rosbag2
 layout, MCAP) with the run's summary beside it (``summary.json``); ``--rerun``
 adds the rerun_bridge node (``save``: ``<bags>/<name>/<name>.rrd``).
 ``--device FILE`` (the nodes' shared ``device`` parameter) runs FILE's hydro and its
 ``pto`` block; ``--set pto_controller.pto.damping=...`` overrides a field of it.
+``--controller SPEC`` runs a :class:`oswec_ros.control.Controller` in pto_controller instead;
+``--no-controller`` starts none, and the plant waits for an external node speaking the lockstep
+protocol (docs/control.md).
 
 The bag folder is reserved (created) before anything else, so two runs never share one; a
 failed start removes it again. Exit status (docs/twin.md, "Faults"): 0 a complete run without
@@ -34,7 +38,6 @@ import typer
 from rich.markup import escape
 
 from ..config import CONFIG_DIR
-from .progress import progress_bar
 
 DEFAULT_CONFIG = CONFIG_DIR / "twin" / "default.yaml"
 EXIT_INCOMPLETE, EXIT_REFUSED, EXIT_FAULTS = 1, 2, 3
@@ -72,6 +75,12 @@ def twin(
                                          "for RViz, Foxglove and PlotJuggler."),
     foxglove: int = typer.Option(None, "--foxglove", help="Serve the run live to Foxglove on "
                                  "ws://127.0.0.1:PORT (e.g. 8765)."),
+    controller: str = typer.Option(None, "--controller", help="Run this Controller in pto_controller: a "
+                                   "built-in name, path/to/file.py:Class or module:Class (docs/control.md)."),
+    controller_param: list[str] = typer.Option([], "--controller-param", help="A controller parameter "
+                                               "KEY=VALUE (repeatable)."),
+    no_controller: bool = typer.Option(False, "--no-controller", help="Start no pto_controller: the plant "
+                                       "waits for your node on /pto_command (docs/control.md)."),
 ) -> None:
     """Run the digital twin: sea_state, pto_controller and flap_dynamics nodes over ROS 2, recorded."""
     from rich.console import Console
@@ -83,6 +92,7 @@ def twin(
         name = _run_name(name)
         _check_finite("--duration", duration)
         target = viz.RerunTarget.parse(rerun, rerun_url) if rerun else None
+        controller_overrides = _controller_overrides(controller, controller_param, no_controller)
     except ValueError as e:
         _error(console, e)
         raise typer.Exit(EXIT_REFUSED)
@@ -90,7 +100,8 @@ def twin(
     if record:
         _reserve(console, bag_dir)
     run = TwinCommand(console, config, name, bag_dir if record else None, target, in_process, keep)
-    overrides = _overrides(set_, device, mode, duration, output)
+    run.with_controller = not no_controller
+    overrides = _overrides(set_, device, mode, duration, output) + controller_overrides
     if standard_topics or foxglove:
         run.extra_followers = ("standard_topics",)
         overrides += [f"standard_topics.foxglove_port={foxglove}"] if foxglove else []
@@ -166,6 +177,7 @@ class TwinCommand:
         self.work_dir = Path(tempfile.mkdtemp(prefix="oswec-twin-"))
         self.viewer, self.started = None, False
         self.extra_followers: tuple[str, ...] = ()  # e.g. standard_topics
+        self.with_controller = True  # False: --no-controller
 
     def execute(self, overrides: list[str], domain_id, json_out, allow_faults: bool, stopped) -> int:
         from ..nodes import launch
@@ -205,7 +217,7 @@ class TwinCommand:
             overrides += [f"recorder.bag={self.bag_dir}", f"recorder.run_name={self.name}"]
             if "standard_topics" in extra:  # record them like the rest
                 overrides.append(f"recorder.topics=[{', '.join(TWIN_TOPICS)}]")
-        cfg = launch.TwinConfig(self.config, overrides)
+        cfg = launch.TwinConfig(self.config, overrides, controller=self.with_controller)
         env = launch.ros_environment(domain_id)
         params = launch.checked_node_params(cfg, tuple(extra) + (("rerun_bridge",) if self.target else ()))
         self.console.print(f"[bold]hydro database[/] for {params.get('device')}")
@@ -219,6 +231,10 @@ class TwinCommand:
                            + (f", recording to {self.bag_dir}" if self.bag_dir else ""))
         self.console.print(f"watch it: export ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} "
                            f"ROS_AUTOMATIC_DISCOVERY_RANGE={discovery_range(env)}")
+        if not self.with_controller:
+            self.console.print(f"no pto_controller (--no-controller): start your controller with that environment; "
+                               f"the plant waits {params.get('startup_timeout', 60.0):g} s for one node that "
+                               "publishes /pto_command and subscribes to /flap_state (docs/control.md)")
         self.started = True
         if self.in_process:
             return launch.run_in_process(cfg, work_dir=self.work_dir, extra_nodes=tuple(extra), env=env)
@@ -281,6 +297,19 @@ def _overrides(set_, device, mode, duration, output) -> list[str]:
     if output is not None:
         overrides.append(f"flap_dynamics.output_path={output.resolve()}")
     return overrides
+
+
+def _controller_overrides(controller: str | None, params: list[str], no_controller: bool) -> list[str]:
+    """pto_controller's ``controller`` and ``controller_params`` from the options."""
+    if no_controller and (controller or params):
+        raise ValueError("--no-controller starts no pto_controller: --controller and --controller-param "
+                         "would have nothing to run in")
+    if params and not controller:
+        raise ValueError("--controller-param needs --controller")
+    if not controller:
+        return []
+    return [f"pto_controller.controller={json.dumps(controller)}"] + \
+        ([f"pto_controller.controller_params={json.dumps(list(params))}"] if params else [])
 
 
 def _bridge_overrides(target, url: str, rrd: Path, name: str) -> list[str]:

@@ -9,10 +9,10 @@ theoretical limits in :mod:`.limits`; the scorecard in :mod:`.score`.
 """
 
 from ..pto import ImpedanceCommand
-from .adapter import ControllerPto, plant_description
+from .adapter import ControllerPto, controller_pto, plant_description
 from .base import Controller, Limits, Observation, PlantDescription
 from .loader import ControllerError, builtin_controllers, controller_class, load_controller, parse_params
 
-__all__ = ["Controller", "Observation", "PlantDescription", "Limits", "ImpedanceCommand", "ControllerPto",
+__all__ = ["Controller", "Observation", "PlantDescription", "Limits", "ImpedanceCommand", "ControllerPto", "controller_pto",
            "plant_description", "ControllerError", "builtin_controllers", "controller_class", "load_controller",
            "parse_params"]

@@ -19,6 +19,7 @@ from ..hydro.irf import fit_state_space
 from ..pto import ImpedanceCommand
 from ..waves import WaveField
 from .base import Controller, Limits, Observation, PlantDescription
+from .loader import load_controller
 
 
 def plant_description(hydro: HingeHydro, dt: float, *, limits: Limits | None = None,
@@ -34,6 +35,14 @@ def plant_description(hydro: HingeHydro, dt: float, *, limits: Limits | None = N
         radiation=radiation, excitation_omega=np.asarray(hydro.omega, float),
         excitation_rao=hydro.excitation_at(hydro.omega, 0.0), limits=limits or Limits(),
         sea_state=sea_state, upwave_points=tuple(float(x) for x in upwave_points))
+
+
+def controller_pto(spec: str, params: dict, hydro: HingeHydro, dt: float, sea: WaveField | None,
+                   limits: Limits) -> "ControllerPto":
+    """The controller ``spec`` (:mod:`oswec_ros.control.loader`) built with ``params``, reset on the
+    plant of ``hydro`` stepped at ``dt`` [s] in ``sea`` under ``limits``: what ``oswec simulate
+    --controller`` and the twin's pto_controller node both run."""
+    return ControllerPto(load_controller(spec, params), plant_description(hydro, dt, limits=limits, sea_state=sea))
 
 
 class ControllerPto:

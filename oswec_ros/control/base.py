@@ -50,6 +50,11 @@ class Limits:
     torque_limit: float = math.inf
     stroke_limit: float = math.inf
 
+    @classmethod
+    def of_pto(cls, pto) -> "Limits":
+        """The limits of a :class:`oswec_ros.config.PtoConfig` (its None: no limit)."""
+        return cls(torque_limit=pto.torque_limit or math.inf, stroke_limit=pto.stroke_limit or math.inf)
+
     def __post_init__(self):
         for name in ("torque_limit", "stroke_limit"):
             if not getattr(self, name) > 0:

@@ -105,6 +105,11 @@ class TwinNode(Node):
         """What ``--help`` lists: PARAMS, and in a subclass the parameters it declares from a model."""
         return cls.PARAMS
 
+    @classmethod
+    def check_params(cls, p: dict):
+        """Checks of the declared values ``p`` beyond each :class:`Param`'s (ParameterError); the
+        launcher runs them before any node starts."""
+
     def finish(self) -> None:
         """Called once on the way out (end of run, Ctrl-C, shutdown): print summaries here."""
 

@@ -12,17 +12,18 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from std_msgs.msg import Header
 
-from oswec_interfaces.msg import FlapState, SeaState, WaveSpectrum
+from oswec_interfaces.msg import FlapState, PowerReport, SeaState, WaveSpectrum
 from oswec_interfaces.msg import PtoCommand as PtoCommand_msg
 
 from ..dynamics import StepOutput
-from ..messages import (FLAP_FIELDS, FRAME_FLAP, FRAME_SEA, TERMS, RunGate, command_from_msg, from_time,
+from ..messages import (FLAP_FIELDS, FRAME_FLAP, FRAME_SEA, TERMS, RunGate, command_from_msg, flap_motion, from_time,
                         invalid_flap_state, invalid_wave_spectrum, stamp_of, wave_from_msg)
+from ..power import PowerReading
 from ..pto import ImpedanceCommand
 from ..waves import WaveField
 
-__all__ = ["FLAP_FIELDS", "TERMS", "RunGate", "command_from_msg", "flap_state_msg", "from_time", "header",
-           "admit_spectrum", "invalid_flap_state", "invalid_wave_spectrum", "pto_command_msg", "sea_state_msgs", "stamp_of",
+__all__ = ["FLAP_FIELDS", "TERMS", "RunGate", "command_from_msg", "flap_motion", "flap_state_msg", "from_time", "header",
+           "admit_spectrum", "invalid_flap_state", "invalid_wave_spectrum", "pto_command_msg", "power_report_msg", "sea_state_msgs", "stamp_of",
            "to_time", "wave_from_msg", "wave_to_msg"]
 
 
@@ -68,6 +69,14 @@ def pto_command_msg(cmd: ImpedanceCommand, law, state: FlapState) -> PtoCommand_
         control_law=law.name, damping=cmd.damping, stiffness=cmd.stiffness,
         torque_offset=cmd.torque_offset, torque_limit=cmd.torque_limit,
         gain_names=list(gains), gain_values=[float(v) for v in gains.values()])
+
+
+def power_report_msg(reading: PowerReading, out: StepOutput, run_id: str) -> PowerReport:
+    """The power meter's reading at the state ``out``."""
+    return PowerReport(header=header(out.t, FRAME_FLAP), run_id=run_id, step=out.step, power=reading.power,
+                       power_mean=reading.power_mean, energy=reading.energy,
+                       wave_power_per_metre=reading.energy_flux, capture_width=reading.capture_width,
+                       capture_factor=reading.capture_factor)
 
 
 def admit_spectrum(gate: RunGate, msg: WaveSpectrum, logger) -> bool:

@@ -1,22 +1,30 @@
-"""flap_dynamics node: owns simulation time and steps the flap's Cummins equation.
+"""flap_dynamics node: the plant. Owns simulation time, steps the flap's Cummins equation, meters the power.
 
-Publishes ``/clock`` and ``/flap_state`` every step; listens to ``/wave_spectrum`` (sea_state) and
-``/pto_command`` (pto_controller). When to step, with which command, and what is a fault is
-:class:`oswec_ros.stepping.SteppingPolicy`; this node maps it onto subscriptions, a timer, publishers.
+Publishes ``/flap_state``, ``/clock`` and ``/power`` (PowerReport: the plant's power meter, whatever
+the controller) every step; listens to ``/wave_spectrum`` (sea_state) and ``/pto_command`` (one
+controller: pto_controller or any node speaking the lockstep protocol of docs/control.md). When to
+step, with which command, and what is a fault is :class:`oswec_ros.stepping.SteppingPolicy`; this
+node maps it onto subscriptions, a timer, publishers.
+
+The run starts once the sea is known and exactly one node publishes ``/pto_command`` and listens
+to ``/flap_state``; a second command publisher blocks the start, and a second command for one
+step ends the run (incomplete, *refused*): two controllers would race for the flap.
 """
 
 import json
+import math
 import os
 import time
 from pathlib import Path
 
 from rosgraph_msgs.msg import Clock
 
-from oswec_interfaces.msg import FlapState, PtoCommand, WaveSpectrum
+from oswec_interfaces.msg import FlapState, PowerReport, PtoCommand, WaveSpectrum
 
 from ..stepping import Advance, SteppingPolicy
-from .base import LATCHED_QOS, STEP_QOS, Param, TwinNode, not_yet_listening, one_of, positive, run
-from .convert import RunGate, admit_spectrum, command_from_msg, flap_state_msg, to_time, wave_from_msg
+from .base import LATCHED_QOS, STEP_QOS, Param, TwinNode, non_negative, not_yet_listening, one_of, positive, run
+from .convert import (RunGate, admit_spectrum, command_from_msg, flap_state_msg, power_report_msg, to_time,
+                      wave_from_msg)
 from .params import DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, load_device_param, load_hydro_param
 
 NAME = "flap_dynamics"
@@ -40,6 +48,8 @@ class FlapDynamicsNode(TwinNode):
               "threads (0 = normal scheduling)", lambda v: 0 <= v <= 99, "0-99"),
         Param("wait_for", ["sea_state", "pto_controller"],
               "nodes that must be subscribed to /clock or /flap_state before the run starts"),
+        Param("torque_limit", 0.0, "the PTO machine's torque limit, applied to every command whatever the "
+              "controller [N m]; 0 = none (a PTO law's own limit still applies)", non_negative, ">= 0 [N m]"),
     )
 
     def __init__(self):
@@ -49,6 +59,7 @@ class FlapDynamicsNode(TwinNode):
         self.dt, self.mode, self.n_steps = self.p["dt"], self.p["mode"], round(self.p["duration"] / self.p["dt"])
         self.clock_pub = self.create_publisher(Clock, "/clock", STEP_QOS)
         self.state_pub = self.create_publisher(FlapState, "/flap_state", STEP_QOS)
+        self.power_pub = self.create_publisher(PowerReport, "/power", STEP_QOS)
         self.create_subscription(WaveSpectrum, "/wave_spectrum", self.on_wave, LATCHED_QOS)
         self.create_subscription(PtoCommand, PTO_TOPIC, self.on_command, STEP_QOS)
         self.done, self.policy, self.wave_msg = False, None, None  # policy: a SteppingPolicy once running
@@ -70,13 +81,28 @@ class FlapDynamicsNode(TwinNode):
             self.wave_msg = msg
 
     def missing_peers(self) -> list[str]:
-        """The sea, a controller, ``wait_for`` nodes, subscribers our publishers have not matched yet."""
+        """The sea, one controller listening to /flap_state, ``wait_for`` nodes, subscribers our
+        publishers have not matched yet."""
         missing = [] if self.wave_msg is not None else ["/wave_spectrum (sea_state)"]
-        if self.count_publishers(PTO_TOPIC) == 0:
-            missing.append(f"{PTO_TOPIC} (pto_controller)")
+        controllers = self.controllers()
+        if not controllers:
+            missing.append(f"a {PTO_TOPIC} publisher (pto_controller or your controller)")
+        elif len(controllers) > 1:
+            self.get_logger().error(self.two_controllers(controllers), throttle_duration_sec=5.0)
+            missing.append("one controller, not " + str(len(controllers)))
+        missing += not_yet_listening(self, {"/flap_state": self.state_pub}, controllers)
         missing += not_yet_listening(self, {"/clock": self.clock_pub, "/flap_state": self.state_pub},
                                      self.p["wait_for"])
         return missing
+
+    def controllers(self) -> list[str]:
+        """The nodes publishing /pto_command."""
+        return [info.node_name for info in self.get_publishers_info_by_topic(PTO_TOPIC)]
+
+    @staticmethod
+    def two_controllers(names: list[str]) -> str:
+        return (f"{len(names)} publishers of {PTO_TOPIC} (nodes {', '.join(sorted(names))}): the plant takes "
+                "commands from one controller only; stop all but one")
 
     def try_start(self) -> None:
         missing = self.missing_peers()
@@ -90,7 +116,8 @@ class FlapDynamicsNode(TwinNode):
         rules = {name: self.p[name] for name in ("mode", "command_timeout", "fallback")}
         self.policy = SteppingPolicy(self.hydro, wave_from_msg(self.wave_msg), self.dt, self.n_steps,
                                      now=time.monotonic(), run_id=self.gate.run_id,
-                                     foreign=self.gate.foreign, **rules)
+                                     foreign=self.gate.foreign, torque_limit=self.p["torque_limit"] or math.inf,
+                                     energy_flux=self.wave_msg.energy_flux, width=self.device.flap.width, **rules)
         self.get_logger().info(f"{self.mode} run: {self.n_steps} steps of {self.dt} s")
         self.publish(self.policy.begin(time.monotonic()))
 
@@ -98,6 +125,7 @@ class FlapDynamicsNode(TwinNode):
         # the state first: the controller's answer to it is the lockstep loop's critical path
         self.state_pub.publish(flap_state_msg(out, self.gate.run_id))
         self.clock_pub.publish(Clock(clock=to_time(out.t)))
+        self.power_pub.publish(power_report_msg(self.policy.reading, out, self.gate.run_id))
 
     def apply(self, step: Advance | None) -> bool:
         """Publish a step's state (the last too, for the recorders); True while the run goes on."""
@@ -111,11 +139,15 @@ class FlapDynamicsNode(TwinNode):
     def on_command(self, msg: PtoCommand) -> None:
         if self.gate.admit(PTO_TOPIC, msg.run_id) and self.policy is not None:
             try:
-                cmd = command_from_msg(msg)
+                cmd = command_from_msg(msg, self.policy.output if msg.step == self.policy.output.step else None)
             except ValueError as e:
                 cmd = str(e)  # the policy counts it as rejected
             self.apply(self.policy.on_command(msg.step, cmd, time.monotonic(), msg.control_law,
                                               dict(zip(msg.gain_names, msg.gain_values))))
+            if self.policy.finished and not self.done:  # refused: two controllers
+                self.get_logger().error(f"run ended: {self.policy.record.fault_examples['refused'][-1]} "
+                                        f"({self.two_controllers(self.controllers())})")
+                self.done = True
 
     def on_timer(self) -> None:
         if self.policy is None:

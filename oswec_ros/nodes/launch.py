@@ -41,6 +41,7 @@ from .base import LAUNCHER_PID, ParameterError
 from .params import build_model, load_device_param, model_params, resolve_path
 
 NODES = ("sea_state", "pto_controller", "flap_dynamics")  # start order: the simulator last
+CONTROLLER = "pto_controller"  # left out by TwinConfig(controller=False): an external node commands the flap
 FOLLOWERS = ("recorder", "rerun_bridge", "standard_topics")  # optional nodes that end by themselves with the run
 STOP_GRACE = 10.0  # [s] between SIGINT and SIGKILL
 FOLLOW_GRACE = 15.0  # [s] for the followers to take the run's last messages and close
@@ -60,6 +61,12 @@ class TwinConfig:
 
     path: Path
     overrides: list[str] = field(default_factory=list)
+    controller: bool = True  # start pto_controller (False: whoever publishes /pto_command drives the flap)
+
+    @property
+    def nodes(self) -> tuple[str, ...]:
+        """The twin's own nodes, in start order (the simulator last)."""
+        return NODES if self.controller else tuple(n for n in NODES if n != CONTROLLER)
 
     def parameters(self) -> dict:
         try:
@@ -149,6 +156,7 @@ def validate_node(node: str, values: dict) -> None:
     """What ``node`` checks at start, on ``values`` (name -> value): ParameterError names the parameter."""
     cls = node_class(node)
     p = {spec.name: _checked(spec, node, values.get(spec.name, spec.default)) for spec in cls.PARAMS}
+    cls.check_params(p)
     device = load_device_param(p["device"]) if "device" in p else None
     for model, prefix, defaults in _node_models(node, device):
         params = model_params(model, prefix, defaults)
@@ -164,7 +172,7 @@ def validate_node(node: str, values: dict) -> None:
 def checked_node_params(cfg: TwinConfig, extra_nodes: tuple[str, ...] = ()) -> dict:
     """flap_dynamics' parameters, once every node's are checked (:func:`check_parameters`)."""
     data = cfg.parameters()
-    check_parameters(data, NODES + tuple(extra_nodes))
+    check_parameters(data, cfg.nodes + tuple(extra_nodes))
     return cfg.node_params(data, "flap_dynamics")
 
 
@@ -312,7 +320,10 @@ def _write_params(cfg: TwinConfig, work_dir: Path, extra_nodes: tuple[str, ...],
     data = cfg.parameters()
     fd = data.setdefault("flap_dynamics", {}).setdefault("ros__parameters", {})
     fd.setdefault("summary_path", str(work_dir / "summary.json"))
-    fd["wait_for"] = list(NODES[:-1] + tuple(extra_nodes))
+    fd["wait_for"] = list(cfg.nodes[:-1] + tuple(extra_nodes))
+    if cfg.controller:
+        data.setdefault(CONTROLLER, {}).setdefault("ros__parameters", {})["summary_path"] = \
+            str(work_dir / "controller.json")
     if run_id:  # every node's: they ignore (and count) messages of any other run
         data.setdefault("/**", {}).setdefault("ros__parameters", {})["run_id"] = run_id
     params_file = work_dir / "params.yaml"
@@ -320,13 +331,24 @@ def _write_params(cfg: TwinConfig, work_dir: Path, extra_nodes: tuple[str, ...],
         data.setdefault(node, {}).setdefault("ros__parameters", {}).setdefault("stop_with_clock", True)
     if "recorder" in extra_nodes:
         data["recorder"]["ros__parameters"]["params_file"] = str(params_file)
-    check_parameters(data, NODES + tuple(extra_nodes))
+    check_parameters(data, cfg.nodes + tuple(extra_nodes))
     params_file.write_text(yaml.safe_dump(data, sort_keys=False))
     return params_file, Path(fd["summary_path"])
 
 
-def _read_summary(path: Path, run_id: str) -> tuple[dict | None, str]:
-    """This run's summary and, when there is none, why."""
+def _read_summary(path: Path, run_id: str, work_dir: Path | None = None) -> tuple[dict | None, str]:
+    """This run's summary (with pto_controller's from ``work_dir``, under "controller", when it
+    wrote one) and, when there is none, why."""
+    summary, problem = _read_json(path, run_id)
+    if summary is not None and work_dir is not None:
+        controller, _ = _read_json(work_dir / "controller.json", run_id)
+        if controller is not None:
+            summary["controller"] = controller
+    return summary, problem
+
+
+def _read_json(path: Path, run_id: str) -> tuple[dict | None, str]:
+    """A node's summary file of run ``run_id`` and, when there is none, why."""
     try:
         summary = json.loads(path.read_text())
     except FileNotFoundError:
@@ -371,7 +393,7 @@ def run_processes(cfg: TwinConfig, *, work_dir: Path, env: dict, extra_nodes: tu
     params_file, summary_path = _write_params(cfg, work_dir, extra_nodes, run_id)
     nodes = NodeProcesses(params_file, env, work_dir)
     try:
-        for node in NODES[:-1] + tuple(extra_nodes) + NODES[-1:]:
+        for node in cfg.nodes[:-1] + tuple(extra_nodes) + cfg.nodes[-1:]:
             nodes.start(node)
         if on_start is not None:
             on_start(nodes)
@@ -381,7 +403,7 @@ def run_processes(cfg: TwinConfig, *, work_dir: Path, env: dict, extra_nodes: tu
         nodes.signal_all(signal.SIGINT)
     finally:
         nodes.stop_all()
-    summary, problem = _read_summary(summary_path, run_id)
+    summary, problem = _read_summary(summary_path, run_id, work_dir)
     return TwinRun(summary, {n: p.returncode for n, p in nodes.procs.items()}, work_dir, dict(nodes.logs), problem)
 
 
@@ -402,7 +424,7 @@ def run_in_process(cfg: TwinConfig, *, work_dir: Path, extra_nodes: tuple[str, .
     nodes = []
     try:
         executor = make_executor()
-        for name in NODES[:-1] + tuple(extra_nodes) + NODES[-1:]:
+        for name in cfg.nodes[:-1] + tuple(extra_nodes) + cfg.nodes[-1:]:
             try:
                 node = node_class(name)()
             except ParameterError as e:
@@ -421,7 +443,7 @@ def run_in_process(cfg: TwinConfig, *, work_dir: Path, extra_nodes: tuple[str, .
             node.finish()
             node.destroy_node()
         rclpy.try_shutdown()
-    summary, problem = _read_summary(summary_path, run_id)
+    summary, problem = _read_summary(summary_path, run_id, work_dir)
     return TwinRun(summary, {}, work_dir, {}, problem)
 
 

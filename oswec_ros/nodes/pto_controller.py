@@ -1,41 +1,46 @@
-"""pto_controller node: the PTO control law and the power meter.
+"""pto_controller node: the PTO control law, or any :class:`oswec_ros.control.Controller`.
 
-Subscribes to ``/flap_state`` (and ``/wave_spectrum`` for laws tuned to the
-sea); answers every flap state with a ``/pto_command`` (PtoCommand) from the
-control law of its :class:`oswec_ros.config.PtoConfig`, and publishes the power
-meter's ``/power`` (PowerReport). A flap state with NaN fields (or one whose
-command would not be finite) is rejected and counted; so is an unusable
-``/wave_spectrum``. Messages of another run (``run_id``) are ignored and counted.
+Subscribes to ``/flap_state`` (and ``/wave_spectrum`` for laws tuned to the sea); answers every
+flap state with a ``/pto_command`` (PtoCommand). The power meter is the plant's (flap_dynamics
+publishes ``/power``), so replacing this node loses nothing.
 
-The PtoConfig's fields are the node's ``pto.*`` parameters (``pto.kind``,
-``pto.damping``, ``pto.stiffness``, ``pto.torque_limit``, ``pto.stroke_limit``;
-0 = no limit) and their defaults are the device file's ``pto`` block: the twin
-runs a device's own PTO unless a parameter overrides it.
+Two ways to say what answers:
+- ``controller`` empty (default): the PTO law of its :class:`oswec_ros.config.PtoConfig`, whose
+  fields are the node's ``pto.*`` parameters (``pto.kind``, ``pto.damping``, ``pto.stiffness``,
+  ``pto.torque_limit``, ``pto.stroke_limit``; 0 = no limit) with the device file's ``pto`` block
+  as defaults. During a run ``pto.kind``, ``pto.damping``, ``pto.stiffness`` and
+  ``pto.torque_limit`` may be changed (``ros2 param set /pto_controller pto.damping 20000.0``):
+  checked by PtoConfig as at start-up (a bad one is refused with the reason), used from the next
+  /flap_state on; every /pto_command carries its law and gains, so a bag shows the change.
+- ``controller``: a built-in controller name, ``path/to/file.py:ClassName`` or
+  ``package.module:ClassName`` (docs/control.md), built with ``controller_params``
+  (``['KEY=VALUE', ...]``) and reset with the plant's description once the sea is known, under the
+  limits of ``pto.torque_limit`` / ``pto.stroke_limit``: the same object ``oswec simulate
+  --controller`` runs, so the numbers are the same.
 
-During a run, ``pto.kind``, ``pto.damping``, ``pto.stiffness`` and ``pto.torque_limit`` may be
-changed (``ros2 param set /pto_controller pto.damping 20000.0``): the new values are checked
-by PtoConfig as at start-up (a bad one is refused with the reason), logged, and the law
-answers the next /flap_state. Every /pto_command carries its law and gains, so a bag shows
-the change at that step. The other parameters are read-only.
-
-The command publisher is created only once the law has what it needs (the sea
-state for ``optimal_passive``): ``flap_dynamics`` starts when it sees it.
+A flap state with NaN fields, or one whose command would not be finite, is rejected and
+counted; so is an unusable ``/wave_spectrum``. Messages of another run (``run_id``) are ignored
+and counted. The command publisher is created only once the law has what it needs (the sea
+state, for ``optimal_passive`` and every controller): ``flap_dynamics`` starts when it sees it.
+``summary_path``: where the node writes its law and the compute time per command (JSON).
 """
 
 from __future__ import annotations
 
+import json
 import math
+import time
+from pathlib import Path
 
+import numpy as np
 from rcl_interfaces.msg import SetParametersResult
-from std_msgs.msg import Header
 
-from oswec_interfaces.msg import FlapState, PowerReport, PtoCommand, WaveSpectrum
+from oswec_interfaces.msg import FlapState, PtoCommand, WaveSpectrum
 
 from ..config import PtoConfig
-from ..power import PowerMeter, absorbed_power, capture_factor, capture_width
 from ..pto import fixed_command, pto_from_config
-from .base import LATCHED_QOS, STEP_QOS, ParameterError, TwinNode, run
-from .convert import RunGate, admit_spectrum, invalid_flap_state, pto_command_msg, stamp_of, wave_from_msg
+from .base import LATCHED_QOS, STEP_QOS, Param, ParameterError, TwinNode, run
+from .convert import RunGate, admit_spectrum, flap_motion, invalid_flap_state, pto_command_msg, wave_from_msg
 from .params import (DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, build_model, declare_model,
                      load_device_param, load_hydro_param, model_params)
 
@@ -44,9 +49,15 @@ DYNAMIC_PTO = ("kind", "damping", "stiffness", "torque_limit")  # PtoConfig fiel
 
 
 class PtoControllerNode(TwinNode):
-    """Answers each /flap_state with a /pto_command and publishes /power."""
+    """Answers each /flap_state with a /pto_command."""
 
-    PARAMS = (DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM)
+    PARAMS = (DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM,
+              Param("controller", "", "a Controller to run instead of the pto.* law: a built-in name, "
+                    "path/to/file.py:ClassName or package.module:ClassName (docs/control.md)"),
+              Param("controller_params", [], "the controller's parameters, ['KEY=VALUE', ...] "
+                    "(values read as YAML, SI units)"),
+              Param("summary_path", "", "write the law and its compute time per command here (JSON); "
+                    "empty = don't"))
     PTO_PREFIX = "pto."  # the PtoConfig fields, defaults from the device file
 
     @classmethod
@@ -57,35 +68,55 @@ class PtoControllerNode(TwinNode):
         super().__init__(NAME)
         self.device = load_device_param(self.p["device"])
         self.cfg = declare_model(self, PtoConfig, self.PTO_PREFIX, self.device.pto, dynamic=DYNAMIC_PTO)
-        self.hydro = None
-        self.law = pto_from_config(self.cfg, self._hydro_for(self.cfg))
-        self.needs_sea = self.cfg.kind == "optimal_passive"
-        self.wave = None
-        self.meter: PowerMeter | None = None
+        self.hydro, self.wave, self.law = None, None, None
+        self.controller_params = self.check_params(self.p)
+        if not self.p["controller"]:
+            self.law = pto_from_config(self.cfg, self._hydro_for(self.cfg))
         self.rejected = 0
+        self.compute_times: list[float] = []  # [s] per command
         self.gate = RunGate(self.p["run_id"])
         self.cmd_pub = None
-        self.power_pub = self.create_publisher(PowerReport, "/power", STEP_QOS)
         self.create_subscription(WaveSpectrum, "/wave_spectrum", self.on_wave, LATCHED_QOS)
         self.create_subscription(FlapState, "/flap_state", self.on_flap_state, STEP_QOS)
         if not self.needs_sea:
             self.cmd_pub = self.create_publisher(PtoCommand, "/pto_command", STEP_QOS)
-        self.get_logger().info(f"control law {self.law.name} {self.law.gains or ''}")
+            self.get_logger().info(f"control law {self.law.name} {self.law.gains or ''}")
         self.add_on_set_parameters_callback(self.on_set_parameters)
 
+    @property
+    def needs_sea(self) -> bool:
+        return bool(self.p["controller"]) or self.cfg.kind == "optimal_passive"
+
+    @classmethod
+    def check_params(cls, p: dict) -> dict:
+        """``controller_params`` as a mapping, once the controller is built with them (so a bad
+        name, file, class or parameter stops the start, naming it)."""
+        from ..control import ControllerError, load_controller, parse_params
+        if not p["controller"]:
+            return {}
+        try:
+            params = parse_params(p["controller_params"])
+            load_controller(p["controller"], params)
+        except (ControllerError, TypeError) as e:
+            raise ParameterError(f"{NAME}: parameter 'controller': {e}") from None
+        return params
+
     def _hydro_for(self, cfg: PtoConfig):
-        """The hydro data, loaded the first time a law needs it (optimal damping, an end stop)."""
-        if self.hydro is None and (cfg.kind == "optimal_passive" or cfg.stroke_limit is not None):
+        """The hydro data, loaded the first time a law needs it (optimal damping, an end stop, a controller)."""
+        if self.hydro is None and (cfg.kind == "optimal_passive" or cfg.stroke_limit is not None
+                                   or self.p["controller"]):
             self.hydro = load_hydro_param(self.device, self.p["hydro_cache"])
         return self.hydro
 
     def on_set_parameters(self, params) -> SetParametersResult:
         """A new PTO law from ``pto.*`` changes, used from the next /flap_state on; refused, with
-        the reason, when PtoConfig or the law rejects it."""
+        the reason, when PtoConfig or the law rejects it, or when a controller runs."""
         changes = {p.name: p.value for p in params if p.name.startswith(self.PTO_PREFIX)}
         if not changes:
             return SetParametersResult(successful=True)
         try:
+            if self.p["controller"]:
+                raise ValueError(f"controller {self.p['controller']} runs, not a pto.* law")
             cfg, law = self._law_with(changes)
         except (ParameterError, ValueError) as e:
             self.get_logger().warning(f"refused {changes}: {e}")
@@ -109,15 +140,17 @@ class PtoControllerNode(TwinNode):
         return cfg, law
 
     def on_wave(self, msg: WaveSpectrum) -> None:
-        if not admit_spectrum(self.gate, msg, self.get_logger()):
+        if not admit_spectrum(self.gate, msg, self.get_logger()) or self.cmd_pub is not None:
             return
         self.wave = wave_from_msg(msg)
-        self.flux = msg.energy_flux
-        self.meter = PowerMeter()
-        if self.cmd_pub is None:
+        if self.p["controller"]:
+            from ..control import Limits, controller_pto
+            self.law = controller_pto(self.p["controller"], self.controller_params, self._hydro_for(self.cfg),
+                                      self.p["dt"], self.wave, Limits.of_pto(self.cfg))
+        else:
             fixed_command(self.law, self.wave)  # tune to the sea now, not on the first step
-            self.get_logger().info(f"tuned to the sea state: {self.law.gains}")
-            self.cmd_pub = self.create_publisher(PtoCommand, "/pto_command", STEP_QOS)
+        self.get_logger().info(f"tuned to the sea state: {self.law.name} {self.law.gains}")
+        self.cmd_pub = self.create_publisher(PtoCommand, "/pto_command", STEP_QOS)
 
     def on_flap_state(self, msg: FlapState) -> None:
         if self.cmd_pub is None or not self.gate.admit("/flap_state", msg.run_id):
@@ -128,8 +161,6 @@ class PtoControllerNode(TwinNode):
             self.get_logger().warning(f"rejected {problem}", throttle_duration_sec=5.0)
             return
         self.cmd_pub.publish(out)
-        if self.meter is not None:
-            self.power_pub.publish(self.power_report(msg))
 
     def answer(self, msg: FlapState) -> tuple[PtoCommand | None, str | None]:
         """The command answering a flap state, or why there is none (a non-finite state field, or
@@ -137,27 +168,34 @@ class PtoControllerNode(TwinNode):
         problem = invalid_flap_state(msg)
         if problem:
             return None, problem
+        t0 = time.perf_counter()
         try:
-            out = pto_command_msg(self.law.command(msg, self.wave), self.law, msg)
+            out = pto_command_msg(self.law.command(flap_motion(msg), self.wave), self.law, msg)
         except (ValueError, OverflowError) as e:
             return None, f"step {msg.step}: no valid command ({e})"
+        finally:
+            self.compute_times.append(time.perf_counter() - t0)
         if not math.isfinite(out.torque):
             return None, f"step {msg.step}: command torque {out.torque} N m"
         return out, None
 
-    def power_report(self, msg: FlapState) -> PowerReport:
-        power = float(absorbed_power(msg.torque_pto, msg.pitch_rate))
-        mean, energy = self.meter.update(stamp_of(msg), power)
-        return PowerReport(header=Header(stamp=msg.header.stamp, frame_id=msg.header.frame_id),
-                           run_id=msg.run_id, step=msg.step, power=power, power_mean=mean, energy=energy,
-                           wave_power_per_metre=self.flux, capture_width=capture_width(mean, self.flux),
-                           capture_factor=capture_factor(mean, self.flux, self.device.flap.width))
+    def summary(self) -> dict:
+        """The law, its gains and its compute time per command [s]."""
+        times = np.asarray(self.compute_times)
+        law = self.law
+        return {"run_id": self.gate.run_id, "law": law.name if law else None, "controller": self.p["controller"],
+                "gains": law.gains if law else {}, "commands": int(times.size), "rejected": self.rejected,
+                "compute_time_mean": float(times.mean()) if times.size else None,
+                "compute_time_p95": float(np.percentile(times, 95)) if times.size else None,
+                "compute_time_max": float(times.max()) if times.size else None}
 
     def finish(self) -> None:
         if self.rejected:
             self.get_logger().warning(f"rejected {self.rejected} invalid flap states")
         if self.gate.text():
             self.get_logger().warning(self.gate.text())
+        if self.p["summary_path"]:
+            Path(self.p["summary_path"]).write_text(json.dumps(self.summary(), indent=2))
 
 
 NODE_CLASS = PtoControllerNode

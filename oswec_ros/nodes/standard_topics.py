@@ -33,7 +33,7 @@ from oswec_interfaces.msg import FlapState, PowerReport, PtoCommand, SeaState
 from ..messages import RunGate, from_time, invalid_flap_state
 from ..record.schema import STANDARD_TOPICS, TWIN_TOPICS
 from ..viz import FlapScene
-from .base import STEP_QOS, Param, TwinNode, non_negative, positive, run
+from .base import STEP_QOS, Param, TwinNode, positive, run
 from .follow import FOLLOW_PARAMS, FOLLOW_QOS, FollowsRun
 from .params import DEVICE_PARAM, RUN_ID_PARAM, load_device_param
 
