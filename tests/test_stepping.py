@@ -212,3 +212,37 @@ def test_the_command_timeout_counts_from_the_first_state_not_from_construction()
     p.begin(ms(5000.0))  # state 0 goes out 5 s later
     assert p.on_tick(ms(6000.0), True) is None and faults(p) == {}
     assert p.on_tick(ms(7100.0), True).fallback is not None
+
+
+# ---------------------------------------------------------------- the plant's own duties
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_a_second_command_for_one_step_ends_the_run_refused(mode):
+    """Two controllers answer the same state: the run ends there (incomplete), not raced."""
+    p = policy(mode=mode)
+    for k in range(5):
+        p.on_command(k, GOOD, ms(k))
+        p.on_tick(ms(k + 0.5), controller_connected=True)  # realtime: the step
+    last = p.sim.step_index - 1
+    assert p.on_command(last, ImpedanceCommand(damping=1.0), ms(9)) is None
+    assert p.finished and faults(p) == {"refused": 1}
+    assert "two controllers" in p.record.fault_examples["refused"][0]
+    _, summary = p.outcome()
+    assert not summary.complete and p.on_tick(ms(200), controller_connected=True) is None
+
+
+def test_the_plant_clips_every_command_to_its_torque_limit():
+    p = SteppingPolicy(HYDRO, WAVE, DT, 300, now=0.0, torque_limit=1.0e5)
+    torques = [p.on_command(k, ImpedanceCommand(torque_offset=(-1) ** k * 3.0e5), ms(k)).output.torque_pto
+               for k in range(300)]
+    assert max(abs(t) for t in torques) == pytest.approx(1.0e5, rel=1e-12)
+
+
+def test_the_plant_meters_the_power_as_a_headless_run_does():
+    """The plant's meter (what /power carries) ends at the headless running mean and energy."""
+    p = SteppingPolicy(HYDRO, WAVE, DT, 300, now=0.0, energy_flux=2.0e4, width=HYDRO.flap_width)
+    for k in range(300):
+        p.on_command(k, GOOD, ms(k))
+    ds = simulate(HYDRO, WAVE, DAMPER, 30.0, DT).dataset
+    assert p.reading.energy == pytest.approx(float(ds.energy[-1]), rel=1e-9)
+    assert p.reading.power_mean == pytest.approx(float(ds.power_mean[-1]), rel=1e-9)
+    assert p.reading.capture_width == pytest.approx(p.reading.power_mean / 2.0e4, rel=1e-12)

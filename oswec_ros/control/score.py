@@ -1,6 +1,7 @@
 """The scorecard: a controller in a fixed set of sea states against the theoretical limits (no ROS).
 
-:func:`score_controller` runs the controller headless (:func:`oswec_ros.chain.simulate`) in every
+:func:`score_controller` runs the controller (headless with :func:`oswec_ros.chain.simulate`, or
+through the lockstep twin with the runner of :mod:`oswec_ros.commands.score`) in every
 sea of a seas file (config/score/seas.yaml) under the limits of a limits file
 (config/score/limits.yaml) and returns one :class:`SeaScore` per sea; :func:`write_report`
 writes score.json, score.md and PNG plots; :func:`rank` orders several reports.
@@ -83,22 +84,43 @@ def _yaml(path):
     return data
 
 
-def score_sea(hydro, wave, name: str, spec: str, params: dict, limits: Limits, duration: float,
-              dt: float = 0.1) -> tuple[SeaScore, object]:
-    """Run ``spec`` in ``wave`` for ramp + ``duration`` [s]; (its SeaScore, the SimulationResult)."""
+@dataclass(frozen=True)
+class ScoredRun:
+    """One sea's run as the scorecard needs it: ``dataset`` (the time series of
+    :class:`oswec_ros.chain.SimulationResult`: time [s], power [W], torque_pto [N m], pitch [rad],
+    power_mean [W]), ``mean_power`` [W] (after the ramp), the controller's compute time per step
+    ``step_time_mean`` / ``step_time_max`` [s]; ``bag``: where the run was recorded, if it was;
+    ``note``: what went wrong outside the plant (e.g. messages lost in the recording), or ""."""
+
+    dataset: object
+    mean_power: float
+    step_time_mean: float
+    step_time_max: float
+    bag: str = ""
+    note: str = ""
+
+
+def headless_runner(hydro, sea: WaveSpec, wave, name: str, spec: str, params: dict, limits: Limits,
+                    total: float, dt: float) -> ScoredRun:
+    """The controller ``spec`` in ``wave`` (built from ``sea``) for ``total`` [s] with
+    :func:`oswec_ros.chain.simulate`."""
     plant = plant_description(hydro, dt, limits=limits, sea_state=wave)
     pto = ControllerPto(load_controller(spec, params), plant)
-    total = round((wave.ramp_time + duration) / dt) * dt
     result = simulate(hydro, wave, pto, total, dt, water_depth=wave.water_depth)
-    ds = result.dataset.sel(time=slice(wave.ramp_time, None))
+    times = np.asarray(pto.step_times)
+    return ScoredRun(result.dataset, result.summary.power.mean_power, float(times.mean()), float(times.max()))
+
+
+def score_sea(hydro, wave, name: str, run: ScoredRun, limits: Limits, duration: float) -> SeaScore:
+    """The figures of one sea's ``run`` (ramp, then ``duration`` [s] scored) against the limits."""
+    ds = run.dataset.sel(time=slice(wave.ramp_time, None))
     power, torque, pitch = (np.asarray(ds[k]) for k in ("power", "torque_pto", "pitch"))
-    mean = result.summary.power.mean_power
+    mean = run.mean_power
     window = (wave.ramp_time, wave.ramp_time + min(duration, 200.0))
     p_lim = unconstrained_limit(hydro, wave)
     p_con = constrained_bound(hydro, wave, torque_limit=limits.torque_limit, stroke_limit=limits.stroke_limit,
                               window=window)
-    times = np.asarray(pto.step_times)
-    score = SeaScore(
+    return SeaScore(
         sea=name, mean_power=mean, unconstrained_limit=p_lim, constrained_bound=p_con,
         ratio_unconstrained=mean / p_lim, ratio_constrained=mean / p_con,
         peak_to_mean=float(np.max(power) / mean) if mean > 0 else math.nan,
@@ -106,24 +128,36 @@ def score_sea(hydro, wave, name: str, spec: str, params: dict, limits: Limits, d
         torque_violations=int(np.sum(np.abs(torque) > limits.torque_limit * (1 + 1e-9))),
         stroke_violations=int(np.sum(np.abs(pitch) > limits.stroke_limit)),
         passivity_violations=int(np.sum(power < 0)),
-        step_time_mean=float(times.mean()), step_time_max=float(times.max()))
-    return score, result
+        step_time_mean=run.step_time_mean, step_time_max=run.step_time_max)
 
 
-def score_controller(hydro, spec: str, params: dict, seas_file, limits: Limits, dt: float = 0.1):
-    """[(SeaScore, SimulationResult)] of ``spec`` in every sea of ``seas_file``."""
+def score_controller(hydro, spec: str, params: dict, seas_file, limits: Limits, dt: float = 0.1,
+                     runner=headless_runner, on_sea=None):
+    """[(SeaScore, ScoredRun)] of ``spec`` in every sea of ``seas_file``, each run by
+    ``runner(hydro, sea, wave, name, spec, params, limits, total [s], dt [s]) -> ScoredRun``
+    (:func:`headless_runner`, or the lockstep twin's in :mod:`oswec_ros.commands.score`);
+    ``on_sea(i, n, score, run)`` after each (progress)."""
     load_controller(spec, params)  # fail before any run
     specs, names, duration = read_seas(seas_file)
-    return [score_sea(hydro, s.build(water_depth=hydro.water_depth), n, spec, params, limits, duration, dt)
-            for s, n in zip(specs, names)]
+    out = []
+    for i, (s, name) in enumerate(zip(specs, names)):
+        wave = s.build(water_depth=hydro.water_depth)
+        total = round((wave.ramp_time + duration) / dt) * dt
+        run = runner(hydro, s, wave, name, spec, params, limits, total, dt)
+        out.append((score_sea(hydro, wave, name, run, limits, duration), run))
+        if on_sea is not None:
+            on_sea(i + 1, len(specs), *out[-1])
+    return out
 
 
-def write_report(out: Path, spec: str, params: dict, limits: Limits, runs, device: str) -> dict:
+def write_report(out: Path, spec: str, params: dict, limits: Limits, runs, device: str,
+                 runner: str = "headless (chain.simulate)") -> dict:
     """score.json, score.md and PNG plots in ``out``; returns the JSON document."""
     out.mkdir(parents=True, exist_ok=True)
     scores = [s for s, _ in runs]
     doc = {"controller": spec, "params": params, "device": device, "limits": asdict(limits),
-           "runner": "headless (chain.simulate)",
+           "runner": runner, "bags": {s.sea: r.bag for s, r in runs if r.bag},
+           "notes": {s.sea: r.note for s, r in runs if r.note},
            "mean_ratio_unconstrained": float(np.mean([s.ratio_unconstrained for s in scores])),
            "mean_ratio_constrained": float(np.mean([s.ratio_constrained for s in scores])),
            "seas": [asdict(s) for s in scores]}
@@ -150,6 +184,7 @@ def markdown(doc: dict) -> str:
                      f"{s['passivity_violations']} | {1e3 * s['step_time_mean']:.3g} |")
     lines += ["", f"Mean ratio to the unconstrained limit: {doc['mean_ratio_unconstrained']:.3f}; "
                   f"to the constrained bound: {doc['mean_ratio_constrained']:.3f}.", ""]
+    lines += [f"Note, {sea}: {note}" for sea, note in (doc.get("notes") or {}).items()]
     return "\n".join(lines)
 
 

@@ -162,7 +162,10 @@ class FlapDynamicsNode(TwinNode):
             self.get_logger().warning(self.gate.text())
         if self.policy is None or self.policy.steps_done == 0:
             return self.get_logger().error("no step was completed: no summary")
-        result, summary = self.policy.outcome()
+        try:
+            result, summary = self.policy.outcome()
+        except ValueError as e:  # e.g. a run ended after a step or two: too short to summarise
+            return self.get_logger().error(f"no summary: {e}")
         self.get_logger().info("\n" + summary.text())
         if self.p["summary_path"]:
             Path(self.p["summary_path"]).write_text(json.dumps(summary.as_dict(), indent=2))

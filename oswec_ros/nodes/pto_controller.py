@@ -168,13 +168,15 @@ class PtoControllerNode(TwinNode):
         problem = invalid_flap_state(msg)
         if problem:
             return None, problem
+        state = flap_motion(msg)
         t0 = time.perf_counter()
         try:
-            out = pto_command_msg(self.law.command(flap_motion(msg), self.wave), self.law, msg)
+            cmd = self.law.command(state, self.wave)
         except (ValueError, OverflowError) as e:
             return None, f"step {msg.step}: no valid command ({e})"
         finally:
             self.compute_times.append(time.perf_counter() - t0)
+        out = pto_command_msg(cmd, self.law, msg)
         if not math.isfinite(out.torque):
             return None, f"step {msg.step}: command torque {out.torque} N m"
         return out, None
