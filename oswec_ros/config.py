@@ -358,6 +358,17 @@ def _format_errors(path: Path, err: ValidationError) -> str:
     return "\n".join(lines)
 
 
+def yaml_value(text: str):
+    """A command-line value (``--set``, ``--controller-param``): a number where Python reads one
+    (YAML 1.1 reads '2e6' as a string), else YAML (booleans, strings, lists)."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return yaml.safe_load(text)
+
+
 def read_yaml(path: str | Path) -> dict:
     """Read a YAML mapping; errors name the file and the line."""
     path = Path(path)

@@ -16,6 +16,7 @@ from typing import Any
 
 import yaml
 
+from ..config import yaml_value
 from .base import Controller
 
 
@@ -40,21 +41,11 @@ def parse_params(pairs: list[str] | tuple[str, ...]) -> dict[str, Any]:
         if not sep or not key.strip():
             raise ControllerError(f"--controller-param {pair!r}: expected KEY=VALUE")
         try:
-            params[key.strip()] = _value(value)
+            params[key.strip()] = yaml_value(value)
         except yaml.YAMLError:
             raise ControllerError(f"--controller-param {pair!r}: the value is not a number, "
                                   "boolean or string") from None
     return params
-
-
-def _value(text: str):
-    """A number where Python reads one (YAML 1.1 reads '2e7' as a string), else YAML."""
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    return yaml.safe_load(text)
 
 
 def controller_class(spec: str) -> type[Controller]:

@@ -214,8 +214,10 @@ class MPC(Controller):
             self.slack_cost = np.full(n, rho / self.cost_scale)
         self.solver = osqp.OSQP()
         q, l, u = self._linear_terms(np.zeros(self.nx), 0.0, np.zeros(n), self.u_bounds)
+        # 1e-4 and 500 iterations: the absorbed power is that of 1e-5 / 4000 to 0.1 %, at a third of
+        # the time, and the worst step is bounded (benchmarks/bench_control.py, docs/control.md)
         self.solver.setup(P=p, q=q, A=a, l=l, u=u, verbose=False, warm_starting=True, polishing=False,
-                          eps_abs=1e-5, eps_rel=1e-5, max_iter=4000)
+                          eps_abs=1e-4, eps_rel=1e-4, max_iter=500)
 
     # --------------------------------------------------------------- stepping
     def _linear_terms(self, x0: np.ndarray, theta0: float, f: np.ndarray, u_bounds):

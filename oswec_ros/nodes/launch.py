@@ -32,7 +32,7 @@ from pathlib import Path
 
 import yaml
 
-from ..config import ConfigError, PtoConfig, WaveSpec, load_device, read_yaml
+from ..config import ConfigError, PtoConfig, WaveSpec, load_device, read_yaml, yaml_value
 from ..domain import HOLDER_ENV, DomainError, hold_domain_id, holder_pid, reserve_domain_id
 from ..messages import new_run_id
 from ..progress import Progress
@@ -97,7 +97,10 @@ def _apply_override(data: dict, item: str) -> None:
     *parents, leaf = name.split(".")
     for part in parents:
         section = section.setdefault(part, {})
-    section[leaf] = yaml.safe_load(value)
+    try:
+        section[leaf] = yaml_value(value)
+    except yaml.YAMLError:
+        raise TwinError(f"override {item!r}: the value is neither a number nor valid YAML") from None
 
 
 
