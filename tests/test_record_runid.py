@@ -53,7 +53,7 @@ def test_a_stray_sea_state_on_the_domain_is_ignored_and_counted(tmp_path, hydro_
         # realtime, so that the twin's nodes have discovered the stray (a lockstep run of 5 s can be
         # over in less wall time than DDS discovery takes on a loaded machine)
         result, bag = _recorded_run(tmp_path, hydro_cache, "twin-a", "flap_dynamics.mode=realtime",
-                                    "flap_dynamics.realtime_priority=0")
+                                    "flap_dynamics.realtime_priority=0", "flap_dynamics.duration=12")
     finally:
         stray.send_signal(signal.SIGINT)
         stray.wait(20)

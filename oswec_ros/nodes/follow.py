@@ -22,7 +22,7 @@ FOLLOW_QOS = QoSProfile(depth=10_000, reliability=ReliabilityPolicy.RELIABLE, hi
 
 FOLLOW_PARAMS = (
     Param("stop_with_clock", False, "stop once /clock's publisher is gone and the topics are quiet"),
-    Param("idle_timeout", 0.5, "quiet time before stopping with the clock [s]", positive, "> 0 [s]"),
+    Param("idle_timeout", 2.0, "quiet time before stopping with the clock [s] (the slowest node, e.g. sea_state starved on a loaded machine, may still be sending)", positive, "> 0 [s]"),
     Param("match_timeout", 60.0, "wall time to wait for the publishers of the other topics [s]",
           positive, "> 0 [s]"),
 )
