@@ -20,8 +20,9 @@ from typing import Optional
 import typer
 from rich.markup import escape
 
+from ..config import CONFIG_DIR, resolve_data_path
+
 HELP = "Score a PTO controller in a fixed set of sea states against the theoretical limits."
-ROOT = Path(__file__).resolve().parents[2]
 
 
 class TwinRunner:
@@ -122,7 +123,7 @@ def run(controller: Optional[str], params: list[str], seas: Path, limits_file: P
             raise ValueError("oswec score needs --controller SPEC and --out DIR (or --compare DIR ...)")
         pairs, params = list(params), parse_params(params)
         limits, limits_device = read_limits(limits_file)
-        dev_path = device or (ROOT / limits_device if limits_device else None)
+        dev_path = device or (resolve_data_path(limits_device) if limits_device else None)
         if dev_path is None:
             raise ValueError(f"{limits_file}: no 'device' and no --device")
         dev = load_device(dev_path)
@@ -150,8 +151,9 @@ def run(controller: Optional[str], params: list[str], seas: Path, limits_file: P
 def command(
     controller: Optional[str] = typer.Option(None, "--controller", help="built-in name, file.py:Class or module:Class"),
     controller_param: list[str] = typer.Option([], "--controller-param", help="KEY=VALUE (repeatable)"),
-    seas: Path = typer.Option(ROOT / "config/score/seas.yaml", "--seas", help="the sea states (YAML)"),
-    limits: Path = typer.Option(ROOT / "config/score/limits.yaml", "--limits", help="the PTO limits and device (YAML)"),
+    seas: Path = typer.Option(CONFIG_DIR / "score" / "seas.yaml", "--seas", help="the sea states (YAML)"),
+    limits: Path = typer.Option(CONFIG_DIR / "score" / "limits.yaml", "--limits",
+                                help="the PTO limits and device (YAML)"),
     device: Optional[Path] = typer.Option(None, "--device", help="device YAML (default: the limits file's)"),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="report folder, e.g. reports/score/NAME"),
     compare: list[Path] = typer.Option([], "--compare", help="report folders to rank (repeatable)"),
