@@ -10,12 +10,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from functools import cached_property
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import xarray as xr
 
 from .dynamics import OUTPUT_FIELDS, OUTPUT_UNITS, ExcitationSeries, FlapSimulator, RadiationKernel
+from .dynamics.excitation import elevation_series
 from .hydro.coefficients import HingeHydro
 from .power import PowerSummary, capture_factor, incident_energy_flux, running_mean, cumulative_energy, summarize
 from .progress import Progress
@@ -72,12 +75,20 @@ class RunSummary:
         return {**d.pop("power"), **d}
 
 
-@dataclass(frozen=True)
 class SimulationResult:
-    """Time series (``dataset``, dim ``time``) and ``summary`` of one run."""
+    """Time series (``dataset``, dim ``time``) and ``summary`` of one run.
 
-    dataset: xr.Dataset
-    summary: RunSummary
+    ``rows`` are the run's output rows (columns ``OUTPUT_FIELDS``, first row t = 0); the
+    Dataset is built from them on first use, without copying them (a caller that needs
+    only the summary, e.g. a sweep, never pays for it).
+    """
+
+    def __init__(self, rows: np.ndarray, summary: RunSummary, build_dataset: Callable[[], xr.Dataset]):
+        self.rows, self.summary, self._build_dataset = rows, summary, build_dataset
+
+    @cached_property
+    def dataset(self) -> xr.Dataset:
+        return self._build_dataset()
 
     def to_netcdf(self, path: str | Path) -> None:
         """Write the time series (NetCDF4) with the summary in the global attributes."""
@@ -108,9 +119,10 @@ def _wave_info(wave):
     return "still_water", 0.0, 0.0, -1
 
 
-def _elevation(wave, t):
+def _elevation(wave, t, dt):
     if isinstance(wave, WaveField):
-        return wave.elevation(t)
+        on_grid = t[0] == 0.0 and np.allclose(t, dt * np.arange(t.size), rtol=0.0, atol=1e-9 * dt)
+        return elevation_series(wave, dt, t.size) if on_grid else wave.elevation(t)
     if isinstance(wave, ExcitationSeries):
         return wave.elevation[: t.size]
     return np.zeros_like(t)
@@ -135,7 +147,9 @@ def simulate(hydro: HingeHydro, wave: WaveField | ExcitationSeries | None, pto_m
         raise ValueError(f"duration ({duration} s) must be a positive multiple of dt ({dt} s)")
     sim = FlapSimulator(hydro, wave, dt, pitch0=pitch0, pitch_rate0=pitch_rate0, drag=drag,
                         kernel=kernel, water_depth=water_depth, radiation=radiation)
-    rows = np.vstack([sim.initial_row, _run(sim, pto_model, n_steps, progress)])
+    rows = np.empty((n_steps + 1, len(OUTPUT_FIELDS)))
+    rows[0] = sim.initial_row
+    _run(sim, pto_model, n_steps, progress, rows[1:])
     return result_from_rows(rows, hydro, wave, dt, pto_name=pto_model.name, pto_gains=pto_model.gains,
                             window_start=window_start, rho=rho, g=g, radiation=radiation)
 
@@ -168,18 +182,19 @@ def result_from_rows(rows: np.ndarray, hydro: HingeHydro, wave: WaveField | Exci
         flap_width=hydro.flap_width, rho=rho, g=g,
         optimal_passive_capture_factor=optimal_passive_capture_factor(hydro, wave, flux),
     )
-    return SimulationResult(_dataset(rows, _elevation(wave, t), summary, hydro, radiation), summary)
+    return SimulationResult(rows, summary, lambda: _dataset(rows, _elevation(wave, t, dt), summary, hydro, radiation))
 
 
 def _col(name: str) -> int:
     return OUTPUT_FIELDS.index(name)
 
 
-def _run(sim: FlapSimulator, pto_model, n_steps: int, progress: Progress | None) -> np.ndarray:
+def _run(sim: FlapSimulator, pto_model, n_steps: int, progress: Progress | None, out: np.ndarray) -> None:
     if progress is None:
-        return sim.run(pto_model, n_steps)
+        sim.run(pto_model, n_steps, out=out)
+        return
     progress(0, n_steps, "time stepping")
-    return sim.run(pto_model, n_steps, progress=lambda done: progress(done, n_steps, "time stepping"))
+    sim.run(pto_model, n_steps, progress=lambda done: progress(done, n_steps, "time stepping"), out=out)
 
 
 def _dataset(rows, elevation, summary: RunSummary, hydro: HingeHydro, radiation: str) -> xr.Dataset:

@@ -3,8 +3,9 @@
 ``M_exc(t) = ramp(t) Re sum_j a_j X(w_j) exp(i (w_j t + phi_j))`` from the wave
 components (:class:`oswec_ros.waves.WaveField`), or the convolution of a measured
 elevation series with the excitation impulse response
-(:func:`excitation_from_elevation`). The simulator reads the excitation in chunks of
-:data:`CHUNK` steps from one of the sources :func:`excitation_source` picks.
+(:func:`excitation_from_elevation`). The simulator reads the excitation from one of the
+sources :func:`excitation_source` picks: a batch run all of it at once, the step API in
+chunks of :data:`CHUNK` steps.
 """
 
 from __future__ import annotations
@@ -13,13 +14,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import fft as sp_fft
 
 from ..hydro.coefficients import HingeHydro
 from ..hydro.irf import excitation_irf
 from ..waves import WaveField, ramp
 from .kernels import synthesise
 
-CHUNK = 2048  # excitation is synthesised on the step grid in chunks of this many steps
+CHUNK = 2048  # the step API synthesises the excitation in chunks of this many steps
 
 
 @dataclass(frozen=True)
@@ -70,43 +72,113 @@ def pto_lever_arm(hydro: HingeHydro) -> float:
     return float(abs(np.sum(hydro.excitation * np.conj(xs))) / den) if den > 0 else math.nan
 
 
+def component_sum(omega, phasors, t0: float, dt: float, n: int) -> np.ndarray:
+    """``out[s, k] = Re sum_j phasors[s, j] exp(i w_j (t0 + k dt))`` for k = 0 .. n-1 (w [rad/s], t [s]).
+
+    Evenly spaced frequencies (the 'fixed' discretisation) are summed in blocks by a chirp-z
+    transform (:func:`_chirp_z_sum`, FFTs: O(n log n) per signal instead of O(n x components));
+    other frequency sets, few components or few steps by the compiled rotation
+    (:func:`oswec_ros.dynamics.kernels.synthesise`), restarted every :data:`CHUNK` steps.
+    Both agree with the direct sum to round-off (about 1e-13 of the signal's amplitude).
+    """
+    omega = np.ascontiguousarray(omega, dtype=float)
+    phasors = np.ascontiguousarray(np.atleast_2d(phasors), dtype=complex)
+    out = np.zeros((phasors.shape[0], n))
+    if n == 0 or omega.size == 0:
+        return out
+    plan = _chirp_z_plan(omega, dt) if omega.size >= CZT_MIN_COMPONENTS and n >= CZT_MIN_STEPS else None
+    if plan is None:
+        for k in range(0, n, CHUNK):
+            synthesise(omega, phasors, t0 + k * dt, dt, out[:, k:k + CHUNK])
+        return out
+    return _chirp_z_sum(omega, phasors, t0, dt, n, *plan)
+
+
+CZT_MIN_COMPONENTS = 32  # below this many components (or steps) the rotation is cheaper
+CZT_MIN_STEPS = 64
+_UNIFORM_PHASE_TOL = 1e-13  # [rad] phase error allowed over a block by taking the frequencies as evenly spaced
+
+
+def _chirp_z_plan(omega, dt):
+    """(FFT length, block length, FFT of the chirp filter) for evenly spaced ``omega``, else None."""
+    j = omega.size
+    dw = (omega[-1] - omega[0]) / (j - 1)
+    length = max(256, 1 << int(math.ceil(math.log2(2 * j))))
+    block = length - j + 1
+    spread = np.max(np.abs(omega - (omega[0] + dw * np.arange(j))))
+    if not dw > 0 or spread * block * dt > _UNIFORM_PHASE_TOL:
+        return None
+    lag = np.arange(length)
+    lag = np.where(lag < block, lag, lag - length)  # circular index -> lag b - j
+    return length, block, sp_fft.fft(np.conj(_chirp(dw * dt, lag)))
+
+
+def _chirp(theta, m):
+    return np.exp(0.5j * theta * np.asarray(m, dtype=float) ** 2)
+
+
+def _chirp_z_sum(omega, phasors, t0, dt, n, length, block, filter_fft):
+    """Bluestein's chirp-z transform per block of ``block`` steps starting at tau:
+    ``sum_j Q_j W^(j b) = c_b sum_j (Q_j c_j) conj(c_(b-j))`` with ``Q_j = P_j exp(i w_j tau)``,
+    ``W = exp(i dw dt)``, ``c_m = W^(m^2 / 2)``; the phase at each block start is exact."""
+    j = omega.size
+    theta = (omega[-1] - omega[0]) / (j - 1) * dt
+    n_blocks = -(-n // block)
+    tau = t0 + dt * block * np.arange(n_blocks)
+    padded = np.zeros((phasors.shape[0], n_blocks, length), dtype=complex)
+    padded[:, :, :j] = phasors[:, None, :] * (np.exp(1j * np.outer(tau, omega)) * _chirp(theta, np.arange(j)))
+    conv = sp_fft.ifft(sp_fft.fft(padded, axis=-1) * filter_fft, axis=-1)[..., :block]
+    b = np.arange(block)
+    carrier = np.exp(1j * omega[0] * dt * b) * _chirp(theta, b)
+    return np.real(conv * carrier).reshape(phasors.shape[0], -1)[:, :n]
+
+
+def elevation_series(wave: WaveField, dt: float, n: int) -> np.ndarray:
+    """The elevation [m] of ``wave`` at t_k = k dt, k = 0 .. n-1, ramp included:
+    :meth:`oswec_ros.waves.WaveField.elevation` itself for a few components (exact at each
+    instant, cheap), else :func:`component_sum` (to round-off, without the O(n x components) cost)."""
+    if wave.omega.size < CZT_MIN_COMPONENTS:
+        return wave.elevation(dt * np.arange(n))
+    total = component_sum(wave.omega, wave.amplitude * np.exp(1j * wave.phase), 0.0, dt, n)[0]
+    return ramp(dt * np.arange(n), wave.ramp_time) * total
+
+
 class _ComponentExcitation:
-    """Excitation from wave components, synthesised chunk by chunk on the step grid."""
+    """Excitation from wave components, synthesised on the step grid."""
 
     def __init__(self, hydro: HingeHydro, wave: WaveField, dt: float):
         self.wave, self.dt = wave, dt
         carrier = wave.amplitude * np.exp(1j * wave.phase)
-        self.phasor = carrier * hydro.excitation_at(wave.omega, wave.direction)
-        self.phasor_s = carrier * hydro.excitation_at(wave.omega, wave.direction, surge=True)
+        self.phasors = np.array([carrier * hydro.excitation_at(wave.omega, wave.direction),
+                                 carrier * hydro.excitation_at(wave.omega, wave.direction, surge=True)])
 
-    def chunk(self, c: int):
-        t0 = c * CHUNK * self.dt
-        pitch, surge = np.zeros(CHUNK), np.zeros(CHUNK)
-        synthesise(self.wave.omega, self.phasor, self.phasor_s, t0, self.dt, CHUNK, pitch, surge)
-        r = ramp(t0 + self.dt * np.arange(CHUNK), self.wave.ramp_time)
+    def series(self, k0: int, n: int):
+        t0 = k0 * self.dt
+        pitch, surge = component_sum(self.wave.omega, self.phasors, t0, self.dt, n)
+        r = ramp(t0 + self.dt * np.arange(n), self.wave.ramp_time)
         return r * pitch, r * surge
 
 
 class _SeriesExcitation:
     def __init__(self, series: ExcitationSeries):
-        self.series = series
+        self.data = series
 
-    def chunk(self, c: int):
-        s = slice(c * CHUNK, (c + 1) * CHUNK)
-        pitch, surge = self.series.pitch[s], self.series.surge[s]
-        if pitch.size < CHUNK:  # past the end: NaN makes the step report it
-            pad = np.full(CHUNK - pitch.size, np.nan)
+    def series(self, k0: int, n: int):
+        s = slice(k0, k0 + n)
+        pitch, surge = self.data.pitch[s], self.data.surge[s]
+        if pitch.size < n:  # past the end: NaN makes the step report it
+            pad = np.full(n - pitch.size, np.nan)
             pitch, surge = np.concatenate([pitch, pad]), np.concatenate([surge, pad])
         return pitch, surge
 
 
 class _StillWater:
-    def chunk(self, c: int):
-        return np.zeros(CHUNK), np.zeros(CHUNK)
+    def series(self, k0: int, n: int):
+        return np.zeros(n), np.zeros(n)
 
 
 def excitation_source(hydro: HingeHydro, wave: WaveField | ExcitationSeries | None, dt: float):
-    """The source whose ``chunk(c)`` gives (pitch [N m], surge [N]) excitation at steps c CHUNK .. (c+1) CHUNK - 1."""
+    """The source whose ``series(k0, n)`` gives (pitch [N m], surge [N]) excitation at steps k0 .. k0 + n - 1."""
     if wave is None:
         return _StillWater()
     if isinstance(wave, ExcitationSeries):

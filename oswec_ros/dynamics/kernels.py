@@ -20,40 +20,53 @@ P_DT, P_M, P_I, P_C, P_AINF_S, P_DRAG, P_INV_LEVER, P_TOP, P_MAX_PITCH = range(9
 OK, BAD_EXCITATION, SINGULAR, NON_FINITE, BLOW_UP = range(5)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def solve_speed(alpha, beta, drag):
     """Root of ``alpha v + drag v |v| = beta`` (alpha > 0, drag >= 0), cancellation-free."""
     return 2.0 * beta / (alpha + math.sqrt(alpha * alpha + 4.0 * drag * abs(beta)))
 
 
-@njit(cache=True)
-def advance(par, kp, ks, hist, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
+@njit(cache=True, fastmath={"reassoc"})
+def memory(kr, ksr, window):
+    """Radiation memory of the past steps: (sum kr * window, sum ksr * window), contiguous.
+
+    Reassociation lets the two dot products compile to vector code; the sums differ
+    from the sequential ones by round-off only (the order is fixed by the kernel length).
+    """
+    hp = 0.0
+    hs = 0.0
+    for i in range(window.shape[0]):
+        v = window[i]
+        hp += kr[i] * v
+        hs += ksr[i] * v
+    return hp, hs
+
+
+@njit(cache=True, inline="always")
+def advance(par, kr, ksr, k0, hist, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
     """Advance one step t_k -> t_{k+1} (convolution radiation); write the end-of-step row.
 
     st = [theta, theta', theta'', torque_pto] at t_k (the acceleration includes
-    that torque); ist = [k, ring-buffer head]; hist = past theta' (trapezoid
-    weights folded in); kp, ks = dt * K(m dt) for pitch and surge; f_exc,
-    f_exc_s = excitation at t_{k+1}; (c, kk, u0, lim) = the PTO command.
+    that torque); ist = [k, index of theta'_k in hist]; hist = past theta' in time
+    order, contiguous (trapezoid weights folded in); kr, ksr = dt * K(m dt) for pitch
+    and surge, m = N-1 .. 1 (reversed, to meet the history in time order);
+    k0 = dt * K(0) / 2 for (pitch, surge), the implicit terms; f_exc, f_exc_s =
+    excitation at t_{k+1}; (c, kk, u0, lim) = the PTO command.
     Returns a status code (0 = ok); the state is left untouched on failure.
     """
-    # radiation memory of the past steps, m = 1 .. N-1 (the m = 0 term is implicit)
-    n, head = kp.shape[0], ist[1]
-    hp = 0.0
-    hs = 0.0
-    j = head
-    for i in range(1, n):
-        hp += kp[i] * hist[j]
-        hs += ks[i] * hist[j]
-        j = j - 1 if j > 0 else n - 1
-    status = solve_step(par, st, ist, f_exc, f_exc_s, c, kk, u0, lim, hp, hs, 0.5 * kp[0], 0.5 * ks[0], out)
+    n, pos = kr.shape[0], ist[1]
+    hp, hs = memory(kr, ksr, hist[pos + 1 - n:pos + 1])
+    status = solve_step(par, st, ist, f_exc, f_exc_s, c, kk, u0, lim, hp, hs, k0[0], k0[1], out)
     if status == OK:
-        head = head + 1 if head + 1 < n else 0
-        hist[head] = st[1]
-        ist[1] = head
+        if pos + 1 == hist.shape[0]:  # full: the last n - 1 samples move to the front
+            hist[:n - 1] = hist[pos + 2 - n:pos + 1]
+            pos = n - 2
+        hist[pos + 1] = st[1]
+        ist[1] = pos + 1
     return status
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def advance_ss(par, m1, m2, cp, cs, x, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
     """Advance one step with a state-space radiation model x' = A x + B theta', memory C x.
 
@@ -82,7 +95,7 @@ def advance_ss(par, m1, m2, cp, cs, x, st, ist, f_exc, f_exc_s, c, kk, u0, lim, 
     return status
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def solve_step(par, st, ist, f_exc, f_exc_s, c, kk, u0, lim, hp, hs, r0, r0s, out):
     """The step's scalar equation, with the radiation memory at t_{k+1} = hp + r0 theta'_{k+1}
     (pitch) and hs + r0s theta'_{k+1} (surge); updates st, ist[0] and out on success."""
@@ -124,7 +137,7 @@ def solve_step(par, st, ist, f_exc, f_exc_s, c, kk, u0, lim, hp, hs, r0, r0s, ou
     return OK
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def write_row(par, t, th, v, a, f_exc, memory, f_exc_s, memory_s, p, out):
     """The output row at one time (layout: OUTPUT_FIELDS)."""
     drag_torque = -par[P_DRAG] * v * abs(v)
@@ -152,12 +165,12 @@ def write_row(par, t, th, v, a, f_exc, memory, f_exc_s, memory_s, p, out):
 
 
 @njit(cache=True)
-def run_convolution(par, kp, ks, hist, st, ist, f_exc, f_exc_s, offset, count, c, kk, u0, lim, out):
+def run_convolution(par, kr, ksr, k0, hist, st, ist, f_exc, f_exc_s, offset, count, c, kk, u0, lim, out):
     """``count`` steps with a fixed command; excitation f_exc[offset + i] at the end of step i.
 
     Returns (steps done, status of the failing step or 0)."""
     for i in range(count):
-        status = advance(par, kp, ks, hist, st, ist, f_exc[offset + i], f_exc_s[offset + i],
+        status = advance(par, kr, ksr, k0, hist, st, ist, f_exc[offset + i], f_exc_s[offset + i],
                          c, kk, u0, lim, out[i])
         if status != OK:
             return i, status
@@ -176,15 +189,14 @@ def run_state_space(par, m1, m2, cp, cs, x, st, ist, f_exc, f_exc_s, offset, cou
 
 
 @njit(cache=True)
-def synthesise(omega, phasor, phasor_s, t0, dt, n, out, out_s):
-    """out[i] = Re sum_j phasor_j exp(i w_j (t0 + i dt)) (and the same for surge), by rotation."""
+def synthesise(omega, phasors, t0, dt, out):
+    """out[s, i] += Re sum_j phasors[s, j] exp(i w_j (t0 + i dt)), by rotation (any frequencies)."""
     for j in range(omega.shape[0]):
         z = np.exp(1j * omega[j] * t0)
         rot = np.exp(1j * omega[j] * dt)
-        zp = phasor[j] * z
-        zs = phasor_s[j] * z
-        for i in range(n):
-            out[i] += zp.real
-            out_s[i] += zs.real
-            zp *= rot
-            zs *= rot
+        for s in range(phasors.shape[0]):
+            zp = phasors[s, j] * z
+            row = out[s]
+            for i in range(row.shape[0]):
+                row[i] += zp.real
+                zp *= rot

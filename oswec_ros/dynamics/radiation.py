@@ -18,6 +18,8 @@ from ..hydro.irf import fine_damping, fit_state_space, radiation_irf
 from ..waves import WaveField
 from .kernels import advance, advance_ss, run_convolution, run_state_space
 
+HISTORY_ROOM = 4096  # [steps] free room of the convolution history between moves
+
 
 @dataclass(frozen=True)
 class RadiationKernel:
@@ -100,19 +102,36 @@ def check_time_step(hydro: HingeHydro, dt: float, wave: WaveField | None, tolera
 
 
 class ConvolutionRadiation:
-    """The memory integral on the step grid, past velocities in a ring buffer."""
+    """The memory integral on the step grid over a contiguous history of past velocities.
+
+    The history keeps the last N - 1 velocities in time order followed by free room;
+    when the room is used up they move to the front (once per :data:`HISTORY_ROOM`
+    steps), and a batch run reserves room for all its steps, so the memory sum is one
+    contiguous dot product (vector code) and never wraps.
+    """
 
     def __init__(self, kernel: RadiationKernel, pitch_rate0: float):
-        self.kp = np.ascontiguousarray(kernel.pitch * kernel.dt)
-        self.ks = np.ascontiguousarray(kernel.surge * kernel.dt)
-        self.hist = np.zeros(self.kp.size)
-        self.hist[0] = 0.5 * pitch_rate0  # trapezoid end weight of the first sample
+        kp, ks = kernel.pitch * kernel.dt, kernel.surge * kernel.dt
+        self.kr = np.ascontiguousarray(kp[:0:-1])  # dt K(m dt), m = N-1 .. 1: meets the history in time order
+        self.ksr = np.ascontiguousarray(ks[:0:-1])
+        self.k0 = np.array([0.5 * kp[0], 0.5 * ks[0]])  # the implicit end-of-step terms
+        self.hist = np.zeros(self.kr.size + HISTORY_ROOM)
+        self.hist[self.kr.size - 1] = 0.5 * pitch_rate0  # trapezoid end weight of the first sample
+        self.start = self.kr.size - 1  # index of the newest velocity, for ist[1]
+
+    def reserve(self, ist, steps: int) -> None:
+        """Room for ``steps`` more velocities after the newest (ist[1]) without a move."""
+        pos, n = int(ist[1]), self.kr.size
+        if self.hist.size - 1 - pos < steps:
+            grown = np.zeros(n + steps)
+            grown[:n] = self.hist[pos + 1 - n:pos + 1]
+            self.hist, ist[1] = grown, n - 1
 
     def advance(self, par, st, ist, f, fs, c, kk, u0, lim, out):
-        return advance(par, self.kp, self.ks, self.hist, st, ist, f, fs, c, kk, u0, lim, out)
+        return advance(par, self.kr, self.ksr, self.k0, self.hist, st, ist, f, fs, c, kk, u0, lim, out)
 
     def run(self, par, st, ist, f, fs, offset, count, c, kk, u0, lim, out):
-        return run_convolution(par, self.kp, self.ks, self.hist, st, ist, f, fs, offset, count,
+        return run_convolution(par, self.kr, self.ksr, self.k0, self.hist, st, ist, f, fs, offset, count,
                                c, kk, u0, lim, out)
 
 
@@ -133,6 +152,10 @@ class StateSpaceRadiation:
         self.m1 = np.ascontiguousarray(np.linalg.solve(lhs, np.eye(b.size) + half))
         self.m2 = np.linalg.solve(lhs, 0.5 * kernel.dt * b)
         self.x = np.zeros(b.size)
+        self.start = 0
+
+    def reserve(self, ist, steps: int) -> None:
+        """Nothing to reserve: the state is a fixed vector."""
 
     def advance(self, par, st, ist, f, fs, c, kk, u0, lim, out):
         return advance_ss(par, self.m1, self.m2, self.cp, self.cs, self.x, st, ist, f, fs, c, kk, u0, lim, out)
@@ -143,4 +166,5 @@ class StateSpaceRadiation:
 
 
 RADIATION_MODELS = {"convolution": ConvolutionRadiation, "state_space": StateSpaceRadiation}
-"""Radiation models by name: ``model(kernel, pitch_rate0)`` with ``advance`` (one step) and ``run`` (a batch)."""
+"""Radiation models by name: ``model(kernel, pitch_rate0)`` with ``advance`` (one step), ``run`` (a batch),
+``reserve(ist, steps)`` (before a batch) and ``start`` (the initial ist[1])."""

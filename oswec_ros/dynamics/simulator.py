@@ -162,8 +162,8 @@ class FlapSimulator:
     # -- state
     def _reset(self, pitch0, pitch_rate0):
         self.radiation = self._radiation_model(self.kernel, pitch_rate0)
-        self._ist = np.zeros(2, dtype=np.int64)
-        f0, f0s = self._forcing(0)
+        self._ist = np.array([0, self.radiation.start], dtype=np.int64)
+        f0, f0s = (float(x[0]) for x in self._excitation.series(0, 1))
         m = self._par[P_M]
         a0 = (f0 - self._par[P_C] * pitch0 - self._par[P_DRAG] * pitch_rate0 * abs(pitch_rate0)) / m
         self._st = np.array([pitch0, pitch_rate0, a0, 0.0])
@@ -173,9 +173,10 @@ class FlapSimulator:
         self._output = self._as_output(self._row, 0)
 
     def _forcing(self, k: int):
+        """Excitation at step k for the step API, from a cached chunk of :data:`CHUNK` steps."""
         c, i = divmod(k, CHUNK)
         if c != self._chunk_index:
-            self._chunk_index, self._chunk = c, self._excitation.chunk(c)
+            self._chunk_index, self._chunk = c, self._excitation.series(c * CHUNK, CHUNK)
         return float(self._chunk[0][i]), float(self._chunk[1][i])
 
     @staticmethod
@@ -213,41 +214,53 @@ class FlapSimulator:
         return self._output
 
     def run(self, pto_model: PtoModel, n_steps: int, sea_state: WaveField | None = None,
-            progress: Callable[[int], None] | None = None) -> np.ndarray:
+            progress: Callable[[int], None] | None = None, out: np.ndarray | None = None) -> np.ndarray:
         """Advance ``n_steps`` steps under ``pto_model``; rows (n_steps, len(OUTPUT_FIELDS)).
 
-        A law with a fixed command runs in compiled code chunk by chunk; any other
-        law is asked for a command every step, exactly as the step API would be.
-        ``sea_state`` (default: the simulated wave) is passed to the law;
-        ``progress(n_done)`` is called after each chunk.
+        A law with a fixed command runs in compiled code, its excitation synthesised
+        once for the whole run; any other law is asked for a command every step,
+        exactly as the step API would be. ``sea_state`` (default: the simulated wave)
+        is passed to the law; ``progress(n_done)`` is called after each :data:`CHUNK`
+        steps; ``out`` (optional, shape (n_steps, len(OUTPUT_FIELDS))) receives the rows.
         """
         if n_steps < 0:
             raise ValueError(f"n_steps must be >= 0, got {n_steps}")
         sea_state = self.wave if sea_state is None and isinstance(self.wave, WaveField) else sea_state
         cmd = fixed_command(pto_model, sea_state)
-        rows = np.empty((n_steps, len(OUTPUT_FIELDS)))
-        done = 0
-        while done < n_steps:
-            k = int(self._ist[0]) + 1  # index of the first end-of-step excitation needed
-            c, offset = divmod(k, CHUNK)
-            count = min(n_steps - done, CHUNK - offset)
-            if cmd is None:
-                self._run_stateful(pto_model, sea_state, count, rows[done:done + count])
-            else:
-                self._forcing(k)  # load chunk c
-                f, fs = self._chunk
-                n_ok, status = self.radiation.run(self._par, self._st, self._ist, f, fs, offset, count,
-                                                  cmd.damping, cmd.stiffness, cmd.torque_offset,
-                                                  cmd.torque_limit, rows[done:done + count])
-                if status != OK:
-                    self._fail(k + n_ok, status, cmd)
-            done += count
-            if progress is not None:
-                progress(done)
+        rows = np.empty((n_steps, len(OUTPUT_FIELDS))) if out is None else out
+        if rows.shape != (n_steps, len(OUTPUT_FIELDS)):
+            raise ValueError(f"out must have shape {(n_steps, len(OUTPUT_FIELDS))}, got {rows.shape}")
+        if cmd is None:
+            self._run_in_chunks(n_steps, progress, lambda done, count: self._run_stateful(
+                pto_model, sea_state, count, rows[done:done + count]))
+        elif n_steps:
+            self._run_compiled(cmd, n_steps, rows, progress)
         if n_steps:
             self._row[:] = rows[-1]
             self._output = self._as_output(self._row, int(self._ist[0]))
         return rows
+
+    def _run_compiled(self, cmd, n_steps, rows, progress):
+        k = int(self._ist[0]) + 1  # index of the first end-of-step excitation needed
+        f, fs = self._excitation.series(k, n_steps)
+        self.radiation.reserve(self._ist, n_steps)
+
+        def chunk(done, count):
+            n_ok, status = self.radiation.run(self._par, self._st, self._ist, f, fs, done, count, cmd.damping,
+                                              cmd.stiffness, cmd.torque_offset, cmd.torque_limit,
+                                              rows[done:done + count])
+            if status != OK:
+                self._fail(k + done + n_ok, status, cmd)
+
+        self._run_in_chunks(n_steps, progress, chunk)
+
+    @staticmethod
+    def _run_in_chunks(n_steps, progress, run_chunk):
+        for done in range(0, n_steps, CHUNK):
+            count = min(CHUNK, n_steps - done)
+            run_chunk(done, count)
+            if progress is not None:
+                progress(done + count)
 
     def _run_stateful(self, pto_model, sea_state, count, rows):
         for i in range(count):
