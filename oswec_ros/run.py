@@ -12,11 +12,12 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import asdict, dataclass, field
+from operator import attrgetter
 
 import numpy as np
 
 from .chain import RunSummary, result_from_rows
-from .dynamics import StepOutput
+from .dynamics import OUTPUT_FIELDS, StepOutput
 from .hydro.coefficients import HingeHydro
 from .waves import WaveField
 
@@ -108,7 +109,7 @@ class RunRecord:
 
     def rows(self) -> np.ndarray:
         """(n_steps + 1, len(OUTPUT_FIELDS)) rows, as in a headless run."""
-        return np.array([(o.t, *_values(o)) for o in self.outputs])
+        return np.array([_row_values(o) for o in self.outputs]).reshape(-1, len(OUTPUT_FIELDS))
 
     def result(self):
         return result_from_rows(self.rows(), self.hydro, self.wave, self.dt,
@@ -129,7 +130,4 @@ class RunRecord:
             run_id=self.run_id, foreign=dict(self.foreign))
 
 
-def _values(out: StepOutput):
-    d = asdict(out)
-    d.pop("t"), d.pop("step")
-    return d.values()
+_row_values = attrgetter(*OUTPUT_FIELDS)  # a StepOutput's values in row order

@@ -86,7 +86,7 @@ def component_sum(omega, phasors, t0: float, dt: float, n: int) -> np.ndarray:
     out = np.zeros((phasors.shape[0], n))
     if n == 0 or omega.size == 0:
         return out
-    plan = _chirp_z_plan(omega, dt) if omega.size >= CZT_MIN_COMPONENTS and n >= CZT_MIN_STEPS else None
+    plan = _chirp_z_plan(omega, dt, n) if omega.size >= CZT_MIN_COMPONENTS and n >= CZT_MIN_STEPS else None
     if plan is None:
         for k in range(0, n, CHUNK):
             synthesise(omega, phasors, t0 + k * dt, dt, out[:, k:k + CHUNK])
@@ -99,11 +99,17 @@ CZT_MIN_STEPS = 64
 _UNIFORM_PHASE_TOL = 1e-13  # [rad] phase error allowed over a block by taking the frequencies as evenly spaced
 
 
-def _chirp_z_plan(omega, dt):
-    """(FFT length, block length, FFT of the chirp filter) for evenly spaced ``omega``, else None."""
+def _chirp_z_plan(omega, dt, n):
+    """(FFT length, block length, FFT of the chirp filter) for evenly spaced ``omega``, else None.
+
+    The FFT length L (a power of two >= 2 x components) is the one with the least FFT work
+    for n steps: blocks of L - components + 1 steps, ceil(n / block) FFTs of L.
+    """
     j = omega.size
     dw = (omega[-1] - omega[0]) / (j - 1)
-    length = max(256, 1 << int(math.ceil(math.log2(2 * j))))
+    smallest = max(256, 1 << int(math.ceil(math.log2(2 * j))))
+    lengths = [smallest << i for i in range(3)]
+    length = min(lengths, key=lambda L: -(-n // (L - j + 1)) * L * math.log2(L))
     block = length - j + 1
     spread = np.max(np.abs(omega - (omega[0] + dw * np.arange(j))))
     if not dw > 0 or spread * block * dt > _UNIFORM_PHASE_TOL:
@@ -127,10 +133,14 @@ def _chirp_z_sum(omega, phasors, t0, dt, n, length, block, filter_fft):
     tau = t0 + dt * block * np.arange(n_blocks)
     padded = np.zeros((phasors.shape[0], n_blocks, length), dtype=complex)
     padded[:, :, :j] = phasors[:, None, :] * (np.exp(1j * np.outer(tau, omega)) * _chirp(theta, np.arange(j)))
-    conv = sp_fft.ifft(sp_fft.fft(padded, axis=-1) * filter_fft, axis=-1)[..., :block]
+    spectrum = sp_fft.fft(padded, axis=-1, overwrite_x=True)
+    spectrum *= filter_fft
+    conv = sp_fft.ifft(spectrum, axis=-1, overwrite_x=True)[..., :block]
     b = np.arange(block)
     carrier = np.exp(1j * omega[0] * dt * b) * _chirp(theta, b)
-    return np.real(conv * carrier).reshape(phasors.shape[0], -1)[:, :n]
+    out = conv.real * carrier.real
+    out -= conv.imag * carrier.imag
+    return out.reshape(phasors.shape[0], -1)[:, :n]
 
 
 def elevation_series(wave: WaveField, dt: float, n: int) -> np.ndarray:
