@@ -21,6 +21,7 @@ import pytest
 from oswec_ros.chain import simulate
 from oswec_ros.config import CONFIG_DIR, PtoConfig, load_device
 from oswec_ros.dynamics import FlapSimulator
+from oswec_ros.dynamics.excitation import component_sum
 from oswec_ros.hydro import get_hydro
 from oswec_ros.pto import pto_from_config
 from oswec_ros.waves import irregular_wave, regular_wave
@@ -87,6 +88,19 @@ def test_the_step_api_gives_the_batch_run_numbers(device_name):
                           for o in (stepped.step(law.command(stepped.state, wave)) for _ in range(n))])
     np.testing.assert_allclose(step_rows[:, 1], rows[:, 1], rtol=0, atol=RTOL * np.max(np.abs(rows[:, 1])))
     np.testing.assert_allclose(step_rows[:, 3], rows[:, -1], rtol=0, atol=RTOL * np.max(np.abs(rows[:, -1])))
+
+
+@pytest.mark.parametrize("discretisation", ["fixed", "equal_energy"])
+def test_the_synthesised_excitation_is_the_direct_component_sum(discretisation):
+    """component_sum (chirp-z for evenly spaced frequencies, rotation otherwise) against
+    Re sum_j P_j exp(i w_j t) summed directly, over a long run: 1e-12 of the largest value."""
+    wave = irregular_wave(2.0, 8.0, seed=5, discretisation=discretisation, water_depth=10.0)
+    phasors = np.array([wave.amplitude * np.exp(1j * wave.phase), 1j * wave.amplitude * wave.omega])
+    t0, dt, n = 12.3, 0.1, 9000
+    t = t0 + dt * np.arange(n)
+    direct = np.array([np.real(np.exp(1j * np.outer(t, wave.omega)) @ p) for p in phasors])
+    fast = component_sum(wave.omega, phasors, t0, dt, n)
+    assert np.max(np.abs(fast - direct)) <= RTOL * np.max(np.abs(direct))
 
 
 def write_reference() -> None:

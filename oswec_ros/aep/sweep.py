@@ -203,36 +203,72 @@ def bin_wave(hydro: HingeHydro, hm0: float, tp: float, seed: int, settings: AepS
                           water_depth=hydro.water_depth)
 
 
-def simulate_run(model: DesignModel, hm0: float, tp: float, seed: int, damping: float,
-                 settings: AepSettings) -> np.ndarray:
-    """One run -> the :data:`RUN_FIELDS` values; ``damping`` NaN means the bin's optimum.
+@dataclass(frozen=True)
+class SeaFigures:
+    """What a run's figures need from its sea state and damping, the same for every wave seed
+    (the phases do not enter): flux J [W/m], in-band share [-], damping [N m s/rad], FD power [W]."""
 
-    A run whose flap blows up (|pitch| past pi/2: the design is outside linear
-    theory in that sea) is a result, not a crash: its time-domain values are NaN
-    and ``diverged`` is 1.
-    """
+    flux: float
+    in_band: float
+    damping: float
+    fd_power: float
+
+
+def sea_figures(model: DesignModel, hm0: float, tp: float, damping: float, settings: AepSettings) -> SeaFigures:
+    """:class:`SeaFigures` of a sea state (seed-independent); ``damping`` NaN means the bin's optimum."""
     h = model.hydro
-    wave = bin_wave(h, hm0, tp, seed, settings)
+    wave = bin_wave(h, hm0, tp, 0, settings)
     flux = incident_energy_flux(wave, water_depth=h.water_depth, rho=h.rho, g=h.g)
     sea = within_band(wave, h)
     c = optimal_passive_damping(h, sea) if math.isnan(damping) else float(damping)
     in_band = incident_energy_flux(sea, water_depth=h.water_depth, rho=h.rho, g=h.g) / flux
-    fd_power = frequency_domain_power(h, sea, c)
+    return SeaFigures(flux, in_band, c, frequency_domain_power(h, sea, c))
+
+
+def simulate_run(model: DesignModel, hm0: float, tp: float, seed: int, damping: float,
+                 settings: AepSettings, figures: SeaFigures | None = None, rows: np.ndarray | None = None) -> np.ndarray:
+    """One run -> the :data:`RUN_FIELDS` values; ``damping`` NaN means the bin's optimum.
+
+    ``figures`` (:func:`sea_figures`, computed here when None) and ``rows`` (room for the
+    n_steps + 1 output rows) let a chunk share them between runs. A run whose flap blows
+    up (|pitch| past pi/2: the design is outside linear theory in that sea) is a result,
+    not a crash: its time-domain values are NaN and ``diverged`` is 1.
+    """
+    h = model.hydro
+    fig = sea_figures(model, hm0, tp, damping, settings) if figures is None else figures
+    sea = within_band(bin_wave(h, hm0, tp, seed, settings), h)
+    rows = np.empty((settings.n_steps + 1, len(OUTPUT_FIELDS))) if rows is None else rows
     sim = FlapSimulator(h, sea, settings.dt, kernel=model.kernel)
+    rows[0] = sim.initial_row
     try:
-        rows = np.vstack([sim.initial_row, sim.run(LinearDamper(c), settings.n_steps)])
+        sim.run(LinearDamper(fig.damping), settings.n_steps, out=rows[1:])
     except DivergenceError:
-        return np.array([math.nan, flux, math.nan, in_band, math.nan, math.nan, c, fd_power, 1.0])
-    power = summarize(rows[:, 0], rows[:, OUTPUT_FIELDS.index("power")], flux=flux, width=h.flap_width,
-                      window_start=settings.ramp_time)
-    return np.array([power.mean_power, flux, power.capture_width, in_band,
-                     np.max(np.abs(rows[:, OUTPUT_FIELDS.index("torque_pto")])),
-                     np.max(np.abs(rows[:, OUTPUT_FIELDS.index("pitch")])), c, fd_power, 0.0])
+        return np.array([math.nan, fig.flux, math.nan, fig.in_band, math.nan, math.nan, fig.damping,
+                         fig.fd_power, 1.0])
+    power = summarize(rows[:, 0], rows[:, _POWER], flux=fig.flux, width=h.flap_width, window_start=settings.ramp_time)
+    return np.array([power.mean_power, fig.flux, power.capture_width, fig.in_band,
+                     np.max(np.abs(rows[:, _TORQUE_PTO])), np.max(np.abs(rows[:, _PITCH])), fig.damping,
+                     fig.fd_power, 0.0])
+
+
+_POWER, _TORQUE_PTO, _PITCH = (OUTPUT_FIELDS.index(n) for n in ("power", "torque_pto", "pitch"))
 
 
 def simulate_chunk(model: DesignModel, runs: np.ndarray, settings: AepSettings) -> np.ndarray:
-    """The runs of a task: rows (hm0, tp, seed, damping) -> (n, len(RUN_FIELDS))."""
-    return np.array([simulate_run(model, *row, settings) for row in runs]).reshape(len(runs), len(RUN_FIELDS))
+    """The runs of a task: rows (hm0, tp, seed, damping) -> (n, len(RUN_FIELDS)).
+
+    The seed-independent figures are computed once per (hm0, tp, damping) of the chunk,
+    and one block of output rows serves every run: no time series outlives its run.
+    """
+    rows = np.empty((settings.n_steps + 1, len(OUTPUT_FIELDS)))
+    shared: dict[bytes, SeaFigures] = {}
+    out = np.empty((len(runs), len(RUN_FIELDS)))
+    for i, (hm0, tp, seed, damping) in enumerate(runs):
+        key = np.array([hm0, tp, damping]).tobytes()  # bytes: a NaN damping matches itself
+        if key not in shared:
+            shared[key] = sea_figures(model, hm0, tp, damping, settings)
+        out[i] = simulate_run(model, hm0, tp, seed, damping, settings, shared[key], rows)
+    return out
 
 
 def warm_up() -> None:

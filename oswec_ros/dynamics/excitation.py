@@ -10,6 +10,7 @@ chunks of :data:`CHUNK` steps.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -96,11 +97,12 @@ def component_sum(omega, phasors, t0: float, dt: float, n: int) -> np.ndarray:
 
 CZT_MIN_COMPONENTS = 32  # below this many components (or steps) the rotation is cheaper
 CZT_MIN_STEPS = 64
-_UNIFORM_PHASE_TOL = 1e-13  # [rad] phase error allowed over a block by taking the frequencies as evenly spaced
+_UNIFORM_PHASE_TOL = 1e-12  # [rad] phase error allowed over a block by taking the frequencies as evenly spaced
+#                             (a few ulps of spread from rounding pass; a genuinely uneven set does not)
 
 
 def _chirp_z_plan(omega, dt, n):
-    """(FFT length, block length, FFT of the chirp filter) for evenly spaced ``omega``, else None.
+    """The chirp-z tables (:func:`_chirp_tables`) for evenly spaced ``omega``, else None.
 
     The FFT length L (a power of two >= 2 x components) is the one with the least FFT work
     for n steps: blocks of L - components + 1 steps, ceil(n / block) FFTs of L.
@@ -108,36 +110,41 @@ def _chirp_z_plan(omega, dt, n):
     j = omega.size
     dw = (omega[-1] - omega[0]) / (j - 1)
     smallest = max(256, 1 << int(math.ceil(math.log2(2 * j))))
-    lengths = [smallest << i for i in range(3)]
-    length = min(lengths, key=lambda L: -(-n // (L - j + 1)) * L * math.log2(L))
-    block = length - j + 1
+    length = min((smallest << i for i in range(3)), key=lambda L: -(-n // (L - j + 1)) * L * math.log2(L))
     spread = np.max(np.abs(omega - (omega[0] + dw * np.arange(j))))
-    if not dw > 0 or spread * block * dt > _UNIFORM_PHASE_TOL:
+    if not dw > 0 or spread * (length - j + 1) * dt > _UNIFORM_PHASE_TOL:
         return None
+    return _chirp_tables(dw * dt, omega[0] * dt, j, length)
+
+
+@functools.lru_cache(maxsize=32)
+def _chirp_tables(theta, w0_dt, j, length):
+    """(block, FFT of the chirp filter conj(c_m), c_j for the inputs, the output carrier
+    exp(i w_0 b dt) c_b) for W = exp(i theta); shared by the runs of one frequency set."""
+    block = length - j + 1
     lag = np.arange(length)
     lag = np.where(lag < block, lag, lag - length)  # circular index -> lag b - j
-    return length, block, sp_fft.fft(np.conj(_chirp(dw * dt, lag)))
+    b = np.arange(block)
+    return (block, sp_fft.fft(np.conj(_chirp(theta, lag))), _chirp(theta, np.arange(j)),
+            np.exp(1j * w0_dt * b) * _chirp(theta, b))
 
 
 def _chirp(theta, m):
     return np.exp(0.5j * theta * np.asarray(m, dtype=float) ** 2)
 
 
-def _chirp_z_sum(omega, phasors, t0, dt, n, length, block, filter_fft):
+def _chirp_z_sum(omega, phasors, t0, dt, n, block, filter_fft, chirp_in, carrier):
     """Bluestein's chirp-z transform per block of ``block`` steps starting at tau:
     ``sum_j Q_j W^(j b) = c_b sum_j (Q_j c_j) conj(c_(b-j))`` with ``Q_j = P_j exp(i w_j tau)``,
     ``W = exp(i dw dt)``, ``c_m = W^(m^2 / 2)``; the phase at each block start is exact."""
-    j = omega.size
-    theta = (omega[-1] - omega[0]) / (j - 1) * dt
+    j, length = omega.size, filter_fft.size
     n_blocks = -(-n // block)
     tau = t0 + dt * block * np.arange(n_blocks)
     padded = np.zeros((phasors.shape[0], n_blocks, length), dtype=complex)
-    padded[:, :, :j] = phasors[:, None, :] * (np.exp(1j * np.outer(tau, omega)) * _chirp(theta, np.arange(j)))
+    padded[:, :, :j] = phasors[:, None, :] * (np.exp(1j * np.outer(tau, omega)) * chirp_in)
     spectrum = sp_fft.fft(padded, axis=-1, overwrite_x=True)
     spectrum *= filter_fft
     conv = sp_fft.ifft(spectrum, axis=-1, overwrite_x=True)[..., :block]
-    b = np.arange(block)
-    carrier = np.exp(1j * omega[0] * dt * b) * _chirp(theta, b)
     out = conv.real * carrier.real
     out -= conv.imag * carrier.imag
     return out.reshape(phasors.shape[0], -1)[:, :n]

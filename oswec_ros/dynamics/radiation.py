@@ -27,11 +27,15 @@ class RadiationKernel:
 
     pitch [N m/rad/s... i.e. N m s^-1 rad^-1 per s]: K(t) of the pitch moment;
     surge [N/rad/s per s]: the matching surge-force kernel. Beyond N dt they are 0.
+    aliasing_error [-]: :func:`kernel_aliasing_error` of the hydro at dt, computed with the
+    kernel (NaN: not known, the simulator computes it), so that runs reusing a kernel do
+    not recompute it.
     """
 
     dt: float
     pitch: np.ndarray
     surge: np.ndarray
+    aliasing_error: float = math.nan
 
     @property
     def duration(self) -> float:
@@ -51,7 +55,7 @@ def radiation_kernel(hydro: HingeHydro, dt: float, duration: float = 60.0, rel_t
     kp = radiation_irf(hydro.omega, hydro.radiation_damping, t)
     ks = radiation_irf(hydro.omega, hydro.radiation_damping_surge, t)
     n = max(_significant_length(kp, rel_tol), _significant_length(ks, rel_tol), 2)
-    return RadiationKernel(dt=dt, pitch=kp[:n], surge=ks[:n])
+    return RadiationKernel(dt=dt, pitch=kp[:n], surge=ks[:n], aliasing_error=kernel_aliasing_error(hydro, dt))
 
 
 def _significant_length(k, rel_tol):
@@ -77,13 +81,14 @@ def kernel_aliasing_error(hydro: HingeHydro, dt: float) -> float:
     return float(np.max(folded) / np.max(np.abs(hydro.radiation_damping)))
 
 
-def check_time_step(hydro: HingeHydro, dt: float, wave: WaveField | None, tolerance: float = 0.02) -> None:
+def check_time_step(hydro: HingeHydro, dt: float, wave: WaveField | None, tolerance: float = 0.02,
+                    aliasing_error: float = math.nan) -> None:
     """Raise ValueError if ``dt`` [s] is too coarse for the radiation kernel or for the waves.
 
-    Kernel: :func:`kernel_aliasing_error` must stay below ``tolerance``.
+    Kernel: :func:`kernel_aliasing_error` (``aliasing_error`` when known) must stay below ``tolerance``.
     Waves: the components carrying 99 % of the variance need >= 10 steps per period.
     """
-    err = kernel_aliasing_error(hydro, dt)
+    err = kernel_aliasing_error(hydro, dt) if math.isnan(aliasing_error) else aliasing_error
     if err > tolerance:
         finer = dt
         while kernel_aliasing_error(hydro, finer) > tolerance and finer > 1e-3:

@@ -147,7 +147,8 @@ class FlapSimulator:
             raise ValueError(f"radiation kernel was sampled at dt = {kernel.dt} s, the simulation uses {dt} s")
         if isinstance(wave, WaveField):
             check_wave_band(hydro, wave)
-        check_time_step(hydro, dt, wave if isinstance(wave, WaveField) else None)
+        check_time_step(hydro, dt, wave if isinstance(wave, WaveField) else None,
+                        aliasing_error=kernel.aliasing_error)
         self.hydro, self.wave, self.dt, self.kernel = hydro, wave, float(dt), kernel
         lever = pto_lever_arm(hydro)
         self._par = np.array([dt, hydro.inertia_hinge + hydro.added_mass_inf, hydro.inertia_hinge,
