@@ -140,7 +140,7 @@ def _timed(fn: Callable, model, payload, args: tuple):
     return np.asarray(values), time.perf_counter() - t0, time.thread_time() - c0
 
 
-MAX_CHUNK = 50  # tasks per chunk at most: progress and resume stay fine grained
+MAX_CHUNK = 500  # tasks per chunk at most (a few seconds of runs): progress and resume stay useful
 RUNS_LABEL = "simulations (runs)"
 
 
@@ -148,16 +148,17 @@ def make_chunks(tasks: list[Task], n_workers: int, size: int | None = None) -> l
     """Consecutive tasks of one model per chunk, in order.
 
     With ``size`` None the chunks shrink as the work is handed out (guided
-    self-scheduling): each takes 1/(4 workers) of what remains, between
+    self-scheduling): each takes 1/(2 workers) of what remains, between
     :data:`MAX_CHUNK` and 1/(32 workers) of the whole. Dask starts them in
-    submission order, so the large chunks keep the per-task overhead small and
-    the small last ones keep the workers' finishing times close.
+    submission order, so the few large chunks keep the per-task overhead small
+    (a run takes milliseconds) and the small last ones keep the workers'
+    finishing times close.
     """
     smallest = max(1, math.ceil(len(tasks) / (32 * n_workers)))
     chunks, start = [], 0
     while start < len(tasks):
         remaining = len(tasks) - start
-        n = size or min(MAX_CHUNK, max(smallest, math.ceil(remaining / (4 * n_workers))))
+        n = size or min(MAX_CHUNK, max(smallest, math.ceil(remaining / (2 * n_workers))))
         group = tasks[start:start + n]
         stop = next((i for i, t in enumerate(group) if t.model != group[0].model), len(group))  # one model
         chunks.append(tasks[start:start + stop])
