@@ -1,16 +1,16 @@
 """Benchmark of the AEP engine: simulations per second on 1 and 2 local Dask workers.
 
-    python benchmarks/bench_aep.py [--runs 200] [--duration 400]
+    python benchmarks/bench_aep.py [--runs 1000] [--duration 400] [--repeat 3]
 
 Fixed workload: ``--runs`` time-domain runs of ``--duration`` s (dt 0.1 s, 500
 components), 20 sea states x seeds, optimal damping, of the cached BEM flap of
 ``oswec design --site Nowshahr`` (18 m) if it is in the hydro cache, else a
-closed-form flap. Measured: the same runs in this process without Dask
-(serial), then on a LocalCluster of 1 and of 2 workers (compiled code loaded
-before timing, cluster start-up not counted). Prints runs/s, the 2-worker
-scaling efficiency T1 / (2 T2), and the Dask overhead per task: the 1-worker
-wall time above the serial time, per chunk, also as a share of a chunk's
-compute time. Targets: efficiency >= 80 %, overhead < 5 %.
+closed-form flap. Measured in the same run, repeats alternating: the runs in
+this process without Dask (the baseline), then on a LocalCluster of 1 and of 2
+workers (compiled code loaded before timing, cluster start-up not counted).
+Prints runs/s (also per worker), the 2-worker scaling efficiency T1 / (2 T2),
+the Dask overhead (the 1-worker wall time over the serial one, - 1) and the
+load average. Targets (issue 19): efficiency >= 90 %, overhead < 5 %.
 """
 
 from __future__ import annotations
@@ -45,65 +45,81 @@ def workload(m, n_runs: int, settings):
     return [Task(key=f"run{i}", model=m.name, payload=np.array(r, float)) for i, r in enumerate(rows)]
 
 
-def timed_serial(m, tasks, settings) -> tuple[float, float]:
-    """Wall and CPU time [s] of the runs in this process, without Dask."""
+def serial_runner(m, tasks, settings):
+    """The runs in this process, without Dask: returns a callable giving (wall, CPU) [s]."""
     from oswec_ros.aep.sweep import simulate_chunk
 
-    simulate_chunk(m, tasks[0].payload[None, :], settings)  # load the compiled code
-    t0, c0 = time.perf_counter(), time.thread_time()
-    simulate_chunk(m, np.stack([t.payload for t in tasks]), settings)
-    return time.perf_counter() - t0, time.thread_time() - c0
+    payloads = np.stack([t.payload for t in tasks])
+    simulate_chunk(m, payloads[:1], settings)  # load the compiled code
+
+    def run():
+        t0, c0 = time.perf_counter(), time.thread_time()
+        simulate_chunk(m, payloads, settings)
+        return time.perf_counter() - t0, time.thread_time() - c0
+
+    return run
 
 
-def timed_dask(m, tasks, settings, workers: int):
-    from oswec_ros.aep.engine import Engine
+def dask_runner(engine, m, tasks, settings):
+    """The runs on ``engine``: returns a callable giving its EngineStats."""
     from oswec_ros.aep.sweep import simulate_chunk, warm_up
 
-    with Engine(workers=workers) as engine:
-        engine.run_on_workers(warm_up)
-        outcome = engine.run(tasks, {m.name: m}, simulate_chunk, args=(settings,))
-    return outcome.stats
+    engine.run_on_workers(warm_up)
+    return lambda: engine.run(tasks, {m.name: m}, simulate_chunk, args=(settings,)).stats
 
 
 def main(argv=None) -> None:
     import os
+    import statistics
 
+    from oswec_ros.aep.engine import Engine
     from oswec_ros.aep.sweep import AepSettings
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=200)
+    parser.add_argument("--runs", type=int, default=1000)
     parser.add_argument("--duration", type=float, default=400.0)
+    parser.add_argument("--repeat", type=int, default=3, help="alternating repeats (median)")
     args = parser.parse_args(argv)
+    load = os.getloadavg()
     settings = AepSettings(duration=args.duration)
     m, source = model(settings.dt)
     tasks = workload(m, args.runs, settings)
     print(f"workload: {args.runs} runs of {args.duration:g} s at dt {settings.dt:g} s "
-          f"({settings.n_steps} steps, {settings.n_components} components), {source}")
-    load = os.getloadavg()[0]
-    serial, serial_cpu = timed_serial(m, tasks, settings)
-    one = timed_dask(m, tasks, settings, 1)
-    two = timed_dask(m, tasks, settings, 2)
-    print(f"load average (1 min) {load:.1f} before, {os.getloadavg()[0]:.1f} after, on {os.cpu_count()} cores")
-    print(f"{'':18s}{'wall [s]':>9s}{'runs/s':>8s}{'chunks':>7s}{'run [ms]':>10s}{'CPU [ms]':>10s}"
-          f"{'not computing':>15s}")
-    print(f"{'serial, no Dask':18s}{serial:9.2f}{args.runs / serial:8.1f}{'':>7s}{1e3 * serial / args.runs:10.1f}"
-          f"{1e3 * serial_cpu / args.runs:10.1f}")
-    for label, s in (("Dask, 1 worker", one), ("Dask, 2 workers", two)):
-        print(f"{label:18s}{s.wall_time:9.2f}{s.runs_per_second:8.1f}{s.n_chunks:7d}"
-              f"{1e3 * s.task_time / args.runs:10.1f}{1e3 * s.task_cpu_time / args.runs:10.1f}"
+          f"({settings.n_steps} steps, {settings.n_components} components), {source}; load average "
+          f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at start on {os.cpu_count()} cores; medians of "
+          f"{args.repeat} repeats alternating serial / 1 worker / 2 workers (cluster start-up not counted)")
+    serial_times, one, two = [], [], []
+    with Engine(workers=1) as e1, Engine(workers=2) as e2:
+        serial = serial_runner(m, tasks, settings)
+        run1, run2 = dask_runner(e1, m, tasks, settings), dask_runner(e2, m, tasks, settings)
+        for _ in range(args.repeat):
+            serial_times.append(serial())
+            one.append(run1())
+            two.append(run2())
+    wall_serial = statistics.median(w for w, _ in serial_times)
+    cpu_serial = statistics.median(c for _, c in serial_times)
+    s1 = sorted(one, key=lambda s: s.wall_time)[len(one) // 2]
+    s2 = sorted(two, key=lambda s: s.wall_time)[len(two) // 2]
+    print(f"{'':18s}{'wall [s]':>9s}{'runs/s':>8s}{'per worker':>11s}{'chunks':>7s}{'run [ms]':>10s}"
+          f"{'CPU [ms]':>10s}{'not computing':>15s}")
+    print(f"{'serial, no Dask':18s}{wall_serial:9.2f}{args.runs / wall_serial:8.1f}{args.runs / wall_serial:11.1f}"
+          f"{'':>7s}{1e3 * wall_serial / args.runs:10.2f}{1e3 * cpu_serial / args.runs:10.2f}")
+    for label, s in (("Dask, 1 worker", s1), ("Dask, 2 workers", s2)):
+        print(f"{label:18s}{s.wall_time:9.2f}{s.runs_per_second:8.1f}{s.runs_per_second / s.workers:11.1f}"
+              f"{s.n_chunks:7d}{1e3 * s.task_time / args.runs:10.2f}{1e3 * s.task_cpu_time / args.runs:10.2f}"
               f"{100 * s.overhead_fraction:14.1f}%")
     print("run: wall time of a run inside its task; CPU: its CPU time (lower than the wall time when other "
           "jobs share the cores); not computing: worker time outside the tasks (scheduling, transfers, "
           "idle tail) over the compute time")
-    efficiency = one.wall_time / (2.0 * two.wall_time)
-    cpu_bound = (one.task_cpu_time / one.task_time) / (two.task_cpu_time / two.task_time)
-    overhead = (one.wall_time - serial) / one.n_chunks
-    print(f"2-worker scaling efficiency T1 / (2 T2): {100 * efficiency:.0f} % (target >= 80 %); a run got "
-          f"{cpu_bound:.2f}x more CPU per wall second on 1 worker than on 2")
-    print(f"Dask overhead per task (1 worker, wall - serial): {1e3 * overhead:.1f} ms per chunk of "
-          f"{args.runs / one.n_chunks:.1f} runs = {100 * overhead * one.n_chunks / one.task_time:.1f} % of the "
-          f"compute (target < 5 %); worker time not computing: {1e3 * one.overhead_per_chunk:.1f} ms per chunk "
-          f"(1 worker), {1e3 * two.overhead_per_chunk:.1f} ms (2 workers)")
+    efficiency = s1.wall_time / (2.0 * s2.wall_time)
+    overhead = s1.wall_time / wall_serial - 1.0
+    print(f"2-worker scaling efficiency T1 / (2 T2): {100 * efficiency:.0f} % (target >= 90 %; each repeat: "
+          + ", ".join(f"{100 * a.wall_time / (2 * b.wall_time):.0f} %" for a, b in zip(one, two)) + ")")
+    print(f"Dask overhead, 1 worker against the serial runs: {100 * overhead:.1f} % of the wall time (target < 5 %; "
+          "each repeat: " + ", ".join(f"{100 * (a.wall_time / w - 1):.1f} %" for a, (w, _) in zip(one, serial_times))
+          + f"); worker time not computing {1e3 * s1.overhead_per_chunk:.1f} ms per chunk (1 worker), "
+          f"{1e3 * s2.overhead_per_chunk:.1f} ms (2 workers)")
+    print(f"load average at the end {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":

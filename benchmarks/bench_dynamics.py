@@ -1,150 +1,181 @@
-"""Speed of the time-domain core: a 4000-step run (400 s at dt = 0.1 s) and the step API,
-beside scipy.integrate.solve_ivp on the same equations in the same run.
+"""Speed of the time-domain core beside its baselines measured in the same run: a plain numpy
+Cummins loop (np.dot per step) and scipy.integrate.solve_ivp.
 
-    PYTHONPATH=. python benchmarks/bench_dynamics.py [--repeat 7]
+    .venv/bin/python benchmarks/bench_dynamics.py [--repeat 9]
 
-The hydro data are :func:`oswec_ros.hydro.analytic.analytic_hydro`, whose radiation
-kernel is exactly a two-state ODE, so solve_ivp integrates literally the same
-Cummins equation (flap + 2 radiation states, same excitation, same PTO). The
-Cummins kernel is timed twice: trimmed where K decays (the default) and padded
-to 60 s, the length of a real BEM kernel. Figures are medians over repeats on a
-shared machine; the targets are <= 10 ms per 4000-step run and >= 50x solve_ivp.
+Project side, on the shipped WEC-Sim flap (config/devices/wecsim_oswec.yaml, its shipped hydro
+database, its default radiation kernel and PTO) in PM Hs 2.5 m Tp 8 s (500 components), dt 0.1 s:
+
+- ``FlapSimulator.run`` of 4000 steps (excitation synthesis included, setup excluded);
+- ``chain.simulate`` end to end (setup, run, summary; the Dataset is built on first use and is
+  timed apart), as a whole 400 s call and as the marginal cost per 4000 steps (800 s minus 400 s).
+
+Baselines: the same scheme as a plain numpy loop (the excitation given, np.dot over the kernel per
+step, pitch only: what a user writes first); scipy solve_ivp RK45 on the closed-form flap
+(:func:`oswec_ros.hydro.analytic.analytic_hydro`), whose kernel is exactly a two-state ODE, so
+both integrate the same Cummins equation (its accuracy is printed too).
+
+Timings are medians of repeats that alternate between the contenders, so that a change in the
+machine's load hits all of them alike; the 1-minute load average is printed at the start.
+Targets (issue 19): end to end <= 1 ms per 4000 steps, >= 10x the numpy loop.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 
 import numpy as np
-from rich.console import Console
-from rich.table import Table
 from scipy.integrate import solve_ivp
 
 from oswec_ros.chain import simulate
-from oswec_ros.dynamics import FlapSimulator, radiation_kernel
+from oswec_ros.config import CONFIG_DIR, load_device
+from oswec_ros.dynamics import OUTPUT_FIELDS, FlapSimulator, radiation_kernel
+from oswec_ros.dynamics.excitation import excitation_source
+from oswec_ros.hydro import get_hydro
 from oswec_ros.hydro.analytic import analytic_hydro
-from oswec_ros.pto import LinearDamper, ImpedanceCommand
+from oswec_ros.pto import LinearDamper, pto_from_config
 from oswec_ros.waves import irregular_wave, ramp
 
-N_STEPS, DT, DAMPING = 4000, 0.1, 8.0e6
-PARAMS = dict(inertia=5.0e6, added_mass_inf=17.0e6, stiffness=6.44e6, radiation_gain=40.0e6,
-              radiation_frequency=1.0, radiation_decay=0.8)
+N_STEPS, DT = 4000, 0.1
+ANALYTIC = dict(inertia=5.0e6, added_mass_inf=17.0e6, stiffness=6.44e6, radiation_gain=40.0e6,
+                radiation_frequency=1.0, radiation_decay=0.8)
+ANALYTIC_DAMPING = 8.0e6
 
 
-def timed(fn, repeat):
-    """Median wall time [s] of ``fn()`` over ``repeat`` calls, and its last result."""
-    times, out = [], None
+def alternating(contenders: dict, repeat: int) -> dict:
+    """Median wall time [s] of each callable, the repeats alternating between them."""
+    times = {name: [] for name in contenders}
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
+        for name, fn in contenders.items():
+            t0 = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - t0)
+    return {name: (statistics.median(t), min(t), max(t)) for name, t in times.items()}
 
 
-def cummins_run(hydro, wave, kernel, radiation="convolution"):
-    """Setup outside the timing: the excitation's first chunk and the kernel are ready."""
-    sims = []
-
-    def make():
-        sims.append(FlapSimulator(hydro, wave, DT, kernel=kernel, radiation=radiation))
-
-    def run():
-        return sims.pop().run(LinearDamper(DAMPING), N_STEPS)
-
-    return make, run
+def numpy_cummins(hydro, kernel, excitation, damping, n_steps):
+    """The trapezoidal Cummins step of oswec_ros.dynamics as a plain numpy loop: linear damper,
+    no limits, pitch memory only, np.dot over the kernel each step. Returns the pitch [rad]."""
+    m = hydro.inertia_hinge + hydro.added_mass_inf
+    stiffness = hydro.hydrostatic_stiffness
+    kp = kernel.pitch * DT
+    taps = kp.size - 1
+    reversed_kernel = kp[:0:-1].copy()
+    hist = np.zeros(taps + n_steps)  # velocities in time order, zeros before t = 0
+    inertia = 2.0 * m / DT
+    alpha = inertia + 0.5 * kp[0] + damping + 0.5 * DT * stiffness
+    pitch, rate, acc = 0.0, 0.0, excitation[0] / m
+    out = np.empty(n_steps)
+    for k in range(n_steps):
+        memory = np.dot(reversed_kernel, hist[k:k + taps])
+        rate_pred = rate + 0.5 * DT * acc
+        pitch_half = pitch + 0.5 * DT * rate
+        new_rate = (excitation[k + 1] - memory + inertia * rate_pred - stiffness * pitch_half) / alpha
+        pitch, acc, rate = pitch_half + 0.5 * DT * new_rate, (new_rate - rate_pred) * 2.0 / DT, new_rate
+        hist[k + taps] = new_rate
+        out[k] = pitch
+    return out
 
 
 def solve_ivp_run(hydro, wave, rtol):
-    """The same equations as a first-order ODE: y = [theta, theta', x1, x2], radiation
+    """The closed-form flap as a first-order ODE: y = [theta, theta', x1, x2], radiation
     memory R = alpha x2 with x1' = x2, x2' = -w0^2 x1 - 2 beta x2 + theta'."""
-    p = PARAMS
+    p = ANALYTIC
     m = p["inertia"] + p["added_mass_inf"]
     phasor = wave.amplitude * np.exp(1j * wave.phase) * hydro.excitation_at(wave.omega)
     omega = wave.omega
 
     def rhs(t, y):
         exc = ramp(t, wave.ramp_time) * np.real(np.exp(1j * omega * t) @ phasor)
-        memory = p["radiation_gain"] * y[3]
-        acc = (exc - memory - p["stiffness"] * y[0] - DAMPING * y[1]) / m
+        acc = (exc - p["radiation_gain"] * y[3] - p["stiffness"] * y[0] - ANALYTIC_DAMPING * y[1]) / m
         return [y[1], acc, y[3], -p["radiation_frequency"] ** 2 * y[2] - 2 * p["radiation_decay"] * y[3] + y[1]]
 
     t_eval = DT * np.arange(1, N_STEPS + 1)
-    return lambda: solve_ivp(rhs, (0.0, N_STEPS * DT), [0.0] * 4, t_eval=t_eval, rtol=rtol,
-                             atol=1e-12, method="RK45")
+    return lambda: solve_ivp(rhs, (0.0, N_STEPS * DT), [0.0] * 4, t_eval=t_eval, rtol=rtol, atol=1e-12,
+                             method="RK45")
 
 
-def step_api(hydro, wave, with_law: bool, n=4000):
-    sim = FlapSimulator(hydro, wave, DT)
-    law, cmd = LinearDamper(DAMPING), ImpedanceCommand(damping=DAMPING)
+def step_api_rate(hydro, wave, law, kernel, n=2000) -> float:
+    """Steps/s of FlapSimulator.step with law.command() per step (the twin's path)."""
+    sim = FlapSimulator(hydro, wave, DT, kernel=kernel)
     t0 = time.perf_counter()
-    if with_law:
-        for _ in range(n):
-            sim.step(law.command(sim.output, wave))
-    else:
-        for _ in range(n):
-            sim.step(cmd)
-    return (time.perf_counter() - t0) / n
+    for _ in range(n):
+        sim.step(law.command(sim.state, wave))
+    return n / (time.perf_counter() - t0)
+
+
+def device_case():
+    dev = load_device(CONFIG_DIR / "devices" / "wecsim_oswec.yaml")
+    hydro = get_hydro(dev)
+    wave = irregular_wave(2.5, 8.0, seed=1, water_depth=dev.water_depth, ramp_time=100.0)
+    return dev, hydro, wave, pto_from_config(dev.pto, hydro)
 
 
 def main(repeat: int) -> None:
-    hydro = analytic_hydro(**PARAMS)
-    wave = irregular_wave(2.5, 8.0, seed=1, water_depth=hydro.water_depth, ramp_time=100.0)  # 500 components
-    t0 = time.perf_counter()
-    FlapSimulator(hydro, wave, DT).run(LinearDamper(DAMPING), 10)  # load/compile the numba kernels
-    jit = time.perf_counter() - t0
+    load = os.getloadavg()
+    dev, hydro, wave, law = device_case()
+    kernel = radiation_kernel(hydro, DT)
+    simulate(hydro, wave, law, 20.0, DT, kernel=kernel).dataset  # load the compiled code
+    excitation = excitation_source(hydro, wave, DT).series(0, N_STEPS + 1)[0]  # the baseline is given it
+    damping = law.fixed_command(wave).damping
+    sims = []
 
-    results = {}
-    kernels = {"trimmed": radiation_kernel(hydro, DT), "60 s": radiation_kernel(hydro, DT, 60.0, rel_tol=0.0)}
-    for label, kernel in kernels.items():
-        make, run = cummins_run(hydro, wave, kernel)
-        for _ in range(repeat):
-            make()
-        results[label] = (*timed(run, repeat), kernel.pitch.size)
-    make, run = cummins_run(hydro, wave, kernels["trimmed"], "state_space")
-    for _ in range(repeat):
-        make()
-    t_ss, rows_ss = timed(run, repeat)
-    t_setup, _ = timed(lambda: FlapSimulator(hydro, wave, DT), repeat)
-    t_simulate, _ = timed(lambda: simulate(hydro, wave, LinearDamper(DAMPING), N_STEPS * DT, DT), repeat)
-    t_ivp, ivp = timed(solve_ivp_run(hydro, wave, 1e-8), max(1, repeat // 3))
-    t_ivp_loose, _ = timed(solve_ivp_run(hydro, wave, 1e-4), max(1, repeat // 3))
-    us_step = 1e6 * min(step_api(hydro, wave, False) for _ in range(3))
-    us_step_law = 1e6 * min(step_api(hydro, wave, True) for _ in range(3))
+    def core_run():
+        sims.pop().run(law, N_STEPS)
 
-    pitch = results["trimmed"][1][:, 1]
-    accuracy = np.max(np.abs(pitch - ivp.y[0])) / np.max(np.abs(ivp.y[0]))
-    t_run = results["trimmed"][0]
+    def make_sims():
+        sims.extend(FlapSimulator(hydro, wave, DT, kernel=kernel) for _ in range(repeat))
 
-    table = Table(title=f"time-domain core: {N_STEPS} steps, dt = {DT} s, PM Hs 2.5 m Tp 8 s, "
-                        f"{wave.omega.size} components", show_header=True)
-    for col in ("what", "figure", "target"):
-        table.add_column(col)
-    for label, (t, _, n) in results.items():
-        table.add_row(f"Cummins batch run, kernel {label} ({n} samples)",
-                      f"{1e3 * t:.2f} ms ({1e6 * t / N_STEPS:.2f} us/step)", "<= 10 ms")
-    table.add_row("batch run, state-space radiation (order 2 + 2)", f"{1e3 * t_ss:.2f} ms", "")
-    table.add_row("solve_ivp RK45 rtol 1e-8, same equations", f"{1e3 * t_ivp:.0f} ms", "")
-    table.add_row("solve_ivp RK45 rtol 1e-4", f"{1e3 * t_ivp_loose:.0f} ms", "")
-    table.add_row("speed-up vs solve_ivp (rtol 1e-8 / 1e-4)",
-                  f"{t_ivp / t_run:.0f}x / {t_ivp_loose / t_run:.0f}x", ">= 50x")
-    table.add_row("max |pitch - solve_ivp| / max |pitch|", f"{100 * accuracy:.3f} %", "")
-    accuracy_ss = np.max(np.abs(rows_ss[:, 1] - ivp.y[0])) / np.max(np.abs(ivp.y[0]))
-    table.add_row("same, state-space radiation", f"{100 * accuracy_ss:.3f} %", "")
-    table.add_row("step API, fixed ImpedanceCommand", f"{us_step:.1f} us/step ({1e6 / us_step:.0f} steps/s)",
-                  ">= 2000 steps/s")
-    table.add_row("step API + law.command() per step", f"{us_step_law:.1f} us/step", "")
-    table.add_row("FlapSimulator setup (kernel + first excitation chunk)", f"{1e3 * t_setup:.0f} ms", "")
-    table.add_row("simulate() end to end (setup, run, dataset, summary)", f"{1e3 * t_simulate:.0f} ms", "")
-    table.add_row("first run in this process (numba cache load)", f"{1e3 * jit:.0f} ms", "")
-    Console().print(table)
-    ok = t_run <= 0.010 and t_ivp / t_run >= 50
-    Console().print(f"targets {'met' if ok else 'NOT met'}: 4000-step run {1e3 * t_run:.2f} ms, "
-                    f"{t_ivp / t_run:.0f}x faster than solve_ivp")
+    make_sims()
+    t = alternating({
+        "core": core_run,
+        "numpy": lambda: numpy_cummins(hydro, kernel, excitation, damping, N_STEPS),
+        "simulate_400": lambda: simulate(hydro, wave, law, 400.0, DT, kernel=kernel),
+        "simulate_800": lambda: simulate(hydro, wave, law, 800.0, DT, kernel=kernel),
+        "dataset": lambda: simulate(hydro, wave, law, 400.0, DT, kernel=kernel).dataset,
+    }, repeat)
+    marginal = t["simulate_800"][0] - t["simulate_400"][0]
+    core_pitch = FlapSimulator(hydro, wave, DT, kernel=kernel).run(law, N_STEPS)[:, OUTPUT_FIELDS.index("pitch")]
+    numpy_pitch = numpy_cummins(hydro, kernel, excitation, damping, N_STEPS)
+    same = np.max(np.abs(core_pitch - numpy_pitch)) / np.max(np.abs(core_pitch))
+
+    ahydro = analytic_hydro(**ANALYTIC)
+    awave = irregular_wave(2.5, 8.0, seed=1, water_depth=ahydro.water_depth, ramp_time=100.0)
+    asims = []
+    ivp_repeat = max(1, repeat // 5)  # seconds per call: few repeats
+    asims.extend(FlapSimulator(ahydro, awave, DT) for _ in range(ivp_repeat))
+    ta = alternating({"core": lambda: asims.pop().run(LinearDamper(ANALYTIC_DAMPING), N_STEPS),
+                      "ivp": solve_ivp_run(ahydro, awave, 1e-8)}, ivp_repeat)
+    ivp = solve_ivp_run(ahydro, awave, 1e-8)()
+    apitch = FlapSimulator(ahydro, awave, DT).run(LinearDamper(ANALYTIC_DAMPING), N_STEPS)[:, 1]
+    accuracy = np.max(np.abs(apitch - ivp.y[0])) / np.max(np.abs(ivp.y[0]))
+
+    def ms(x):
+        return f"{1e3 * x[0]:.2f} ms ({1e3 * x[1]:.2f}-{1e3 * x[2]:.2f})"
+
+    print(f"time-domain core, {N_STEPS} steps at dt {DT} s, {dev.name} (shipped hydro, kernel "
+          f"{kernel.pitch.size} taps, PTO {law.name}), PM Hs 2.5 m Tp 8 s, {wave.omega.size} components; "
+          f"{os.cpu_count()} cores, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at start; "
+          f"medians (min-max) of {repeat} alternating repeats")
+    print(f"  FlapSimulator.run, 4000 steps:              {ms(t['core'])}")
+    print(f"  plain numpy loop (np.dot per step):         {ms(t['numpy'])}   same pitch to {same:.1e}")
+    print(f"  -> core vs numpy loop:                      {t['numpy'][0] / t['core'][0]:.1f}x faster")
+    print(f"  chain.simulate 400 s end to end:            {ms(t['simulate_400'])} "
+          f"(summary; the Dataset on first use: {1e3 * (t['dataset'][0] - t['simulate_400'][0]):.2f} ms more)")
+    print(f"  chain.simulate marginal per 4000 steps:     {1e3 * marginal:.2f} ms (800 s minus 400 s)   "
+          f"target <= 1 ms")
+    print(f"  -> end to end (marginal) vs numpy loop:     {t['numpy'][0] / marginal:.1f}x faster   target >= 10x;"
+          f" whole 400 s call {t['numpy'][0] / t['simulate_400'][0]:.1f}x")
+    print(f"  closed-form flap: FlapSimulator.run {ms(ta['core'])}, solve_ivp RK45 rtol 1e-8 {ms(ta['ivp'])} "
+          f"-> {ta['ivp'][0] / ta['core'][0]:.0f}x; max |pitch - solve_ivp| / max |pitch| = {100 * accuracy:.3f} %")
+    print(f"  step API + law.command() per step:          {step_api_rate(hydro, wave, law, kernel):.0f} steps/s")
+    print(f"load average at the end {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=7, help="timed repeats (median)")
+    parser.add_argument("--repeat", type=int, default=9, help="alternating timed repeats (median)")
     main(parser.parse_args().repeat)

@@ -1,10 +1,15 @@
 """Benchmark of the ROS 2 twin: lockstep steps/s (three processes, one process), realtime jitter.
 
 Usage: python benchmarks/bench_twin.py [--steps 4000] [--realtime-seconds 30] [--device PATH]
-                                      [--standard-topics-only] [--repeats 3]
+                                      [--standard-topics-only] [--baseline-only] [--repeats 3]
 Targets (issue 6): >= 1000 steps/s with three processes, >= 2000 in one process;
 realtime p99 jitter <= 5 ms. Also the cost of the standard_topics node (issue 17): lockstep
 steps/s with and without it, runs alternated, medians and their ratio.
+
+Baseline (issue 19), in the same run: an rclpy ping-pong between 2 processes (a FlapState out,
+a PtoCommand back, the twin's messages and step QoS, EventsExecutor when rclpy has it), round
+trips/s, alternated with lockstep twin runs; prints both medians and their ratio (target >= 0.8).
+The 1-minute load average is printed at the start.
 """
 
 from __future__ import annotations
@@ -12,7 +17,10 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+import subprocess
+import sys
 import tempfile
+import time
 from pathlib import Path
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -49,6 +57,104 @@ def standard_topics_cost(device: Path, steps: int, repeats: int) -> None:
           f"{', '.join(f'{r:.0f}' for r in rates[('standard_topics',)])})   ratio {with_ / without:.3f}")
 
 
+PING, PONG = "/bench_ping", "/bench_pong"
+
+
+def _ping_pong_node(name: str):
+    import rclpy
+
+    rclpy.init()
+    return rclpy, rclpy.create_node(name)
+
+
+def _executor(node):
+    """The twin's executor (EventsExecutor when rclpy has it), given the node once its
+    publishers and subscriptions exist (the EventsExecutor takes them at add_node)."""
+    from oswec_ros.nodes.base import make_executor
+
+    executor = make_executor()
+    executor.add_node(node)
+    return executor
+
+
+def pong() -> None:
+    """The answering process: one PtoCommand back for each FlapState, until it is killed."""
+    from oswec_interfaces.msg import FlapState, PtoCommand
+
+    from oswec_ros.nodes.base import STEP_QOS
+
+    rclpy, node = _ping_pong_node("bench_pong")
+    publisher = node.create_publisher(PtoCommand, PONG, STEP_QOS)
+    reply = PtoCommand()
+
+    def on_ping(msg):
+        reply.step = msg.step
+        publisher.publish(reply)
+
+    node.create_subscription(FlapState, PING, on_ping, STEP_QOS)
+    executor = _executor(node)
+    print("ready", flush=True)
+    while True:  # spin_once: the EventsExecutor's spin() delivers nothing here (rclpy 7.1.6)
+        executor.spin_once(timeout_sec=1.0)
+
+
+def ping_pong(round_trips: int) -> float:
+    """Round trips/s of a FlapState -> PtoCommand exchange with a second process."""
+    from oswec_interfaces.msg import FlapState, PtoCommand
+
+    from oswec_ros.nodes.base import STEP_QOS
+
+    child = subprocess.Popen([sys.executable, __file__, "--pong"], stdout=subprocess.PIPE, text=True,
+                             env=dict(os.environ))
+    try:
+        child.stdout.readline()
+        rclpy, node = _ping_pong_node("bench_ping")
+        publisher = node.create_publisher(FlapState, PING, STEP_QOS)
+        ping, state = FlapState(), {"expected": 0, "t0": 0.0, "t1": 0.0}
+
+        def on_pong(msg):
+            if msg.step != state["expected"]:
+                return  # a second answer to the step-0 pings sent while the processes discover each other
+            if msg.step == 0:
+                state["t0"] = time.perf_counter()  # the first round trip waits for discovery: not timed
+            if msg.step == round_trips:
+                state["t1"] = time.perf_counter()
+            else:
+                ping.step = msg.step + 1
+                publisher.publish(ping)
+            state["expected"] += 1
+
+        node.create_subscription(PtoCommand, PONG, on_pong, STEP_QOS)
+        executor = _executor(node)
+        deadline = time.monotonic() + 30.0
+        while state["expected"] == 0 and time.monotonic() < deadline:  # until the pong process answers
+            publisher.publish(ping)
+            executor.spin_once(timeout_sec=0.1)
+        while state["expected"] <= round_trips and time.monotonic() < deadline + 60.0:
+            executor.spin_once(timeout_sec=0.1)
+        node.destroy_node()
+        rclpy.shutdown()
+    finally:
+        child.kill()
+        child.wait()
+    if state["expected"] <= round_trips:
+        raise RuntimeError(f"ping-pong stalled after {state['expected']} of {round_trips} round trips")
+    return round_trips / (state["t1"] - state["t0"])
+
+
+def baseline(device: Path, steps: int, repeats: int) -> None:
+    """Lockstep twin (three processes) against the ping-pong round-trip rate, alternated."""
+    pings, twin = [], []
+    for _ in range(repeats):
+        pings.append(ping_pong(steps))
+        twin.append(lockstep(device, steps, in_process=False)["steps_per_second"])
+    p, t = statistics.median(pings), statistics.median(twin)
+    print(f"rclpy ping-pong, 2 processes:  {p:8.0f} round trips/s (median of {repeats}: "
+          f"{', '.join(f'{r:.0f}' for r in pings)})")
+    print(f"twin lockstep, 3 processes:    {t:8.0f} steps/s (median of {repeats}: "
+          f"{', '.join(f'{r:.0f}' for r in twin)})   ratio {t / p:.2f} (target >= 0.8)")
+
+
 def realtime(device: Path, seconds: float) -> dict:
     cfg = config(device, "flap_dynamics.mode=realtime", f"flap_dynamics.duration={seconds}")
     work = Path(tempfile.mkdtemp(prefix="bench-twin-"))
@@ -61,9 +167,21 @@ def main() -> None:
     ap.add_argument("--realtime-seconds", type=float, default=30.0)
     ap.add_argument("--device", type=Path, default=REPO / "tests" / "data" / "coarse_device.yaml")
     ap.add_argument("--standard-topics-only", action="store_true", help="only the standard_topics cost")
-    ap.add_argument("--repeats", type=int, default=3, help="runs each, with and without standard_topics")
+    ap.add_argument("--baseline-only", action="store_true", help="only the ping-pong baseline and lockstep")
+    ap.add_argument("--repeats", type=int, default=3, help="alternating runs of each contender")
+    ap.add_argument("--pong", action="store_true", help=argparse.SUPPRESS)  # the ping-pong's second process
     args = ap.parse_args()
+    if args.pong:
+        pong()
+        return
+    os.environ.update(launch.ros_environment())  # one ROS domain, held, for every process of this run
+    load = os.getloadavg()
+    print(f"twin benchmark: {args.steps} steps, {os.cpu_count()} cores, load average "
+          f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at start")
     launch.prepare_hydro({"device": str(args.device)})
+    baseline(args.device, args.steps, args.repeats)
+    if args.baseline_only:
+        return
     standard_topics_cost(args.device, args.steps, args.repeats)
     if args.standard_topics_only:
         return
