@@ -93,9 +93,9 @@ def baseline(device, panel_size: float, n_omega: int, repeat: int) -> None:
     print(f"BEM at panel size {panel_size} m ({panels} panels), {n_omega} frequencies 1-5 rad/s + inf, "
           f"7 radiating dofs + diffraction; medians of {repeat} alternating fresh processes:")
     for k, label in (("project", "oswec_ros run_bem"), ("plain", "plain Capytaine solve_all")):
-        m = med[k]
+        m, each = med[k], ", ".join(f"{r['wall_s']:.1f}" for r in runs[k])
         print(f"  {label:26s} wall {m['wall_s']:7.1f} s, CPU {m['cpu_s']:7.1f} s, peak {m['peak_rss_mb']:6.0f} MB "
-              f"(each: {', '.join(f'{r['wall_s']:.1f}' for r in runs[k])} s)")
+              f"(each: {each} s)")
     print(f"  ratio (plain / project): wall {med['plain']['wall_s'] / med['project']['wall_s']:.2f}x, "
           f"CPU {med['plain']['cpu_s'] / med['project']['cpu_s']:.2f}x, "
           f"memory {med['plain']['peak_rss_mb'] / med['project']['peak_rss_mb']:.2f}x")

@@ -19,10 +19,11 @@ is one scalar equation in ``theta'_{k+1}`` solved in closed form (also with
 the torque limit and the quadratic drag), so linear laws act without a sample
 delay. The scheme is second order, unconditionally stable for a passive
 system, and conserves the discrete energy exactly (see docs/dynamics.md).
-Past velocities sit in a ring buffer as long as the precomputed kernel; the
-step is compiled with numba and shared by the step API
-(:meth:`FlapSimulator.step`) and the batch run (:meth:`FlapSimulator.run`),
-so both give the same numbers.
+Past velocities sit in a contiguous history, so the memory sum over the
+precomputed kernel is one vectorised dot product; the step is compiled with
+numba and shared by the step API (:meth:`FlapSimulator.step`) and the batch
+run (:meth:`FlapSimulator.run`), so both give the same numbers (to round-off:
+the batch run synthesises its excitation in one piece, the step API in chunks).
 
 Excitation: ``M_exc(t) = ramp(t) Re sum_j a_j X(w_j) exp(i (w_j t + phi_j))``
 from the wave components (:class:`oswec_ros.waves.WaveField`), or from a
