@@ -46,14 +46,14 @@ ANALYTIC_DAMPING = 8.0e6
 
 
 def alternating(contenders: dict, repeat: int) -> dict:
-    """Median wall time [s] of each callable, the repeats alternating between them."""
+    """(median, min, max, all) wall times [s] of each callable, the repeats alternating between them."""
     times = {name: [] for name in contenders}
     for _ in range(repeat):
         for name, fn in contenders.items():
             t0 = time.perf_counter()
             fn()
             times[name].append(time.perf_counter() - t0)
-    return {name: (statistics.median(t), min(t), max(t)) for name, t in times.items()}
+    return {name: (statistics.median(t), min(t), max(t), t) for name, t in times.items()}
 
 
 def numpy_cummins(hydro, kernel, excitation, damping, n_steps):
@@ -137,7 +137,8 @@ def main(repeat: int) -> None:
         "simulate_800": lambda: simulate(hydro, wave, law, 800.0, DT, kernel=kernel),
         "dataset": lambda: simulate(hydro, wave, law, 400.0, DT, kernel=kernel).dataset,
     }, repeat)
-    marginal = t["simulate_800"][0] - t["simulate_400"][0]
+    # the same repeat's 800 s and 400 s calls ran back to back: their difference is robust to load drift
+    marginal = statistics.median(b - a for a, b in zip(t["simulate_400"][3], t["simulate_800"][3]))
     core_pitch = FlapSimulator(hydro, wave, DT, kernel=kernel).run(law, N_STEPS)[:, OUTPUT_FIELDS.index("pitch")]
     numpy_pitch = numpy_cummins(hydro, kernel, excitation, damping, N_STEPS)
     same = np.max(np.abs(core_pitch - numpy_pitch)) / np.max(np.abs(core_pitch))
@@ -165,7 +166,7 @@ def main(repeat: int) -> None:
     print(f"  -> core vs numpy loop:                      {t['numpy'][0] / t['core'][0]:.1f}x faster")
     print(f"  chain.simulate 400 s end to end:            {ms(t['simulate_400'])} "
           f"(summary; the Dataset on first use: {1e3 * (t['dataset'][0] - t['simulate_400'][0]):.2f} ms more)")
-    print(f"  chain.simulate marginal per 4000 steps:     {1e3 * marginal:.2f} ms (800 s minus 400 s)   "
+    print(f"  chain.simulate marginal per 4000 steps:     {1e3 * marginal:.2f} ms (median of 800 s minus 400 s per repeat)   "
           f"target <= 1 ms")
     print(f"  -> end to end (marginal) vs numpy loop:     {t['numpy'][0] / marginal:.1f}x faster   target >= 10x;"
           f" whole 400 s call {t['numpy'][0] / t['simulate_400'][0]:.1f}x")
