@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from functools import cached_property
+from functools import cached_property, partial
 from pathlib import Path
 from typing import Callable
 
@@ -182,7 +182,7 @@ def result_from_rows(rows: np.ndarray, hydro: HingeHydro, wave: WaveField | Exci
         flap_width=hydro.flap_width, rho=rho, g=g,
         optimal_passive_capture_factor=optimal_passive_capture_factor(hydro, wave, flux),
     )
-    return SimulationResult(rows, summary, lambda: _dataset(rows, _elevation(wave, t, dt), summary, hydro, radiation))
+    return SimulationResult(rows, summary, partial(_dataset, rows, wave, dt, summary, hydro, radiation))
 
 
 def _col(name: str) -> int:
@@ -197,8 +197,9 @@ def _run(sim: FlapSimulator, pto_model, n_steps: int, progress: Progress | None,
     sim.run(pto_model, n_steps, progress=lambda done: progress(done, n_steps, "time stepping"), out=out)
 
 
-def _dataset(rows, elevation, summary: RunSummary, hydro: HingeHydro, radiation: str) -> xr.Dataset:
+def _dataset(rows, wave, dt: float, summary: RunSummary, hydro: HingeHydro, radiation: str) -> xr.Dataset:
     t = rows[:, 0]
+    elevation = _elevation(wave, t, dt)
     data = {name: rows[:, i] for i, name in enumerate(OUTPUT_FIELDS) if name != "t"}
     data["power_mean"] = running_mean(t, data["power"])
     data["energy"] = cumulative_energy(t, data["power"])
