@@ -13,6 +13,7 @@ reference only for a change meant to alter the numbers:
 from __future__ import annotations
 
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +28,9 @@ from oswec_ros.pto import pto_from_config
 from oswec_ros.waves import irregular_wave, regular_wave
 
 REFERENCE = Path(__file__).parent / "data" / "performance_parity.npz"
+# an empty user cache: a BEM re-run of a shipped device differs from the shipped database by
+# ~1e-5 (threaded solver round-off), far above the 1e-12 tested here
+_NO_USER_CACHE = Path(tempfile.mkdtemp(prefix="oswec-no-cache-"))
 RTOL = 1e-12
 DT, DURATION = 0.1, 60.0
 DEVICES = sorted(p.stem for p in (CONFIG_DIR / "devices").glob("*.yaml"))
@@ -43,7 +47,7 @@ CASES = [*((f"{d}-irregular", d, "irregular", None, "convolution", 0.0) for d in
 def case_inputs(device_name: str, wave_kind: str, pto: dict | None):
     """(hydro, wave, PTO law) of a case, from the shipped device file and database."""
     dev = load_device(CONFIG_DIR / "devices" / f"{device_name}.yaml")
-    hydro = get_hydro(dev)
+    hydro = get_hydro(dev, cache_dir=_NO_USER_CACHE)  # the shipped database, never a user's own BEM
     if wave_kind == "regular":
         wave = regular_wave(1.0, 7.0, ramp_time=20.0, water_depth=dev.water_depth)
     else:
