@@ -23,8 +23,7 @@ from oswec_interfaces.msg import FlapState, PowerReport, PtoCommand, WaveSpectru
 
 from ..stepping import Advance, SteppingPolicy
 from .base import LATCHED_QOS, STEP_QOS, Param, TwinNode, non_negative, not_yet_listening, one_of, positive, run
-from .convert import (RunGate, admit_spectrum, command_from_msg, flap_state_msg, power_report_msg, to_time,
-                      wave_from_msg)
+from .convert import RunGate, StepMessages, admit_spectrum, command_from_msg, wave_from_msg
 from .params import DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, load_device_param, load_hydro_param
 
 NAME = "flap_dynamics"
@@ -118,14 +117,15 @@ class FlapDynamicsNode(TwinNode):
                                      now=time.monotonic(), run_id=self.gate.run_id,
                                      foreign=self.gate.foreign, torque_limit=self.p["torque_limit"] or math.inf,
                                      energy_flux=self.wave_msg.energy_flux, width=self.device.flap.width, **rules)
+        self.messages = StepMessages(self.gate.run_id)
         self.get_logger().info(f"{self.mode} run: {self.n_steps} steps of {self.dt} s")
         self.publish(self.policy.begin(time.monotonic()))
 
     def publish(self, out) -> None:
         # the state first: the controller's answer to it is the lockstep loop's critical path
-        self.state_pub.publish(flap_state_msg(out, self.gate.run_id))
-        self.clock_pub.publish(Clock(clock=to_time(out.t)))
-        self.power_pub.publish(power_report_msg(self.policy.reading, out, self.gate.run_id))
+        self.state_pub.publish(self.messages.flap_state(out))
+        self.clock_pub.publish(self.messages.clock_at(out.t))
+        self.power_pub.publish(self.messages.power_report(self.policy.reading, out))
 
     def apply(self, step: Advance | None) -> bool:
         """Publish a step's state (the last too, for the recorders); True while the run goes on."""

@@ -40,7 +40,7 @@ from oswec_interfaces.msg import FlapState, PtoCommand, WaveSpectrum
 from ..config import PtoConfig
 from ..pto import fixed_command, pto_from_config
 from .base import LATCHED_QOS, STEP_QOS, Param, ParameterError, TwinNode, run
-from .convert import RunGate, admit_spectrum, flap_motion, invalid_flap_state, pto_command_msg, wave_from_msg
+from .convert import CommandMessage, RunGate, admit_spectrum, flap_motion, invalid_flap_state, wave_from_msg
 from .params import (DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, build_model, declare_model,
                      load_device_param, load_hydro_param, model_params)
 
@@ -75,7 +75,7 @@ class PtoControllerNode(TwinNode):
         self.rejected = 0
         self.compute_times: list[float] = []  # [s] per command
         self.gate = RunGate(self.p["run_id"])
-        self.cmd_pub = None
+        self.cmd_pub, self.message = None, CommandMessage()
         self.create_subscription(WaveSpectrum, "/wave_spectrum", self.on_wave, LATCHED_QOS)
         self.create_subscription(FlapState, "/flap_state", self.on_flap_state, STEP_QOS)
         if not self.needs_sea:
@@ -176,7 +176,7 @@ class PtoControllerNode(TwinNode):
             return None, f"step {msg.step}: no valid command ({e})"
         finally:
             self.compute_times.append(time.perf_counter() - t0)
-        out = pto_command_msg(cmd, self.law, msg)
+        out = self.message.answer(cmd, self.law, msg)
         if not math.isfinite(out.torque):
             return None, f"step {msg.step}: command torque {out.torque} N m"
         return out, None
