@@ -61,13 +61,14 @@ class ArrayHydro:
 
         The couplings are left out: this is flap i *inside* the array with the others held
         still, what its own checks, PTO tuning and controller plant use."""
+        c = np.ascontiguousarray
         return HingeHydro(
-            omega=self.omega, added_mass=self.added_mass[:, i, i], radiation_damping=self.radiation_damping[:, i, i],
-            added_mass_inf=float(self.added_mass_inf[i, i]), excitation=self.excitation[:, :, i],
-            wave_direction=self.wave_direction, added_mass_surge=self.added_mass_surge[:, i, i],
-            radiation_damping_surge=self.radiation_damping_surge[:, i, i],
+            omega=self.omega, added_mass=c(self.added_mass[:, i, i]), radiation_damping=c(self.radiation_damping[:, i, i]),
+            added_mass_inf=float(self.added_mass_inf[i, i]), excitation=c(self.excitation[:, :, i]),
+            wave_direction=self.wave_direction, added_mass_surge=c(self.added_mass_surge[:, i, i]),
+            radiation_damping_surge=c(self.radiation_damping_surge[:, i, i]),
             added_mass_surge_inf=float(self.added_mass_surge_inf[i, i]),
-            excitation_surge=self.excitation_surge[:, :, i],
+            excitation_surge=c(self.excitation_surge[:, :, i]),
             hydrostatic_stiffness=float(self.hydrostatic_stiffness[i]), inertia_hinge=float(self.inertia_hinge[i]),
             **{k: getattr(self, k) for k in _SHARED}, meta={**self.meta, "array_flap": i})
 
