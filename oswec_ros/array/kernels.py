@@ -31,11 +31,12 @@ _ADDED_MASS, _TOTAL, _ADDED_MASS_S, _TOTAL_S = 7, 11, 14, 18
 
 
 @njit(cache=True)
-def solve_small(a, b, x):
-    """x = a^-1 b, Gaussian elimination with partial pivoting (a, b kept); one unknown: x = b / a."""
+def solve_small(a, b, x, m, y):
+    """x = a^-1 b, Gaussian elimination with partial pivoting on the scratch copies m (n, n), y (n,)
+    (a, b kept); one unknown: x = b / a."""
     n = b.shape[0]
-    m = a.copy()
-    y = b.copy()
+    m[:, :] = a
+    y[:] = b
     for k in range(n):
         p = k
         for r in range(k + 1, n):
@@ -58,21 +59,25 @@ def solve_small(a, b, x):
 
 
 @njit(cache=True)
-def memory(kp, ks, hist, head, hp, hs):
-    """Radiation memory of the past steps m = 1 .. n-1 per flap (pitch hp, surge hs); hist[j] is flap
-    j's ring buffer of past rates (trapezoid weights folded in), ``head`` its newest slot."""
-    nf, n = hist.shape
-    for i in range(nf):
-        hp[i] = 0.0
-        hs[i] = 0.0
-    for j in range(nf):
-        s = head
+def memory(kp, ks, kf, hist, head, hp, hs):
+    """Radiation memory of the past steps m = 1 .. L-1 per flap (pitch hp, surge hs).
+
+    ``hist`` (2L, N) holds each flap's past rates (trapezoid weights folded in) twice, at rows
+    r and r + L, so the last L - 1 of them are one contiguous block ending at row head + L.
+    One flap sums them in the single flap's order (bit for bit); more flaps take one matrix-vector
+    product with ``kf`` (2N, (L-1) N), the kernels laid out as that block (BLAS: ~10x faster)."""
+    n, nf = kp.shape[0], hist.shape[1]
+    if nf == 1:
+        hp[0] = 0.0
+        hs[0] = 0.0
         for m in range(1, n):
-            h = hist[j, s]
-            for i in range(nf):  # every flap's sum in its own register: no chain of dependent adds
-                hp[i] += kp[m, j, i] * h
-                hs[i] += ks[m, j, i] * h
-            s = s - 1 if s > 0 else n - 1
+            h = hist[head + n - m + 1, 0]
+            hp[0] += kp[m, 0, 0] * h
+            hs[0] += ks[m, 0, 0] * h
+        return
+    out = np.dot(kf, hist[head + 2:head + n + 1].reshape(-1))
+    hp[:] = out[:nf]
+    hs[:] = out[nf:]
 
 
 @njit(cache=True)
@@ -109,9 +114,45 @@ def _sweep(fpar, inertia, r0, vp, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1):
 
 
 @njit(cache=True)
-def solve_array_step(fpar, mass, mass_s, r0, r0s, st, ist, f, fs, c, kk, u0, lim, hp, hs, out):
+def _sweeps(fpar, inertia, r0, vp, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1):
+    """Gauss-Seidel sweeps until no end velocity changes (one flap: a single sweep, the closed form)."""
+    n = v1.shape[0]
+    for _ in range(MAX_SWEEPS):
+        status, change = _sweep(fpar, inertia, r0, vp, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1)
+        if status != OK:
+            return status
+        if n == 1 or change <= SWEEP_TOL * np.max(np.abs(v1)):
+            return OK
+    return NOT_CONVERGED
+
+
+@njit(cache=True)
+def _linear_solve(fpar, inertia, r0, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1, m, y):
+    """The step's equations as one linear system (every PTO unsaturated, no drag): v1, th1, p1.
+    Returns whether that holds (else v1 is only a first guess for the sweeps)."""
+    n = v1.shape[0]
+    dt = fpar[0, P_DT]
+    s, rhs = m, th1  # th1 is free until the end: the right-hand side
+    for i in range(n):
+        cst = fpar[i, P_C]
+        for j in range(n):
+            s[i, j] = inertia[i, j] + r0[i, j]
+        s[i, i] += c[i] + (cst + kk[i]) * 0.5 * dt
+        rhs[i] = f[i] + u0[i] - hp[i] + ivp[i] - (cst + kk[i]) * thh[i]
+    solve_small(s, rhs, v1, m, y)  # a and m alike: solve_small works on m in place
+    linear = True
+    for i in range(n):
+        th1[i] = thh[i] + 0.5 * dt * v1[i]
+        p1[i] = -(c[i] * v1[i] + kk[i] * th1[i]) + u0[i]
+        linear &= fpar[i, P_DRAG] == 0.0 and -lim[i] <= p1[i] <= lim[i]
+    return linear
+
+
+@njit(cache=True)
+def solve_array_step(fpar, mass, mass_s, inertia, r0, r0s, st, ist, f, fs, c, kk, u0, lim, hp, hs, work, out):
     """The coupled step t_k -> t_{k+1}. st[0..3] = theta, theta', theta'', PTO torque (rows, one
-    column per flap); ist = [k, ring head, failing flap]; out (N, n_fields). Returns a status."""
+    column per flap); ist = [k, ring head, failing flap]; inertia = 2 M / dt; work (9 + N, N)
+    scratch; out (N, n_fields). Returns a status."""
     n = f.shape[0]
     dt = fpar[0, P_DT]
     for i in range(n):
@@ -119,34 +160,24 @@ def solve_array_step(fpar, mass, mass_s, r0, r0s, st, ist, f, fs, c, kk, u0, lim
             ist[2] = i
             return BAD_EXCITATION
     th, v = st[0], st[1]
-    dp = np.empty(n)
+    dp, da, vp, thh, ivp, v1, th1, p1, a1 = work[0], work[1], work[2], work[3], work[4], work[5], work[6], work[7], work[8]
     for i in range(n):  # the new command acts from t_k on: theta'' jumps by M^-1 (its torque change)
         dp[i] = min(max(-(c[i] * v[i] + kk[i] * th[i]) + u0[i], -lim[i]), lim[i]) - st[3, i]
-    da = np.empty(n)
-    solve_small(mass, dp, da)
-    vp, thh, ivp = np.empty(n), np.empty(n), np.empty(n)
-    inertia = np.empty((n, n))
+    solve_small(mass, dp, da, work[9:9 + n], a1)
     for i in range(n):
         vp[i] = v[i] + 0.5 * dt * (st[2, i] + da[i])
         thh[i] = th[i] + 0.5 * dt * v[i]
-        for j in range(n):
-            inertia[i, j] = 2.0 * mass[i, j] / dt
     for i in range(n):
         ivp[i] = 0.0
         for j in range(n):
             ivp[i] += inertia[i, j] * vp[j]
-    v1, th1, p1 = vp.copy(), np.empty(n), np.empty(n)
-    converged = False
-    for _ in range(MAX_SWEEPS):
-        status, change = _sweep(fpar, inertia, r0, vp, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1)
+    if n == 1 or not _linear_solve(fpar, inertia, r0, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1,
+                                   work[9:9 + n], a1):
+        if n == 1:
+            v1[:] = vp  # else the linear solution is the first guess
+        status = _sweeps(fpar, inertia, r0, vp, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1)
         if status != OK:
             return status
-        if n == 1 or change <= SWEEP_TOL * np.max(np.abs(v1)):
-            converged = True
-            break
-    if not converged:
-        return NOT_CONVERGED
-    a1 = np.empty(n)
     for i in range(n):
         a1[i] = (v1[i] - vp[i]) * 2.0 / dt
         ist[2] = i
@@ -183,28 +214,34 @@ def write_rows(fpar, mass, mass_s, r0, r0s, t, st, f, fs, hp, hs, out):
 
 
 @njit(cache=True)
-def advance_array(fpar, mass, mass_s, kp, ks, r0, r0s, hist, st, ist, f, fs, c, kk, u0, lim, out):
-    """One step with the convolution memory; the ring buffers take the new rates on success."""
+def advance_array(fpar, mass, mass_s, inertia, kp, ks, kf, r0, r0s, hist, st, ist, f, fs, c, kk, u0, lim, work,
+                  out):
+    """One step with the convolution memory; the history takes the new rates on success.
+    work: (11 + N, N) scratch (the step's, then the memory's two rows)."""
     n = f.shape[0]
-    hp, hs = np.empty(n), np.empty(n)
+    hp, hs = work[9 + n], work[10 + n]
     head = ist[1]
-    memory(kp, ks, hist, head, hp, hs)
-    status = solve_array_step(fpar, mass, mass_s, r0, r0s, st, ist, f, fs, c, kk, u0, lim, hp, hs, out)
+    memory(kp, ks, kf, hist, head, hp, hs)
+    status = solve_array_step(fpar, mass, mass_s, inertia, r0, r0s, st, ist, f, fs, c, kk, u0, lim, hp, hs,
+                              work, out)
     if status == OK:
-        head = head + 1 if head + 1 < hist.shape[1] else 0
+        length = kp.shape[0]
+        head = head + 1 if head + 1 < length else 0
         for j in range(n):
-            hist[j, head] = st[1, j]
+            hist[head, j] = st[1, j]
+            hist[head + length, j] = st[1, j]
         ist[1] = head
     return status
 
 
 @njit(cache=True)
-def run_array(fpar, mass, mass_s, kp, ks, r0, r0s, hist, st, ist, f, fs, offset, count, c, kk, u0, lim, out):
+def run_array(fpar, mass, mass_s, inertia, kp, ks, kf, r0, r0s, hist, st, ist, f, fs, offset, count, c, kk, u0, lim,
+              work, out):
     """``count`` steps with fixed commands; excitation f[offset + i] (one value per flap) at the end of step i.
     Returns (steps done, status of the failing step or 0)."""
     for i in range(count):
-        status = advance_array(fpar, mass, mass_s, kp, ks, r0, r0s, hist, st, ist, f[offset + i], fs[offset + i],
-                               c, kk, u0, lim, out[i])
+        status = advance_array(fpar, mass, mass_s, inertia, kp, ks, kf, r0, r0s, hist, st, ist, f[offset + i],
+                               fs[offset + i], c, kk, u0, lim, work, out[i])
         if status != OK:
             return i, status
     return count, OK

@@ -64,6 +64,15 @@ def array_radiation_kernel(hydro: ArrayHydro, dt: float, duration: float = 60.0,
     return ArrayKernel(dt=dt, pitch=kp[:length], surge=ks[:length])
 
 
+def memory_matrix(kp: np.ndarray, ks: np.ndarray) -> np.ndarray:
+    """The kernels (L, N, N) ``[m, j, i]`` as the (2N, (L-1) N) matrix of :func:`oswec_ros.array.kernels.memory`:
+    row i (pitch) or N + i (surge), column q N + j for lag m = L - 1 - q of flap j."""
+    length, n = kp.shape[0], kp.shape[1]
+    lags = np.arange(length - 1, 0, -1)
+    both = np.concatenate([kp[lags], ks[lags]], axis=2)  # [q, j, output]
+    return np.ascontiguousarray(both.reshape((length - 1) * n, 2 * n).T)
+
+
 def _per_flap(value, n: int, name: str) -> np.ndarray:
     out = np.broadcast_to(np.asarray(value, float), (n,)).copy() if np.ndim(value) == 0 else np.asarray(value, float)
     if out.shape != (n,):
@@ -114,8 +123,11 @@ class ArraySimulator:
         self._mass = np.array(hydro.added_mass_inf, float)
         self._mass[np.diag_indices(n)] = self._fpar[:, 1]
         self._mass_s = np.ascontiguousarray(hydro.added_mass_surge_inf, float)
+        self._inertia = 2.0 * self._mass / dt  # the single flap's 2 m / dt, element by element
+        self._work = np.empty((11 + n, n))
         self._kp = np.ascontiguousarray((kernel.pitch * kernel.dt).transpose(0, 2, 1))  # [m, j, i]
         self._ks = np.ascontiguousarray((kernel.surge * kernel.dt).transpose(0, 2, 1))
+        self._kf = memory_matrix(self._kp, self._ks)
         self._r0 = np.ascontiguousarray(0.5 * self._kp[0].T)
         self._r0s = np.ascontiguousarray(0.5 * self._ks[0].T)
         self._sources = [excitation_source(h, self._wave_of(wave, i), dt) for i, h in enumerate(self.flaps)]
@@ -138,13 +150,14 @@ class ArraySimulator:
 
     def _reset(self, pitch0, pitch_rate0):
         n = self.n_flaps
-        self._hist = np.zeros((n, self._kp.shape[0]))
-        self._hist[:, 0] = 0.5 * pitch_rate0  # trapezoid end weight of the first sample
+        length = self._kp.shape[0]
+        self._hist = np.zeros((2 * length, n))
+        self._hist[0] = self._hist[length] = 0.5 * pitch_rate0  # trapezoid end weight of the first sample
         self._ist = np.zeros(3, dtype=np.int64)
         f0, f0s = self._forcing(0)
         rhs = f0 - self._fpar[:, 3] * pitch0 - self._fpar[:, 5] * pitch_rate0 * np.abs(pitch_rate0)
         a0 = np.empty(n)
-        solve_small(self._mass, rhs, a0)
+        solve_small(self._mass, rhs, a0, np.empty((n, n)), np.empty(n))
         self._st = np.array([pitch0, pitch_rate0, a0, np.zeros(n)])
         self._rows = np.empty((n, len(OUTPUT_FIELDS)))
         zero = np.zeros((n, n))
@@ -194,8 +207,9 @@ class ArraySimulator:
         c, kk, u0, lim = self._commands(commands)
         k = int(self._ist[0])
         f, fs = self._forcing(k + 1)
-        status = advance_array(self._fpar, self._mass, self._mass_s, self._kp, self._ks, self._r0, self._r0s,
-                               self._hist, self._st, self._ist, f, fs, c, kk, u0, lim, self._rows)
+        status = advance_array(self._fpar, self._mass, self._mass_s, self._inertia, self._kp, self._ks, self._kf,
+                               self._r0, self._r0s, self._hist, self._st, self._ist, f, fs, c, kk, u0, lim,
+                               self._work, self._rows)
         if status != OK:
             self._fail(k + 1, status, commands)
         self._output = self._as_outputs(self._rows, k + 1)
@@ -226,9 +240,9 @@ class ArraySimulator:
             else:
                 self._forcing(k)
                 f, fs = self._chunk
-                n_ok, status = run_array(self._fpar, self._mass, self._mass_s, self._kp, self._ks, self._r0,
-                                         self._r0s, self._hist, self._st, self._ist, f, fs, offset, count,
-                                         *self._commands(fixed), rows[done:done + count])
+                n_ok, status = run_array(self._fpar, self._mass, self._mass_s, self._inertia, self._kp, self._ks,
+                                         self._kf, self._r0, self._r0s, self._hist, self._st, self._ist, f, fs,
+                                         offset, count, *self._commands(fixed), self._work, rows[done:done + count])
                 if status != OK:
                     self._fail(k + n_ok, status, fixed)
             done += count
