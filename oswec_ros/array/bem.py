@@ -49,19 +49,18 @@ def make_array_body(array: FlapArray, geometry=None):
     from capytaine.bodies.dofs import DofOnSubmesh, RotationDof
 
     geometry = geometry or array_geometry(array)
-    hull, flap_mask = geometry.hull()
-    hulls, lids, dofs = [], [], {}
+    units = [geometry.flap] + ([geometry.base] if geometry.base is not None else [])
+    parts, lids, dofs = [], [], {}
     for (x, y) in array.positions:
-        hulls.append(hull.translated((float(x), float(y), 0.0)))
+        parts += [mesh.translated((float(x), float(y), 0.0)) for mesh in units]
         if geometry.lid is not None:
             lids.append(geometry.lid.translated((float(x), float(y), 0.0)))
-    joined, masks = hulls[0].join_meshes(*hulls[1:], return_masks=True, name=array.name) if len(hulls) > 1 \
-        else (hulls[0], [np.ones(hull.nb_faces, bool)])
+    # capytaine may merge or drop faces when joining: each flap's faces come from the returned masks
+    joined, masks = parts[0].join_meshes(*parts[1:], return_masks=True, name=array.name) if len(parts) > 1 \
+        else (parts[0], [np.ones(parts[0].nb_faces, bool)])
     lid = (lids[0].join_meshes(*lids[1:], name="lids") if len(lids) > 1 else lids[0]) if lids else None
-    offsets = np.cumsum([0] + [h.nb_faces for h in hulls])
     for i, (x, y) in enumerate(array.positions):
-        faces = np.zeros(joined.nb_faces, bool)
-        faces[offsets[i]:offsets[i + 1]] = flap_mask
+        faces = np.asarray(masks[i * len(units)], bool)
         cog = np.array([x, y, array.device.mass.cog_z])
         for name, dof in cpt.rigid_body_dofs(rotation_center=cog).items():
             dofs[dof_name(i, name)] = DofOnSubmesh(dof, faces)

@@ -1,0 +1,99 @@
+"""Headless array runs: waves -> N coupled flaps -> per-flap PTO -> per-flap and array power (no ROS).
+
+:func:`simulate_array` runs a whole record with :class:`ArraySimulator` and returns an
+:class:`ArrayResult`: each flap's :class:`oswec_ros.chain.SimulationResult` (the single
+flap's figures and time series, made by :func:`oswec_ros.chain.result_from_rows` from that
+flap's rows: torque and surge-force breakdown, power, capture factor), their Dataset along
+a ``flap`` dimension, and the array's totals. :func:`array_ptos` makes one PTO law per flap.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import xarray as xr
+
+from ..chain import SimulationResult, result_from_rows
+from ..dynamics import ExcitationSeries
+from ..progress import Progress
+from ..pto import PtoModel, pto_from_config
+from ..waves import WaveField
+from .coefficients import ArrayHydro
+from .layout import FlapArray
+from .simulator import ArrayKernel, ArraySimulator
+
+
+@dataclass(frozen=True)
+class ArrayResult:
+    """One array run: ``flaps`` (one SimulationResult per flap), ``dataset`` (their series along ``flap``)."""
+
+    flaps: tuple[SimulationResult, ...]
+    dataset: xr.Dataset
+    positions: np.ndarray
+
+    @property
+    def mean_power(self) -> np.ndarray:
+        """Mean absorbed power of each flap after the ramp [W]."""
+        return np.array([r.summary.power.mean_power for r in self.flaps])
+
+    @property
+    def total_mean_power(self) -> float:
+        """Mean absorbed power of the array [W]."""
+        return float(np.sum(self.mean_power))
+
+    def interaction_factor(self, isolated_mean_power) -> float:
+        """q = P_array / sum of the isolated flaps' P [-] (``isolated_mean_power``: one value, or one per flap [W])."""
+        iso = np.broadcast_to(np.asarray(isolated_mean_power, float), (len(self.flaps),))
+        return self.total_mean_power / float(np.sum(iso))
+
+    def summary(self) -> dict:
+        """JSON-ready figures: per flap (the single flap's summary) and the array's total."""
+        return {"n_flaps": len(self.flaps), "positions": np.asarray(self.positions).tolist(),
+                "total_mean_power": self.total_mean_power,
+                "flaps": [r.summary.to_dict() for r in self.flaps]}
+
+
+def array_ptos(array: FlapArray, hydro: ArrayHydro) -> list[PtoModel]:
+    """Each flap's own PTO law (:func:`oswec_ros.pto.pto_from_config` of its PtoConfig on its own
+    coefficients, :meth:`ArrayHydro.flap`), a fresh instance per flap."""
+    return [pto_from_config(cfg, hydro.flap(i)) for i, cfg in enumerate(array.ptos)]
+
+
+def simulate_array(hydro: ArrayHydro, wave: WaveField | Sequence[ExcitationSeries] | None,
+                   pto_models: Sequence[PtoModel], duration: float = 400.0, dt: float = 0.1, *,
+                   window_start: float | None = None, drag=0.0, pitch0=0.0, pitch_rate0=0.0,
+                   kernel: ArrayKernel | None = None, water_depth: float | None = None,
+                   progress: Progress | None = None) -> ArrayResult:
+    """Run ``duration`` [s] at ``dt`` [s] with one PTO law per flap; options as :func:`oswec_ros.chain.simulate`."""
+    n_steps = int(round(duration / dt))
+    if n_steps < 1 or abs(n_steps * dt - duration) > 1e-6 * dt:
+        raise ValueError(f"duration ({duration} s) must be a positive multiple of dt ({dt} s)")
+    sim = ArraySimulator(hydro, wave, dt, pitch0=pitch0, pitch_rate0=pitch_rate0, drag=drag, kernel=kernel,
+                         water_depth=water_depth)
+    if progress is not None:
+        progress(0, n_steps, "time stepping")
+    rows = sim.run(pto_models, n_steps, progress=None if progress is None else
+                   (lambda done: progress(done, n_steps, "time stepping")))
+    rows = np.concatenate([sim.initial_rows[None], rows])
+    results = tuple(result_from_rows(rows[:, i], sim.flaps[i], _flap_wave(wave, i), dt, pto_name=m.name,
+                                     pto_gains=m.gains, window_start=window_start)
+                    for i, m in enumerate(pto_models))
+    return ArrayResult(flaps=results, dataset=_dataset(results, hydro), positions=np.asarray(hydro.positions))
+
+
+def _flap_wave(wave, i):
+    """The sea of flap i: the shared wave field, or its own excitation series."""
+    return wave if wave is None or isinstance(wave, WaveField) else wave[i]
+
+
+def _dataset(results, hydro: ArrayHydro) -> xr.Dataset:
+    flap_dim = xr.DataArray(np.arange(1, len(results) + 1), dims="flap", attrs={"units": "1", "long_name": "flap number"})
+    ds = xr.concat([r.dataset for r in results], dim=flap_dim, combine_attrs="drop_conflicts")
+    ds = ds.assign_coords(flap_x=("flap", hydro.positions[:, 0], {"units": "m"}),
+                          flap_y=("flap", hydro.positions[:, 1], {"units": "m"}))
+    total = sum(r.summary.power.mean_power for r in results)
+    ds.attrs["array_total_mean_power"] = float(total) if math.isfinite(total) else math.nan
+    return ds

@@ -1,0 +1,354 @@
+"""Arrays of flaps: layout files, multi-body BEM, the N-flap time domain, interaction factor, array AEP.
+
+Physics references: reciprocity of the radiation coefficients, the Haskind-Newman relation per
+flap (and for the cross damping), the discrete energy balance of the coupled scheme, the
+coupled frequency domain, a multi-body Capytaine run set up by hand (separate bodies joined by
+capytaine's own Multibody), the single flap (N = 1 bit for bit), and two flaps far apart
+(q -> 1, couplings decay). Coarse meshes (1.5 m panels, a few frequencies) keep this under a
+minute or so; the shipped 3-flap rows are checked without BEM.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from oswec_ros.array.bem import array_from_dataset, dof_name, run_array_bem
+from oswec_ros.array.coefficients import ArrayHydro
+from oswec_ros.array.database import build_array_dataset, get_array_hydro
+from oswec_ros.array.interaction import array_mean_power, array_response, interaction_factor, isolated_mean_power
+from oswec_ros.array.layout import FlapArray, load_array, row_positions, single_flap_array
+from oswec_ros.array.run import simulate_array
+from oswec_ros.array.simulator import ArraySimulator
+from oswec_ros.config import CONFIG_DIR, ConfigError, load_device
+from oswec_ros.dynamics import OUTPUT_FIELDS, FlapSimulator
+from oswec_ros.hydro import get_hydro
+from oswec_ros.pto import ImpedanceCommand, LinearDamper, TorqueLimit
+from oswec_ros.waves import group_velocity, irregular_wave, regular_wave
+
+DEVICES = CONFIG_DIR / "devices"
+ARRAYS = DEVICES / "arrays"
+T8 = 2 * math.pi / 8
+COL = {name: i for i, name in enumerate(OUTPUT_FIELDS)}
+
+
+def coarse(name="wecsim_oswec.yaml", **hydro):
+    dev = load_device(DEVICES / name)
+    settings = {"panel_size": 1.5, "n_omega": 12, "omega_min": 0.3, "omega_max": 3.6, **hydro}
+    return dev.model_copy(update={"hydro": dev.hydro.model_copy(update=settings)})
+
+
+def row(device, count, gap, name="row"):
+    return FlapArray(name, device, row_positions(device, count, gap), (device.pto,) * count)
+
+
+@pytest.fixture(scope="module")
+def pair(tmp_path_factory):
+    """Two WEC-Sim flaps 2 m apart (1.5 m panels, 12 frequencies), through the cache."""
+    cache = tmp_path_factory.mktemp("array_cache")
+    arr = row(coarse(), 2, 2.0, "pair")
+    return arr, get_array_hydro(arr, cache_dir=cache), cache
+
+
+# ------------------------------------------------------------------ layout files
+@pytest.mark.parametrize("path", sorted(ARRAYS.glob("*.yaml")), ids=lambda p: p.stem)
+def test_shipped_array_files(path):
+    """Every shipped array is a 3-flap transverse row of a shipped single-flap device, bases apart."""
+    arr = load_array(path)
+    assert arr.n_flaps == 3 and np.all(arr.positions[:, 0] == 0)
+    spacing = np.diff(arr.positions[:, 1])
+    assert np.all(spacing >= max(arr.device.flap.width, arr.device.base.width))
+    assert (DEVICES / f"{arr.device.name}.yaml").is_file()
+
+
+def test_array_file_errors(tmp_path):
+    dev = DEVICES / "wecsim_oswec.yaml"
+    cases = {"row:\n  count: 2\n  gap: 0.0\n": "overlap",          # bases 18.04 m wide, flaps 18 m
+             "row:\n  count: 6\n  gap: 5.0\n": "row.count",
+             "flaps:\n  - {x: 0, y: 0}\n  - {x: 1.0, y: 5.0}\n": "overlap",
+             "": "exactly one layout"}
+    for body, expected in cases.items():
+        path = tmp_path / "a.yaml"
+        path.write_text(f"name: a\ndevice: {dev}\n{body}")
+        with pytest.raises(ConfigError, match=expected):
+            load_array(path)
+    path.write_text("name: a\ndevice: nowhere.yaml\nrow: {count: 2, gap: 4}\n")
+    with pytest.raises(ConfigError, match="device: no such device file"):
+        load_array(path)
+
+
+def test_xy_layout_and_per_flap_pto(tmp_path):
+    path = tmp_path / "xy.yaml"
+    path.write_text(f"name: xy\ndevice: {DEVICES / 'wecsim_oswec.yaml'}\nhydro: {{panel_size: 1.0}}\n"
+                    "flaps:\n  - {x: 0, y: -15}\n  - {x: 30, y: 15, pto: {kind: damper, damping: 2.0e7}}\n")
+    arr = load_array(path)
+    assert arr.positions.tolist() == [[0.0, -15.0], [30.0, 15.0]]
+    assert arr.ptos[0].damping == 12000.0 and arr.ptos[1].damping == 2.0e7
+    assert arr.device.hydro.panel_size == 1.0 and arr.device.hydro.n_omega == 60
+
+
+# ------------------------------------------------------------------ multi-body BEM
+def test_reciprocity(pair):
+    """A_ij = A_ji, B_ij = B_ji (and A_inf, surge-from-pitch aside) to BEM precision (float32 Green function)."""
+    _, h, _ = pair
+    for m in (h.added_mass, h.radiation_damping, h.added_mass_inf[None]):
+        scale = np.max(np.abs(m))
+        assert np.max(np.abs(m - np.swapaxes(m, 1, 2))) < 1e-5 * scale
+    # the row is symmetric about y = 0: both flaps see the same diagonal terms and |X|
+    assert h.added_mass[:, 0, 0] == pytest.approx(h.added_mass[:, 1, 1], rel=1e-5)
+    np.testing.assert_allclose(np.abs(h.excitation[..., 0]), np.abs(h.excitation[..., 1]), rtol=1e-5)
+    assert np.max(h.coupling() - np.eye(2)) > 0.2  # close flaps: strong radiation coupling
+
+
+def test_haskind_per_flap():
+    """B_ij = k / (8 pi rho g c_g) Re int X_i conj(X_j) dbeta over all headings (Haskind-Newman), for
+    each flap and the cross term; the row is symmetric about x = 0, so 2 x the integral over
+    [-pi/2, pi/2] (Simpson, 13 headings). Coarse mesh: within 3 % of the largest B."""
+    from scipy.integrate import simpson
+
+    dev = coarse()
+    arr = row(dev, 2, 2.0)
+    betas = np.linspace(-np.pi / 2, np.pi / 2, 13)
+    omega = np.array([T8, 1.2])
+    ds, _, _ = run_array_bem(arr, omega=omega, wave_directions=betas, radiating="hinge")
+    h = array_from_dataset(_with_attrs(ds, arr))
+    k = np.asarray(ds.wavenumber.sel(omega=omega).values)
+    cg = group_velocity(omega, dev.water_depth, dev.hydro.g)
+    x = h.excitation  # (w, beta, flap)
+    integral = 2 * simpson(np.einsum("wbi,wbj->wbij", x, np.conj(x)).real, x=betas, axis=1)
+    b_haskind = (k / (8 * np.pi * dev.hydro.rho * dev.hydro.g * cg))[:, None, None] * integral
+    scale = np.max(np.abs(h.radiation_damping), axis=(1, 2))[:, None, None]
+    assert np.max(np.abs(b_haskind - h.radiation_damping) / scale) < 0.03
+
+
+def _with_attrs(ds, arr):
+    """A bare BEM dataset with the JSON attributes the reader needs (as the database writes them)."""
+    import json
+
+    dev = arr.device
+    from oswec_ros.hydro.bem import hydrostatics
+    from oswec_ros.array.bem import array_geometry
+
+    hst = hydrostatics(dev, array_geometry(arr))
+    ds.attrs["oswec_ros"] = json.dumps({
+        "hydrostatics": {"C_hinge": hst["C_hinge"]}, "n_flaps": arr.n_flaps, "positions": arr.positions.tolist(),
+        "inertia_hinge": dev.pitch_inertia_hinge, "water_depth": dev.water_depth, "rho": dev.hydro.rho,
+        "g": dev.hydro.g, "flap_width": dev.flap.width, "hinge_z": dev.hinge_z, "flap_top_z": dev.flap.freeboard})
+    return ds
+
+
+def test_two_flaps_against_hand_built_capytaine():
+    """The array body (joined hulls, dofs on each flap's faces) against capytaine's own Multibody of
+    four separate bodies (two flaps with a hinge dof each, two fixed bases) built here from
+    ``mesh_parallelepiped``: Anzali's flap (0.2 m over its base), 1.5 m panels, no lid, a 3 m gap.
+    Same panels, so the tolerance is the solver's: 1e-4 of the largest value."""
+    import capytaine as cpt
+    from capytaine.bodies.dofs import RotationDof
+
+    dev = coarse("anzali.yaml", lid=False)
+    arr = row(dev, 2, 3.0)
+    omega = [0.6, T8, 1.5]
+    mine = array_from_dataset(_with_attrs(run_array_bem(arr, omega=omega, radiating="hinge")[0], arr))
+
+    ps, f, b, depth = dev.hydro.panel_size, dev.flap, dev.base, dev.water_depth
+    z_bottom = -depth + b.height + f.base_gap
+
+    def res(sx, sy, sz):
+        even = lambda n: n + n % 2  # noqa: E731
+        return even(math.ceil(sx / ps - 1e-9)), even(math.ceil(sy / ps - 1e-9)), math.ceil(sz / ps - 1e-9)
+
+    bodies = []
+    for i, (x, y) in enumerate(arr.positions):
+        flap = cpt.mesh_parallelepiped(size=(f.thickness, f.width, -z_bottom), center=(x, y, 0.5 * z_bottom),
+                                       resolution=res(f.thickness, f.width, -z_bottom), missing_sides={"top"})
+        base = cpt.mesh_parallelepiped(size=(b.length, b.width, b.height), center=(x, y, -depth + 0.5 * b.height),
+                                       resolution=res(b.length, b.width, b.height), missing_sides={"bottom"})
+        hinge = RotationDof(rotation_center=(x, y, dev.hinge_z), direction=(0, 1, 0))
+        bodies += [cpt.FloatingBody(mesh=flap, dofs={"pitch": hinge}, name=f"flap{i}"),
+                   cpt.FloatingBody(mesh=base, dofs={}, name=f"base{i}")]
+    body = bodies[0] + bodies[1] + bodies[2] + bodies[3]
+    solver = cpt.BEMSolver()
+    common = dict(water_depth=depth, rho=dev.hydro.rho, g=dev.hydro.g)
+    for k, w in enumerate(omega):
+        for j in range(2):
+            r = solver.solve(cpt.RadiationProblem(body=body, radiating_dof=f"flap{j}__pitch", omega=w, **common),
+                             keep_details=False)
+            for i in range(2):
+                scale_a, scale_b = np.max(np.abs(mine.added_mass[k])), np.max(np.abs(mine.radiation_damping[k]))
+                assert abs(r.added_mass[f"flap{i}__pitch"] - mine.added_mass[k, i, j]) < 1e-4 * scale_a
+                assert abs(r.radiation_damping[f"flap{i}__pitch"] - mine.radiation_damping[k, i, j]) < 1e-4 * scale_b
+        d = solver.solve(cpt.DiffractionProblem(body=body, wave_direction=0.0, omega=w, **common), keep_details=False)
+        fk = cpt.assemble_dataset([d]).Froude_Krylov_force.sel(omega=w, wave_direction=0.0)
+        for i in range(2):
+            x = np.conj(d.forces[f"flap{i}__pitch"] + complex(fk.sel(influenced_dof=f"flap{i}__pitch")))
+            assert abs(x - mine.excitation[k, 0, i]) < 1e-4 * np.max(np.abs(mine.excitation[k]))
+
+
+def test_database_files(pair):
+    """Cache hit, the /array group read back, BEMIO body-to-body shapes (flap i = body 2i-1, base = 2i)."""
+    from oswec_ros.hydro.bemio import read_bemio_h5
+
+    arr, h, cache = pair
+    again = get_array_hydro(arr, cache_dir=cache)
+    assert again.meta["cache_hit"] is True and h.meta["cache_hit"] is False
+    np.testing.assert_array_equal(again.radiation_damping, h.radiation_damping)
+    np.testing.assert_array_equal(again.excitation, h.excitation)
+    b = read_bemio_h5(h.meta["path"])
+    nw = len(h.omega)
+    assert b["body1"]["hydro_coeffs"]["added_mass"]["all"].shape == (6, 24, nw)
+    assert b["body3"]["properties"]["cg"].tolist() == [0.0, 10.0, -3.9]  # 18 m flap + 2 m gap
+    assert b["body2"]["properties"]["name"] == "base" and not np.any(b["body2"]["hydro_coeffs"]["added_mass"]["all"])
+    rho, w = b["simulation_parameters"]["rho"], b["simulation_parameters"]["w"]
+    # surge-surge damping of flap 1 from flap 2 (body 3, dof 1 -> column 12) is BEMIO-normalised
+    b13 = b["body1"]["hydro_coeffs"]["radiation_damping"]["all"][0, 12] * rho * w
+    assert np.max(np.abs(b13)) > 0
+    import xarray as xr
+
+    with xr.open_dataset(h.meta["netcdf_path"]) as ds:
+        assert dof_name(1, "Hinge_pitch") in [str(v) for v in ds.radiating_dof.values]
+
+
+def test_single_flap_array_is_the_single_database():
+    dev = load_device(DEVICES / "wecsim_oswec.yaml")
+    single = get_hydro(dev)
+    ah = get_array_hydro(single_flap_array(dev))
+    assert ah.n_flaps == 1
+    np.testing.assert_array_equal(ah.flap(0).radiation_damping, single.radiation_damping)
+    np.testing.assert_array_equal(ah.flap(0).excitation, single.excitation)
+
+
+# ------------------------------------------------------------------ time domain
+@pytest.fixture(scope="module")
+def wecsim():
+    return get_hydro(load_device(DEVICES / "wecsim_oswec.yaml"))
+
+
+@pytest.mark.parametrize("pto", [LinearDamper(1.2e7), TorqueLimit(LinearDamper(3e7), 2.0e6)], ids=["damper", "limit"])
+def test_one_flap_is_the_single_flap_bit_for_bit(wecsim, pto):
+    wave = irregular_wave(2.5, 8.0, seed=1, water_depth=wecsim.water_depth, ramp_time=50.0)
+    single = FlapSimulator(wecsim, wave, 0.1)
+    rows = np.vstack([single.initial_row, single.run(pto, 2500)])
+    arr = ArraySimulator(ArrayHydro.from_hinge(wecsim), wave, 0.1)
+    rows_arr = np.vstack([arr.initial_rows[0], arr.run([pto], 2500)[:, 0]])
+    np.testing.assert_array_equal(rows, rows_arr)
+
+
+def test_one_flap_step_api_with_drag_bit_for_bit(wecsim):
+    wave = regular_wave(2.0, 8.0, ramp_time=20.0, water_depth=wecsim.water_depth)
+    single = FlapSimulator(wecsim, wave, 0.1, drag=2e6, pitch_rate0=0.02, pitch0=0.01)
+    arr = ArraySimulator(ArrayHydro.from_hinge(wecsim), wave, 0.1, drag=2e6, pitch_rate0=0.02, pitch0=0.01)
+    assert tuple(single.initial_row) == tuple(arr.initial_rows[0])
+    for k in range(400):
+        cmd = ImpedanceCommand(damping=1e7, stiffness=-1e6 * (k % 3), torque_limit=1.5e6)
+        assert single.step(cmd) == arr.step([cmd])[0]
+    assert single.state == arr.state[0]
+
+
+def test_one_flap_simulate_equals_chain(wecsim):
+    from oswec_ros.chain import simulate
+
+    wave = irregular_wave(2.0, 9.0, seed=4, water_depth=wecsim.water_depth, ramp_time=40.0)
+    ref = simulate(wecsim, wave, LinearDamper(1e7), 300.0, 0.1)
+    res = simulate_array(ArrayHydro.from_hinge(wecsim), wave, [LinearDamper(1e7)], 300.0, 0.1)
+    flap = res.dataset.sel(flap=1)
+    for name in ref.dataset.data_vars:
+        np.testing.assert_array_equal(flap[name].values, ref.dataset[name].values, err_msg=name)
+    assert res.flaps[0].summary.power == ref.summary.power
+    assert res.interaction_factor(ref.summary.power.mean_power) == 1.0
+
+
+def test_energy_balance_of_the_array(pair):
+    """Sum over the flaps: excitation work = PTO energy + radiated energy + change of 1/2 v'Mv + 1/2 C theta^2,
+    with one damper per flap (different dampings, one torque-limited) in an irregular sea."""
+    _, h, _ = pair
+    wave = irregular_wave(2.0, 8.0, seed=2, n_components=150, water_depth=h.water_depth, ramp_time=40.0,
+                          omega_max=3.5)
+    ptos = [LinearDamper(8e6), TorqueLimit(LinearDamper(2e7), 1.5e6)]
+    sim = ArraySimulator(h, wave, 0.1)
+    rows = np.concatenate([sim.initial_rows[None], sim.run(ptos, 3000)])
+    t = rows[:, 0, 0]
+    v, th = rows[:, :, COL["pitch_rate"]], rows[:, :, COL["pitch"]]
+
+    def work(name):
+        return float(np.sum(np.trapezoid(rows[:, :, COL[name]] * v, t, axis=0)))
+
+    mass = h.added_mass_inf + np.diag(h.inertia_hinge)
+
+    def stored(k):
+        return 0.5 * v[k] @ mass @ v[k] + 0.5 * np.sum(h.hydrostatic_stiffness * th[k] ** 2)
+
+    absorbed = float(np.sum(np.trapezoid(rows[:, :, COL["power"]], t, axis=0)))
+    radiated = -work("torque_radiation")
+    assert radiated > 0 and absorbed > 0 and np.max(np.abs(rows[:, 1, COL["torque_pto"]])) == pytest.approx(1.5e6)
+    assert work("torque_excitation") == pytest.approx(absorbed + radiated + stored(-1) - stored(0), rel=1e-3)
+    # and each flap's torques add up to its own inertia times its acceleration
+    np.testing.assert_allclose(rows[:, :, COL["torque_total"]], h.inertia_hinge * rows[:, :, COL["pitch_acc"]],
+                               rtol=1e-9, atol=1e-6 * np.max(np.abs(rows[:, :, COL["torque_total"]])))
+
+
+def test_coupled_time_domain_matches_frequency_domain(pair):
+    """Steady regular wave (T = 8 s, dt = 0.05 s): each flap's pitch amplitude and phase as the coupled
+    frequency domain with the same hydrodynamics, i.e. A_ij(w) and B_ij(w) of the simulator's own
+    kernels (the Ogilvie round trip), within 0.1 %. (Against the raw BEM values the coarse
+    12-frequency grid alone costs ~3 %: the cross terms oscillate in w.)"""
+    from oswec_ros.hydro.irf import ogilvie_added_mass, ogilvie_damping
+
+    _, h, _ = pair
+    wave = regular_wave(1.0, 8.0, ramp_time=30.0, water_depth=h.water_depth)
+    w, c = wave.omega, np.array([5e6, 2e7])
+    sim = ArraySimulator(h, wave, 0.05)
+    t = sim.kernel.dt * np.arange(sim.kernel.pitch.shape[0])
+    a = np.array([[ogilvie_added_mass(t, sim.kernel.pitch[:, i, j], w, h.added_mass_inf[i, j]) for j in range(2)]
+                  for i in range(2)]).transpose(2, 0, 1)
+    b = np.array([[ogilvie_damping(t, sim.kernel.pitch[:, i, j], w) for j in range(2)] for i in range(2)]).transpose(2, 0, 1)
+    same = dataclasses.replace(h, omega=w[0] * np.array([0.999, 1.0, 1.001]), added_mass=np.repeat(a, 3, 0),
+                               radiation_damping=np.repeat(b, 3, 0), excitation=np.repeat(h.excitation_at(w)[:, None], 3, 0))
+    rows = sim.run([LinearDamper(ci) for ci in c], 6000)
+    rao = array_response(same, w, damping=c)[0] * wave.amplitude[0] * np.exp(1j * wave.phase[0])
+    time = rows[:, 0, 0]
+    late = time > 200.0
+    basis = np.column_stack([np.cos(w[0] * time[late]), -np.sin(w[0] * time[late])])
+    for i in range(2):
+        fit = np.linalg.lstsq(basis, rows[late, i, COL["pitch"]], rcond=None)[0]
+        assert complex(*fit) == pytest.approx(rao[i], rel=1e-3)
+    # the coupling matters here: each flap alone (its diagonal terms only) responds otherwise by > 5 %
+    alone = [array_response(ArrayHydro.from_hinge(same.flap(i)), w, damping=c[i])[0, 0] * wave.amplitude[0]
+             for i in range(2)]
+    assert max(abs(abs(alone[i]) / abs(rao[i]) - 1) for i in range(2)) > 0.05
+
+
+# ------------------------------------------------------------------ interaction factor
+def test_q_of_one_flap_is_one(wecsim):
+    wave = irregular_wave(2.0, 8.0, water_depth=wecsim.water_depth)
+    r = interaction_factor(ArrayHydro.from_hinge(wecsim), wecsim, wave)
+    assert r.q == pytest.approx(1.0, rel=1e-12)
+    assert r.power[0] == pytest.approx(isolated_mean_power(wecsim, wave, r.damping[0]), rel=1e-12)
+    assert array_mean_power(ArrayHydro.from_hinge(wecsim), wave, r.damping)[0] > 0
+
+
+def test_two_flaps_far_apart():
+    """Regular waves, T = 8 s (wavelength ~ 70 m in 10.9 m of water): q of a two-flap row oscillates about 1
+    as the gap grows from 20 to 145 m, ever closer to it, and the radiation coupling |B_12 + i w A_12| / B_11
+    (the far field's envelope: B_12 alone swings through zero) decays."""
+    dev = coarse()
+    gaps = np.arange(20.0, 150.0, 25.0)
+    one = FlapArray("one", dev, np.zeros((1, 2)), (dev.pto,))
+    wave = regular_wave(1.0, 8.0, water_depth=dev.water_depth)
+
+    def hydro(arr):
+        return array_from_dataset(_with_attrs(run_array_bem(arr, omega=[T8], radiating="hinge")[0], arr))
+
+    isolated = hydro(one).flap(0)
+    q, coupling = [], []
+    for gap in gaps:
+        h = hydro(row(dev, 2, gap))
+        q.append(interaction_factor(h, isolated, wave).q)
+        coupling.append(abs(h.radiation_damping[0, 0, 1] + 1j * T8 * h.added_mass[0, 0, 1]) / h.radiation_damping[0, 0, 0])
+    dq = np.array(q) - 1
+    assert np.count_nonzero(np.diff(np.sign(dq))) >= 2, dq  # oscillates about 1
+    assert abs(np.mean(dq)) < 0.5 * np.max(np.abs(dq)), dq
+    assert np.max(np.abs(dq[-3:])) < np.max(np.abs(dq[:3])), dq  # and settles
+    assert np.all(np.diff(coupling) < 0) and coupling[-1] < 0.6 * coupling[0], coupling
