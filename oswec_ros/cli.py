@@ -25,6 +25,7 @@ app = typer.Typer(
 COMMANDS: dict[str, str] = {
     "site": "site", "design": "site", "hydro": "hydro", "simulate": "simulate", "twin": "twin",
     "replay": "replay", "study": "study", "aep": "aep", "score": "score",
+    "array": "array",
 }
 
 

@@ -101,6 +101,8 @@ def command(
     depth: Optional[float] = typer.Option(None, "--depth", help="Water depth when the hindcast has none \\[m]."),
     resume: bool = typer.Option(True, "--resume/--no-resume", help="Reuse finished chunks in OUT/chunks."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress bars."),
+    array: Optional[Path] = typer.Option(None, "--array",
+                                         help="Array file: the array's power matrices, MAEP per flap and q instead."),
 ) -> None:
     """Power matrices, MAEP and a width x damping design sweep of a port, on Dask."""
     from rich.console import Console
@@ -117,9 +119,22 @@ def command(
     except AepError as e:
         Console(stderr=True).print(f"[red]error:[/] {escape(str(e))}", soft_wrap=True)
         raise typer.Exit(2)
+    if array is not None:
+        _array_aep(array, site, out, hindcast=hindcast, fmt=fmt, sites=sites, settings=settings,
+                   cache_dir=cache_dir, depth=depth, progress=progress)
+        return
     code = run(site, out, hindcast=hindcast, fmt=fmt, sites=sites, widths=widths,
                dampings=dampings, settings=settings, workers=workers, scheduler=scheduler, panel_size=panel_size,
                cache_dir=cache_dir, depth=depth, resume=resume, progress=progress)
+    if code:
+        raise typer.Exit(code)
+
+
+def _array_aep(array: Path, site: str, out: Path, **options) -> None:
+    """``--array FILE``: the array's matrices and MAEP (:func:`oswec_ros.commands.array.run_aep`)."""
+    from .array import run_aep
+
+    code = run_aep(array, site, out, **options)
     if code:
         raise typer.Exit(code)
 
