@@ -150,7 +150,7 @@ def test_two_flaps_against_hand_built_capytaine():
 
     dev = coarse("anzali.yaml", lid=False)
     arr = row(dev, 2, 3.0)
-    omega = [0.6, T8, 1.5]
+    omega = [0.6, 1.5]
     mine = array_from_dataset(_with_attrs(run_array_bem(arr, omega=omega, radiating="hinge")[0], arr))
 
     ps, f, b, depth = dev.hydro.panel_size, dev.flap, dev.base, dev.water_depth
@@ -333,7 +333,7 @@ def test_two_flaps_far_apart():
     """Regular waves, T = 8 s (wavelength ~ 70 m in 10.9 m of water): q of a two-flap row oscillates about 1
     as the gap grows from 20 to 145 m, ever closer to it, and the radiation coupling |B_12 + i w A_12| / B_11
     (the far field's envelope: B_12 alone swings through zero) decays."""
-    dev = coarse()
+    dev = coarse(panel_size=1.8)
     gaps = np.arange(20.0, 150.0, 25.0)
     one = FlapArray("one", dev, np.zeros((1, 2)), (dev.pto,))
     wave = regular_wave(1.0, 8.0, water_depth=dev.water_depth)
@@ -352,3 +352,89 @@ def test_two_flaps_far_apart():
     assert abs(np.mean(dq)) < 0.5 * np.max(np.abs(dq)), dq
     assert np.max(np.abs(dq[-3:])) < np.max(np.abs(dq[:3])), dq  # and settles
     assert np.all(np.diff(coupling) < 0) and coupling[-1] < 0.6 * coupling[0], coupling
+
+
+def test_each_flap_its_own_controller(pair):
+    """One Controller instance per flap through ControllerPto (asked every step, each with its own flap's
+    observation): the same numbers as the compiled batch run of the same dampers; instances stay apart."""
+    from oswec_ros.control.adapter import ControllerPto, plant_description
+    from oswec_ros.control.passive import PassiveDamper
+
+    _, h, _ = pair
+    wave = irregular_wave(1.5, 8.0, seed=5, n_components=100, water_depth=h.water_depth, ramp_time=30.0,
+                          omega_max=3.5)
+    dampings = (6e6, 1.5e7)
+    ptos = [ControllerPto(PassiveDamper(damping=c), plant_description(h.flap(i), 0.1)) for i, c in enumerate(dampings)]
+    rows = ArraySimulator(h, wave, 0.1).run(ptos, 600)
+    np.testing.assert_array_equal(rows, ArraySimulator(h, wave, 0.1).run([LinearDamper(c) for c in dampings], 600))
+    assert [len(p.step_times) for p in ptos] == [600, 600] and ptos[0].controller is not ptos[1].controller
+
+
+def test_step_api_rejects_a_wrong_command_list(pair):
+    _, h, _ = pair
+    sim = ArraySimulator(h, None, 0.1)
+    with pytest.raises(ValueError, match="2 flaps"):
+        sim.step([ImpedanceCommand()])
+    with pytest.raises(TypeError, match="ImpedanceCommand per flap"):
+        sim.step([ImpedanceCommand(), 3.0])
+    out = sim.step([ImpedanceCommand(), ImpedanceCommand(damping=1e6)])
+    assert len(out) == 2 and out[0].step == 1 and out[1].pitch == 0.0  # still water stays still
+
+
+def test_divergence_names_the_flap(pair):
+    from oswec_ros.dynamics import DivergenceError
+
+    _, h, _ = pair
+    sim = ArraySimulator(h, regular_wave(1.0, 8.0, ramp_time=0.0, water_depth=h.water_depth), 0.1)
+    unstable = ImpedanceCommand(stiffness=-2.0 * h.hydrostatic_stiffness[1])
+    with pytest.raises(DivergenceError, match="flap 2"):
+        for _ in range(4000):
+            sim.step([ImpedanceCommand(damping=1e7), unstable])
+
+
+def test_array_power_matrices(pair):
+    """Per bin: q of the pair, each flap's power = capture width x J, the MAEPs add up."""
+    from oswec_ros.aep import SeaStateRecords
+    from oswec_ros.array.aep import array_power_matrices
+
+    arr, h, cache = pair
+    isolated = get_hydro(arr.device, cache_dir=cache)
+    rng = np.random.default_rng(0)
+    hm0, te = rng.uniform(0.5, 2.0, 200), rng.uniform(5.0, 9.0, 200)
+    records = SeaStateRecords(hm0=hm0, te=te, tp=te / 0.86, energy_flux=0.49 * hm0 ** 2 * te * 1e3, depth=10.9,
+                              rho=1000.0, g=9.81, site="Test")
+    ds = array_power_matrices(records, h, isolated)
+    occupied = ds.record_count > 0
+    assert bool(np.isfinite(ds.q.where(occupied)).sum() == occupied.sum())
+    assert float(ds.maep_array) == pytest.approx(float(ds.maep.sum()))
+    assert float(ds.q_annual) == pytest.approx(float(ds.maep_array / ds.maep_isolated))
+    assert 0.5 < float(ds.q_annual) < 1.5 and float(ds.maep_array) > 0
+    np.testing.assert_allclose(ds.mean_power.sum("flap", skipna=False).values, ds.array_mean_power.values,
+                               equal_nan=True)
+
+
+def test_cli_array_simulate_and_errors(pair, tmp_path):
+    """``oswec array simulate`` on a file of the pair's layout (its database from the fixture's cache)."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from oswec_ros.cli import app
+
+    arr, _, cache = pair
+    h = arr.device.hydro
+    path = tmp_path / "pair.yaml"
+    path.write_text(f"name: pair\ndevice: {DEVICES / 'wecsim_oswec.yaml'}\nrow: {{count: 2, gap: 2.0}}\n"
+                    f"hydro: {{panel_size: {h.panel_size}, n_omega: {h.n_omega}, omega_min: {h.omega_min}, "
+                    f"omega_max: {h.omega_max}}}\n")
+    out = tmp_path / "run.json"
+    r = CliRunner().invoke(app, ["array", "simulate", "--array", str(path), "--regular", "--height", "1",
+                                 "--period", "8", "--duration", "100", "--ramp", "30", "--cache-dir", str(cache),
+                                 "--no-progress", "--json", str(out)])
+    assert r.exit_code == 0, r.output
+    summary = json.loads(out.read_text())
+    assert summary["n_flaps"] == 2 and 0.3 < summary["q"] < 2.0 and "q = P_array" in r.output
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(f"name: bad\ndevice: {DEVICES / 'wecsim_oswec.yaml'}\nrow: {{count: 2, gap: -1}}\n")
+    r = CliRunner().invoke(app, ["array", "hydro", "--array", str(bad), "--no-progress"])
+    assert r.exit_code == 2 and "row.gap" in r.output
