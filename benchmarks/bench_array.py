@@ -54,8 +54,8 @@ def median_time(make, run, repeat):
 def bench_bem(panel_size: float, n_omega: int) -> None:
     arr = row(device(panel_size=panel_size, n_omega=n_omega), 3)
     t0 = time.perf_counter()
-    _, _, info = run_array_bem(arr, progress=lambda done, total, label: print(f"  {label}: {done}/{total}",
-                                                                             flush=True) if done % 5 == 0 else None)
+    _, _, info = run_array_bem(arr, progress=lambda done, total, label: print(
+        f"  BEM: {done}/{total} frequencies, {time.perf_counter() - t0:.0f} s", flush=True))
     total = time.perf_counter() - t0
     print(f"3-flap row BEM: {info['nb_panels']} hull panels ({info['nb_panels_per_flap']} per flap and base) "
           f"+ {info['nb_lid_panels']} lid, {3 * 7} radiating dofs + 1 heading, {n_omega} frequencies + inf: "
@@ -64,7 +64,7 @@ def bench_bem(panel_size: float, n_omega: int) -> None:
 
 def bench_time_domain(repeat: int) -> None:
     hydro = get_array_hydro(row(device(panel_size=1.5, n_omega=30), 5),
-                            progress=lambda d, n, label: print(f"  {label}: {d}/{n}", flush=True) if d % 10 == 0 else None)
+                            progress=lambda d, n, label: print(f"  5-flap BEM: {d}/{n}", flush=True) if d % 10 == 0 else None)
     wave = irregular_wave(2.5, 8.0, seed=1, water_depth=hydro.water_depth, ramp_time=100.0,
                           omega_min=float(hydro.omega[0]), omega_max=float(hydro.omega[-1]))
     ptos = [LinearDamper(DAMPING)] * 5
@@ -90,11 +90,14 @@ def bench_time_domain(repeat: int) -> None:
     print(f"  step API {us_step:.1f} us/step ({1e6 / us_step:.0f} steps/s), setup with a given kernel "
           f"{1e3 * t_setup:.0f} ms, first run in this process {1e3 * jit:.0f} ms")
     print(f"  one flap (FlapSimulator, same kernel length): {1e3 * t_single:.1f} ms")
+    short = ArraySimulator(hydro, wave, DT, kernel_duration=30.0).kernel
+    t_short = median_time(lambda: ArraySimulator(hydro, wave, DT, kernel=short), lambda s: s.run(ptos, N_STEPS), repeat)
+    print(f"  batch run with the kernel cut at 30 s ({short.pitch.shape[0]} samples): {1e3 * t_short:.1f} ms")
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--bem-frequencies", type=int, default=30)
+    p.add_argument("--bem-frequencies", type=int, default=30, help="fewer for a quicker per-frequency figure")
     p.add_argument("--panel-size", type=float, default=0.55, help="[m]; 0.55 m gives ~1500 panels per flap and base")
     p.add_argument("--skip-bem", action="store_true")
     p.add_argument("--repeat", type=int, default=7)

@@ -18,7 +18,7 @@ import pytest
 
 from oswec_ros.array.bem import array_from_dataset, dof_name, run_array_bem
 from oswec_ros.array.coefficients import ArrayHydro
-from oswec_ros.array.database import build_array_dataset, get_array_hydro
+from oswec_ros.array.database import get_array_hydro, with_array_attrs
 from oswec_ros.array.interaction import array_mean_power, array_response, interaction_factor, isolated_mean_power
 from oswec_ros.array.layout import FlapArray, load_array, row_positions, single_flap_array
 from oswec_ros.array.run import simulate_array
@@ -39,6 +39,12 @@ def coarse(name="wecsim_oswec.yaml", **hydro):
     dev = load_device(DEVICES / name)
     settings = {"panel_size": 1.5, "n_omega": 12, "omega_min": 0.3, "omega_max": 3.6, **hydro}
     return dev.model_copy(update={"hydro": dev.hydro.model_copy(update=settings)})
+
+
+def bem(arr, **options):
+    """(ArrayHydro, dataset) of a hinge-only array BEM, without the cache."""
+    ds, hst, _ = run_array_bem(arr, radiating="hinge", **options)
+    return array_from_dataset(with_array_attrs(ds, arr, hst)), ds
 
 
 def row(device, count, gap, name="row"):
@@ -113,8 +119,7 @@ def test_haskind_per_flap():
     arr = row(dev, 2, 2.0)
     betas = np.linspace(-np.pi / 2, np.pi / 2, 13)
     omega = np.array([T8, 1.2])
-    ds, _, _ = run_array_bem(arr, omega=omega, wave_directions=betas, radiating="hinge")
-    h = array_from_dataset(_with_attrs(ds, arr))
+    h, ds = bem(arr, omega=omega, wave_directions=betas)
     k = np.asarray(ds.wavenumber.sel(omega=omega).values)
     cg = group_velocity(omega, dev.water_depth, dev.hydro.g)
     x = h.excitation  # (w, beta, flap)
@@ -122,22 +127,6 @@ def test_haskind_per_flap():
     b_haskind = (k / (8 * np.pi * dev.hydro.rho * dev.hydro.g * cg))[:, None, None] * integral
     scale = np.max(np.abs(h.radiation_damping), axis=(1, 2))[:, None, None]
     assert np.max(np.abs(b_haskind - h.radiation_damping) / scale) < 0.03
-
-
-def _with_attrs(ds, arr):
-    """A bare BEM dataset with the JSON attributes the reader needs (as the database writes them)."""
-    import json
-
-    dev = arr.device
-    from oswec_ros.hydro.bem import hydrostatics
-    from oswec_ros.array.bem import array_geometry
-
-    hst = hydrostatics(dev, array_geometry(arr))
-    ds.attrs["oswec_ros"] = json.dumps({
-        "hydrostatics": {"C_hinge": hst["C_hinge"]}, "n_flaps": arr.n_flaps, "positions": arr.positions.tolist(),
-        "inertia_hinge": dev.pitch_inertia_hinge, "water_depth": dev.water_depth, "rho": dev.hydro.rho,
-        "g": dev.hydro.g, "flap_width": dev.flap.width, "hinge_z": dev.hinge_z, "flap_top_z": dev.flap.freeboard})
-    return ds
 
 
 def test_two_flaps_against_hand_built_capytaine():
@@ -151,7 +140,7 @@ def test_two_flaps_against_hand_built_capytaine():
     dev = coarse("anzali.yaml", lid=False)
     arr = row(dev, 2, 3.0)
     omega = [0.6, 1.5]
-    mine = array_from_dataset(_with_attrs(run_array_bem(arr, omega=omega, radiating="hinge")[0], arr))
+    mine, _ = bem(arr, omega=omega)
 
     ps, f, b, depth = dev.hydro.panel_size, dev.flap, dev.base, dev.water_depth
     z_bottom = -depth + b.height + f.base_gap
@@ -338,13 +327,10 @@ def test_two_flaps_far_apart():
     one = FlapArray("one", dev, np.zeros((1, 2)), (dev.pto,))
     wave = regular_wave(1.0, 8.0, water_depth=dev.water_depth)
 
-    def hydro(arr):
-        return array_from_dataset(_with_attrs(run_array_bem(arr, omega=[T8], radiating="hinge")[0], arr))
-
-    isolated = hydro(one).flap(0)
+    isolated = bem(one, omega=[T8])[0].flap(0)
     q, coupling = [], []
     for gap in gaps:
-        h = hydro(row(dev, 2, gap))
+        h = bem(row(dev, 2, gap), omega=[T8])[0]
         q.append(interaction_factor(h, isolated, wave).q)
         coupling.append(abs(h.radiation_damping[0, 0, 1] + 1j * T8 * h.added_mass[0, 0, 1]) / h.radiation_damping[0, 0, 0])
     dq = np.array(q) - 1

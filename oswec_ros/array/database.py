@@ -53,21 +53,27 @@ def is_single_flap(array: FlapArray) -> bool:
     return array.n_flaps == 1 and not np.any(array.positions)
 
 
-def build_array_dataset(array: FlapArray, *, progress: Progress | None = None):
-    """Run the array BEM (every rigid dof and the hinges) and attach what the readers need (JSON attrs)."""
-    ds, hst, info = run_array_bem(array, progress=progress)
-    key, payload = array_cache_key(array)
+def with_array_attrs(ds, array: FlapArray, hst: dict, meta: dict | None = None):
+    """``ds`` with the JSON attributes :func:`oswec_ros.array.bem.array_from_dataset` reads (design,
+    positions, hydrostatics of one flap ``hst``, provenance ``meta``)."""
     device = array.device
-    meta = {**info, "hash": key, "array": array.name, "device": device.name, "key_payload": payload,
-            "phase_convention": "e^{+i w t} (WAMIT / WEC-Sim); the NetCDF dataset keeps capytaine's e^{-i w t}"}
     attrs = {"hydrostatics": {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in hst.items()},
              "n_flaps": array.n_flaps, "positions": np.asarray(array.positions, float).tolist(),
              "inertia_hinge": device.pitch_inertia_hinge, "mass": device.mass.mass, "cog_z": device.mass.cog_z,
              "water_depth": device.water_depth, "rho": device.hydro.rho, "g": device.hydro.g,
              "flap_width": device.flap.width, "hinge_z": device.hinge_z, "flap_top_z": device.flap.freeboard,
-             "meta": meta}
+             "meta": meta or {}}
     ds.attrs["oswec_ros"] = json.dumps(attrs)
     return ds
+
+
+def build_array_dataset(array: FlapArray, *, progress: Progress | None = None):
+    """Run the array BEM (every rigid dof and the hinges) and attach what the readers need (JSON attrs)."""
+    ds, hst, info = run_array_bem(array, progress=progress)
+    key, payload = array_cache_key(array)
+    meta = {**info, "hash": key, "array": array.name, "device": array.device.name, "key_payload": payload,
+            "phase_convention": "e^{+i w t} (WAMIT / WEC-Sim); the NetCDF dataset keeps capytaine's e^{-i w t}"}
+    return with_array_attrs(ds, array, hst, meta)
 
 
 def get_array_hydro(array: FlapArray, *, cache_dir=None, force: bool = False,

@@ -3,12 +3,14 @@
 The single flap's scheme (:mod:`oswec_ros.dynamics.kernels`), with matrices where it has
 scalars: the inertia ``M = diag(I_h) + A_inf`` (N x N), the radiation kernels
 ``kp[m, j, i] = dt K_ij(m dt)`` (moment on flap i from the pitch rate of flap j) and their
-surge-force twins ``ks``. Each flap keeps its own PTO command, torque limit and drag, so the
-step's equations are solved flap by flap, each with the single flap's closed form (its
-saturation and drag included) given the others' end velocities, sweeping until no end
-velocity changes by more than :data:`SWEEP_TOL` of the largest (non-linear Gauss-Seidel; the
-step matrix is dominated by ``2 M / dt``, so a few sweeps do). One flap takes one sweep and
-performs the single flap's operations in the same order: N = 1 is today's flap bit for bit.
+surge-force twins ``ks``. Each flap keeps its own PTO command, torque limit and drag. The
+step's equations are one linear system while no PTO saturates and no flap has drag (solved
+directly); otherwise they are solved flap by flap, each with the single flap's closed form
+(its saturation and drag included) given the others' end velocities, sweeping until no end
+velocity changes by more than :data:`SWEEP_TOL` of the largest (non-linear Gauss-Seidel from
+the linear solution; the step matrix is dominated by ``2 M / dt``, so a few sweeps do). One
+flap takes one sweep and the single flap's operations in the same order: N = 1 is today's
+flap bit for bit.
 Output rows per flap follow :data:`oswec_ros.dynamics.simulator.OUTPUT_FIELDS`; the other
 flaps' infinite-frequency added mass enters the added-mass torque and surge force.
 """
