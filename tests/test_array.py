@@ -3,7 +3,7 @@
 Physics references: reciprocity of the radiation coefficients, the Haskind-Newman relation per
 flap (and for the cross damping), the discrete energy balance of the coupled scheme, the
 coupled frequency domain, a multi-body Capytaine run set up by hand (separate bodies joined by
-capytaine's own Multibody), the single flap (N = 1 bit for bit), and two flaps far apart
+capytaine's own Multibody), the single flap (N = 1 to round-off, 1e-12), and two flaps far apart
 (q -> 1, couplings decay). Coarse meshes (1.5 m panels, a few frequencies) keep this under a
 minute or so; the shipped 3-flap rows are checked without BEM.
 """
@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+
+from dataclasses import astuple
 
 import numpy as np
 import pytest
@@ -215,25 +217,39 @@ def wecsim():
     return get_hydro(load_device(DEVICES / "wecsim_oswec.yaml"))
 
 
+def same_to_roundoff(actual, desired, err_msg=""):
+    """Equal to 1e-12 of each column's largest value: N = 1 runs the array's own radiation sum and
+    excitation blocks, whose summation order differs from the single flap's vectorised one
+    (measured differences ~1e-15 of the signal, grown over the run)."""
+    actual, desired = np.atleast_2d(np.asarray(actual, float)), np.atleast_2d(np.asarray(desired, float))
+    if actual.shape[0] == 1:
+        actual, desired = actual.T, desired.T
+    scale = np.maximum(np.max(np.abs(desired), axis=0), 1e-300)
+    np.testing.assert_array_less(np.max(np.abs(actual - desired), axis=0), 1e-12 * scale + 1e-300, err_msg=err_msg)
+
+
 @pytest.mark.parametrize("pto", [LinearDamper(1.2e7), TorqueLimit(LinearDamper(3e7), 2.0e6)], ids=["damper", "limit"])
-def test_one_flap_is_the_single_flap_bit_for_bit(wecsim, pto):
+def test_one_flap_is_the_single_flap_to_roundoff(wecsim, pto):
     wave = irregular_wave(2.5, 8.0, seed=1, water_depth=wecsim.water_depth, ramp_time=50.0)
     single = FlapSimulator(wecsim, wave, 0.1)
     rows = np.vstack([single.initial_row, single.run(pto, 2500)])
     arr = ArraySimulator(ArrayHydro.from_hinge(wecsim), wave, 0.1)
     rows_arr = np.vstack([arr.initial_rows[0], arr.run([pto], 2500)[:, 0]])
-    np.testing.assert_array_equal(rows, rows_arr)
+    same_to_roundoff(rows_arr, rows)
 
 
-def test_one_flap_step_api_with_drag_bit_for_bit(wecsim):
+def test_one_flap_step_api_with_drag_to_roundoff(wecsim):
     wave = regular_wave(2.0, 8.0, ramp_time=20.0, water_depth=wecsim.water_depth)
     single = FlapSimulator(wecsim, wave, 0.1, drag=2e6, pitch_rate0=0.02, pitch0=0.01)
     arr = ArraySimulator(ArrayHydro.from_hinge(wecsim), wave, 0.1, drag=2e6, pitch_rate0=0.02, pitch0=0.01)
     assert tuple(single.initial_row) == tuple(arr.initial_rows[0])
+    a, b = [], []
     for k in range(400):
         cmd = ImpedanceCommand(damping=1e7, stiffness=-1e6 * (k % 3), torque_limit=1.5e6)
-        assert single.step(cmd) == arr.step([cmd])[0]
-    assert single.state == arr.state[0]
+        a.append(astuple(single.step(cmd)))
+        b.append(astuple(arr.step([cmd])[0]))
+    same_to_roundoff(b, a)
+    same_to_roundoff(astuple(arr.state[0]), astuple(single.state))
 
 
 def test_one_flap_simulate_equals_chain(wecsim):
@@ -244,9 +260,9 @@ def test_one_flap_simulate_equals_chain(wecsim):
     res = simulate_array(ArrayHydro.from_hinge(wecsim), wave, [LinearDamper(1e7)], 300.0, 0.1)
     flap = res.dataset.sel(flap=1)
     for name in ref.dataset.data_vars:
-        np.testing.assert_array_equal(flap[name].values, ref.dataset[name].values, err_msg=name)
-    assert res.flaps[0].summary.power == ref.summary.power
-    assert res.interaction_factor(ref.summary.power.mean_power) == 1.0
+        same_to_roundoff(flap[name].values, ref.dataset[name].values, err_msg=name)
+    assert res.flaps[0].summary.power.mean_power == pytest.approx(ref.summary.power.mean_power, rel=1e-12)
+    assert res.interaction_factor(ref.summary.power.mean_power) == pytest.approx(1.0, rel=1e-12)
 
 
 def test_energy_balance_of_the_array(pair):

@@ -169,7 +169,7 @@ class ArraySimulator:
     def _forcing(self, k: int):
         c, i = divmod(k, CHUNK)
         if c != self._chunk_index:
-            parts = [s.chunk(c) for s in self._sources]
+            parts = [s.series(c * CHUNK, CHUNK) for s in self._sources]
             self._chunk_index = c
             self._chunk = (np.ascontiguousarray(np.stack([p for p, _ in parts], axis=1)),
                            np.ascontiguousarray(np.stack([s for _, s in parts], axis=1)))
