@@ -86,6 +86,7 @@ class _ExternalController:
 
         self.damping, self.powers, self.pub = damping, [], None
         self.node = rclpy.create_node("my_controller")
+        _LIVE_NODES.append(self.node)
         self._make_pub = lambda: self.node.create_publisher(PtoCommand, "/pto_command", STEP_QOS)
         self.PtoCommand = PtoCommand
         self.node.create_subscription(FlapState, "/flap_state", self.on_state, STEP_QOS)
@@ -112,7 +113,6 @@ class _ExternalController:
         deadline = time.monotonic() + timeout
         while proc.poll() is None and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-        self.node.destroy_node()
 
 
 def _twin_process(tmp_path, *args):
@@ -123,11 +123,18 @@ def _twin_process(tmp_path, *args):
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
+_LIVE_NODES = []  # this file's rclpy nodes: destroyed after each test, passed or failed
+
+
 @pytest.fixture
 def rclpy_context():
+    """rclpy for one test; its nodes destroyed after it whatever happened (a node left alive would
+    be a second controller on the session's ROS domain for every later test)."""
     import rclpy
     rclpy.init()
     yield
+    while _LIVE_NODES:
+        _LIVE_NODES.pop().destroy_node()
     rclpy.try_shutdown()
 
 

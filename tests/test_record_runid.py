@@ -173,8 +173,9 @@ def test_node_handlers_survive_nan_inf_huge_and_negative_fields_and_count_them(t
 
     params, _ = launch._write_params(twin_config(hydro_cache, "/**.run_id=fuzz"), tmp_path, ())
     rclpy.init(args=["test", "--ros-args", "--params-file", str(params)])
+    nodes = []
     try:
-        pto, sea, flap = PtoControllerNode(), SeaStateNode(), FlapDynamicsNode()
+        pto, sea, flap = nodes[:] = PtoControllerNode(), SeaStateNode(), FlapDynamicsNode()
         sent = []
         pto.cmd_pub.publish = sent.append
 
@@ -227,9 +228,9 @@ def test_node_handlers_survive_nan_inf_huge_and_negative_fields_and_count_them(t
         foreign = FlapState(run_id="another", step=1)
         pto.on_flap_state(foreign)
         assert pto.gate.foreign == {"/flap_state": 1}
-        for node in (pto, sea, flap):
-            node.destroy_node()
     finally:
+        for node in nodes:  # also after a failure: a node left alive is a stray controller for later tests
+            node.destroy_node()
         rclpy.try_shutdown()
 
 

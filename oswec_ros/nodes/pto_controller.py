@@ -176,10 +176,10 @@ class PtoControllerNode(TwinNode):
             return None, f"step {msg.step}: no valid command ({e})"
         finally:
             self.compute_times.append(time.perf_counter() - t0)
-        out = self.message.answer(cmd, self.law, msg)
-        if not math.isfinite(out.torque):
-            return None, f"step {msg.step}: command torque {out.torque} N m"
-        return out, None
+        torque = cmd.torque(msg.pitch, msg.pitch_rate)
+        if not math.isfinite(torque):
+            return None, f"step {msg.step}: command torque {torque} N m"
+        return self.message.answer(cmd, self.law, msg), None  # (the one message, refilled: valid only)
 
     def summary(self) -> dict:
         """The law, its gains and its compute time per command [s]."""
