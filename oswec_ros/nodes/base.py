@@ -13,6 +13,8 @@ import math
 import os
 import signal
 import sys
+import threading
+import traceback
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -241,7 +243,7 @@ def run(node_name: str, cls: type[TwinNode], args: list[str] | None = None) -> i
     die_with_launcher()
     apply_defaults()
     rclpy.init(args=argv)
-    node = executor = None
+    node = executor = code = None
     try:
         node = cls()
         executor = make_executor()
@@ -250,21 +252,47 @@ def run(node_name: str, cls: type[TwinNode], args: list[str] | None = None) -> i
             executor.spin_once(timeout_sec=0.1)
     except ParameterError as e:
         print(f"error: {e}", file=sys.stderr)
-        return 2
+        code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except _rclpy.RCLError:
-        if rclpy.ok():
-            raise  # a real failure; otherwise Ctrl-C came while the node was being built
-
+        if rclpy.ok():  # a real failure; otherwise Ctrl-C came while the node was being built
+            traceback.print_exc()
+            code = 1
+    except Exception:  # noqa: BLE001 - said in full, then the same teardown and a failed status
+        traceback.print_exc()
+        code = 1
     finally:
         # A second Ctrl-C (or the launcher's stop signal) must not cut the summary short.
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         if node is not None:
             node.finish()
-        if executor is not None:  # its threads end before the node goes (a hang at exit otherwise)
-            executor.shutdown(timeout_sec=2.0)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return int(getattr(node, "exit_code", 0) or 0)
+    _exit_after_teardown(node_name, int(getattr(node, "exit_code", 0) or 0) if code is None else code,
+                         executor, node)
+
+
+TEARDOWN_GRACE = 3.0  # [s] for rclpy's teardown once the node has finished (its outputs are written)
+
+
+def _exit_after_teardown(node_name: str, code: int, executor, node) -> None:
+    """Tear rclpy down and end the process with ``code``. The node's outputs (summary, bag, logs)
+    are written by now; rclpy's teardown (the EventsExecutor's threads, the DDS participant) has
+    hung a few times in CI, so the launcher had to SIGKILL a node whose run was complete. A
+    watchdog ends the process after TEARDOWN_GRACE, saying so, and the interpreter's own
+    finalisation (where such hangs also happen) is skipped."""
+    def hard_exit():
+        print(f"[WARN] {node_name}: rclpy teardown hung for {TEARDOWN_GRACE} s after the node finished: "
+              "exiting anyway (its outputs are written)", file=sys.stderr, flush=True)
+        os._exit(code)
+
+    watchdog = threading.Timer(TEARDOWN_GRACE, hard_exit)
+    watchdog.daemon = True
+    watchdog.start()
+    if executor is not None:  # its threads end before the node goes (a hang at exit otherwise)
+        executor.shutdown(timeout_sec=2.0)
+    if node is not None:
+        node.destroy_node()
+    rclpy.try_shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
