@@ -22,10 +22,10 @@ import time
 
 import numpy as np
 
-from ..hydro.bem import (ALL_DOFS, GF_SETTINGS, HINGE_DOF, _solve_frequency, clear_capytaine_caches, hydrostatics,
-                         inertia_matrix, omegas, stiffness_matrix)
+from ..hydro.bem import (ALL_DOFS, GF_SETTINGS, HINGE_DOF, green_function_info, hydrostatics, inertia_matrix, omegas,
+                         solve_sweep, stiffness_matrix)
 from ..hydro.geometry import build_geometry
-from ..progress import Progress, report
+from ..progress import Progress
 from .coefficients import ArrayHydro
 from .layout import FlapArray
 
@@ -83,42 +83,16 @@ def run_array_bem(array: FlapArray, *, progress: Progress | None = None, omega=N
     dirs = list(hs.wave_directions if wave_directions is None else wave_directions)
     names = [dof_name(i, d) for i in range(n) for d in (ALL_DOFS if radiating == "all" else (HINGE_DOF,))]
     common = dict(water_depth=array.device.water_depth, rho=hs.rho, g=hs.g)
-    solvers = [("default", cpt.BEMSolver(green_function=cpt.Delhommeau(**GF_SETTINGS))),
-               ("fortran_prony", cpt.BEMSolver(green_function=cpt.Delhommeau(
-                   finite_depth_prony_decomposition_method="fortran", **GF_SETTINGS)))]
-    freqs = [np.inf] + list(w)
-    label = f"[bold]BEM[/] {n} flaps, {body.mesh.nb_faces} panels"
-    results, gf_used = [], []
     t1 = time.perf_counter()
-    report(progress, 0, len(freqs), label)
-    try:
-        for done, om in enumerate(freqs, start=1):
-            pbs = [cpt.RadiationProblem(body=body, radiating_dof=d, omega=om, **common) for d in names]
-            if np.isfinite(om):
-                pbs += [cpt.DiffractionProblem(body=body, wave_direction=float(b), omega=om, **common) for b in dirs]
-            res, used = _solve_frequency(solvers if np.isfinite(om) else solvers[:1], pbs)
-            results.extend(res)
-            gf_used.append(used)
-            clear_capytaine_caches()
-            report(progress, done, len(freqs), label)
-    finally:
-        clear_capytaine_caches()
-    t_solve = time.perf_counter() - t1
-    cpt_log = logging.getLogger("capytaine")
-    level = cpt_log.level
-    cpt_log.setLevel(logging.ERROR)  # several rotation centres on purpose
-    try:
-        ds = cpt.assemble_dataset(results, hydrostatics=False)
-    finally:
-        cpt_log.setLevel(level)
+    ds, gf_used, t_solve = solve_sweep(body, names, w, dirs, common,
+                                       f"[bold]BEM[/] {n} flaps, {body.mesh.nb_faces} panels", progress)
     hst = hydrostatics(array.device, geometry)
     ds = with_array_matrices(ds, array, geometry, hst)
     info = {"nb_panels": int(body.mesh.nb_faces), "nb_panels_per_flap": geometry.nb_panels,
             "nb_lid_panels": int(body.lid_mesh.nb_faces) if body.lid_mesh is not None else 0,
             "n_flaps": n, "n_omega": len(w), "wave_directions": dirs, "radiating": radiating,
-            "green_function": {"inf": gf_used[0], "fortran_prony_omegas": [
-                float(o) for o, g in zip(w, gf_used[1:]) if g != "default"]},
-            "time_setup_s": t1 - t0, "time_solve_s": t_solve, "time_per_frequency_s": t_solve / len(freqs),
+            "green_function": green_function_info(w, gf_used),
+            "time_setup_s": t1 - t0, "time_solve_s": t_solve, "time_per_frequency_s": t_solve / len(gf_used),
             "capytaine_version": cpt.__version__, "green_function_settings": dict(GF_SETTINGS)}
     return ds, hst, info
 

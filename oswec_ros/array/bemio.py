@@ -22,7 +22,7 @@ import numpy as np
 from ..hydro.adapter import EXCITATION_T_END, IRF_T_END
 from ..hydro.bem import RIGID_DOFS
 from ..hydro.bemio import (BEMIO_EX_NT, BEMIO_IRF_NT, HydroFileError, _col, _get, _json_default, _open, _put,
-                           _scalar, _text, _write_fixed_body)
+                           _scalar, _text, _write_fixed_body, write_simulation_parameters)
 from ..hydro.irf import excitation_irf, fine_damping, radiation_irf
 from .bem import dof_name
 from .coefficients import ArrayHydro
@@ -80,13 +80,8 @@ def write_array_bemio_h5(path, ds, ah: ArrayHydro) -> Path:
     t_ex = np.linspace(-EXCITATION_T_END, EXCITATION_T_END, BEMIO_EX_NT)
     with h5py.File(path, "w") as f:
         _text(f, "bem_data/code", "CAPYTAINE")
-        _put(f, "simulation_parameters/scaled", _scalar(0))
-        _put(f, "simulation_parameters/g", _scalar(g), "Gravitational acceleration", "m/s^2")
-        _put(f, "simulation_parameters/rho", _scalar(rho), "Water density", "kg/m^3")
-        _put(f, "simulation_parameters/T", _col(2 * np.pi / w), "Wave periods", "s")
-        _put(f, "simulation_parameters/w", _col(w), "Wave frequencies", "rad/s")
-        _put(f, "simulation_parameters/water_depth", _scalar(info["water_depth"]), "Water depth", "m")
-        _put(f, "simulation_parameters/wave_dir", _col(np.degrees(ah.wave_direction)), "Wave direction", "deg")
+        write_simulation_parameters(f, g=g, rho=rho, omega=w, water_depth=info["water_depth"],
+                                    directions=ah.wave_direction)
         for i, body in enumerate(flap_bodies):
             _write_flap_body(f, body, i, ds, info, a_all[i], a_inf[i], b_all[i], k_all[i], w, t_k, t_ex, fin, order)
         for i, body in enumerate(base_bodies):

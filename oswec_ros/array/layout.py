@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 from pydantic import Field, ValidationError, model_validator
 
-from ..config import (ConfigError, DeviceConfig, PtoConfig, _format_errors, _Strict, load_device, read_yaml,
+from ..config import (ConfigError, DeviceConfig, PtoConfig, _format_errors, _Strict, load_device, load_yaml,
                       resolve_data_path)
 
 #: most flaps an array may hold (the multi-body BEM grows as N^2 in memory, N^3 in time)
@@ -149,11 +149,7 @@ def resolve_array(cfg: ArrayConfig, device: DeviceConfig, source: str = "") -> F
 def load_array(path: str | Path) -> FlapArray:
     """Load an array file; its ``device`` is looked up beside the file first, then as a data path."""
     path = resolve_data_path(path)
-    data = read_yaml(path)
-    try:
-        cfg = ArrayConfig.model_validate(data)
-    except ValidationError as e:
-        raise ConfigError(_format_errors(path, e)) from None
+    cfg = load_yaml(path, ArrayConfig)
     device_path = cfg.device if cfg.device.is_absolute() else path.parent / cfg.device
     if not device_path.is_file():
         device_path = resolve_data_path(cfg.device)

@@ -190,6 +190,49 @@ def _solve_frequency(solvers, problems):
     raise RuntimeError(f"BEM failed at omega = {problems[0].omega} rad/s with every Green function: {last_error}")
 
 
+def solve_sweep(body, dofs, w, dirs, common: dict, label: str, progress: Progress | None = None):
+    """Radiation of ``dofs`` at ``omega = inf`` and at every ``w`` [rad/s], diffraction for every
+    heading of ``dirs`` [rad], each frequency with the Green function that works there
+    (:func:`_solve_frequency`); ``common``: water_depth [m], rho, g. Returns (the assembled capytaine
+    dataset, the Green function used per frequency, the solve time [s])."""
+    import capytaine as cpt
+
+    solvers = [("default", cpt.BEMSolver(green_function=cpt.Delhommeau(**GF_SETTINGS))),
+               ("fortran_prony", cpt.BEMSolver(green_function=cpt.Delhommeau(
+                   finite_depth_prony_decomposition_method="fortran", **GF_SETTINGS)))]
+    freqs = [np.inf] + list(w)
+    results, gf_used = [], []
+    t1 = time.perf_counter()
+    report(progress, 0, len(freqs), label)
+    try:
+        for done, om in enumerate(freqs, start=1):
+            pbs = [cpt.RadiationProblem(body=body, radiating_dof=d, omega=om, **common) for d in dofs]
+            if np.isfinite(om):
+                pbs += [cpt.DiffractionProblem(body=body, wave_direction=float(b), omega=om, **common) for b in dirs]
+            order = solvers if np.isfinite(om) else solvers[:1]  # the fortran Prony cannot do omega = inf
+            res, name = _solve_frequency(order, pbs)
+            results.extend(res)
+            gf_used.append(name)
+            clear_capytaine_caches()
+            report(progress, done, len(freqs), label)
+    finally:
+        clear_capytaine_caches()
+    t_solve = time.perf_counter() - t1
+    cpt_log = logging.getLogger("capytaine")
+    level = cpt_log.level
+    cpt_log.setLevel(logging.ERROR)  # "no uniquely defined rotation center": several on purpose (cog, hinge)
+    try:
+        ds = cpt.assemble_dataset(results, hydrostatics=False)
+    finally:
+        cpt_log.setLevel(level)
+    return ds, gf_used, t_solve
+
+
+def green_function_info(w, gf_used: list[str]) -> dict:
+    """The info dict's record of the Green function used at omega = inf and where the fallback was."""
+    return {"inf": gf_used[0], "fortran_prony_omegas": [float(o) for o, n in zip(w, gf_used[1:]) if n != "default"]}
+
+
 def run_bem(device, geometry: HingeGeometry | None = None, *, progress: Progress | None = None,
             omega: np.ndarray | None = None, wave_directions=None, radiating=ALL_DOFS):
     """Radiation (``radiating`` dofs, plus ``omega = inf``) and diffraction sweep.
@@ -209,38 +252,9 @@ def run_bem(device, geometry: HingeGeometry | None = None, *, progress: Progress
     dirs = list(hs.wave_directions if wave_directions is None else wave_directions)
     common = dict(water_depth=device.water_depth, rho=hs.rho, g=hs.g)
 
-    solvers = [("default", cpt.BEMSolver(green_function=cpt.Delhommeau(**GF_SETTINGS))),
-               ("fortran_prony", cpt.BEMSolver(green_function=cpt.Delhommeau(
-                   finite_depth_prony_decomposition_method="fortran", **GF_SETTINGS)))]
     t_setup = time.perf_counter() - t0
-
-    freqs = [np.inf] + list(w)
-    results, gf_used = [], []
-    t1 = time.perf_counter()
-    label = f"[bold]BEM[/] {geometry.nb_panels} panels"
-    report(progress, 0, len(freqs), label)
-    try:
-        for done, om in enumerate(freqs, start=1):
-            pbs = [cpt.RadiationProblem(body=body, radiating_dof=d, omega=om, **common) for d in radiating]
-            if np.isfinite(om):
-                pbs += [cpt.DiffractionProblem(body=body, wave_direction=float(b), omega=om, **common) for b in dirs]
-            order = solvers if np.isfinite(om) else solvers[:1]  # the fortran Prony cannot do omega = inf
-            res, name = _solve_frequency(order, pbs)
-            results.extend(res)
-            gf_used.append(name)
-            clear_capytaine_caches()
-            report(progress, done, len(freqs), label)
-    finally:
-        clear_capytaine_caches()
-    t_solve = time.perf_counter() - t1
-
-    cpt_log = logging.getLogger("capytaine")
-    level = cpt_log.level
-    cpt_log.setLevel(logging.ERROR)  # "no uniquely defined rotation center": two on purpose (cog, hinge)
-    try:
-        ds = cpt.assemble_dataset(results, hydrostatics=False)
-    finally:
-        cpt_log.setLevel(level)
+    ds, gf_used, t_solve = solve_sweep(body, radiating, w, dirs, common, f"[bold]BEM[/] {geometry.nb_panels} panels",
+                                       progress)
     hst = hydrostatics(device, geometry)
     ds = with_body_matrices(ds, inertia_matrix(device, geometry.hinge_z), stiffness_matrix(hst))
     info = {
@@ -248,9 +262,8 @@ def run_bem(device, geometry: HingeGeometry | None = None, *, progress: Progress
         "nb_base_panels": geometry.base.nb_faces if geometry.base is not None else 0,
         "nb_lid_panels": geometry.nb_lid_panels, "symmetric": geometry.symmetric,
         "n_omega": len(w), "wave_directions": dirs,
-        "green_function": {"inf": gf_used[0],
-                           "fortran_prony_omegas": [float(o) for o, n in zip(w, gf_used[1:]) if n != "default"]},
-        "time_setup_s": t_setup, "time_solve_s": t_solve, "time_per_frequency_s": t_solve / len(freqs),
+        "green_function": green_function_info(w, gf_used),
+        "time_setup_s": t_setup, "time_solve_s": t_solve, "time_per_frequency_s": t_solve / len(gf_used),
         "capytaine_version": cpt.__version__, "geometry_source": geometry.source,
         "green_function_settings": dict(GF_SETTINGS),
     }

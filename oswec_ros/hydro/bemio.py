@@ -82,6 +82,18 @@ def _text(f, path, text):
 
 
 # ------------------------------------------------------------------ write
+def write_simulation_parameters(f, *, g: float, rho: float, omega, water_depth: float, directions) -> None:
+    """BEMIO's ``simulation_parameters`` group: g [m/s^2], rho [kg/m^3], periods [s] and frequencies
+    [rad/s] of ``omega``, water depth [m], wave directions (given in rad, stored in degrees)."""
+    _put(f, "simulation_parameters/scaled", _scalar(0))
+    _put(f, "simulation_parameters/g", _scalar(g), "Gravitational acceleration", "m/s^2")
+    _put(f, "simulation_parameters/rho", _scalar(rho), "Water density", "kg/m^3")
+    _put(f, "simulation_parameters/T", _col(2 * np.pi / omega), "Wave periods", "s")
+    _put(f, "simulation_parameters/w", _col(omega), "Wave frequencies", "rad/s")
+    _put(f, "simulation_parameters/water_depth", _scalar(water_depth), "Water depth", "m")
+    _put(f, "simulation_parameters/wave_dir", _col(np.degrees(directions)), "Wave direction", "deg")
+
+
 def write_bemio_h5(path, ds, h: HingeHydro) -> Path:
     """Write the BEMIO layout (flap: 6 dofs about its centre of gravity; fixed base) and the hinge group."""
     import h5py
@@ -141,13 +153,7 @@ def write_bemio_h5(path, ds, h: HingeHydro) -> Path:
     with h5py.File(path, "w") as f:
         _text(f, "bem_data/code", "CAPYTAINE")
         _text(f, "body1/properties/name", str(info["meta"].get("device", "flap")))
-        _put(f, "simulation_parameters/scaled", _scalar(0))
-        _put(f, "simulation_parameters/g", _scalar(g), "Gravitational acceleration", "m/s^2")
-        _put(f, "simulation_parameters/rho", _scalar(rho), "Water density", "kg/m^3")
-        _put(f, "simulation_parameters/T", _col(2 * np.pi / w), "Wave periods", "s")
-        _put(f, "simulation_parameters/w", _col(w), "Wave frequencies", "rad/s")
-        _put(f, "simulation_parameters/water_depth", _scalar(info["water_depth"]), "Water depth", "m")
-        _put(f, "simulation_parameters/wave_dir", _col(np.degrees(dirs)), "Wave direction", "deg")
+        write_simulation_parameters(f, g=g, rho=rho, omega=w, water_depth=info["water_depth"], directions=dirs)
         p = "body1/properties/"
         _put(f, p + "body_number", _scalar(1), "Number of rigid body from the BEM simulation")
         _put(f, p + "cb", _col(hst["cb"]), "Center of buoyancy", "m")
