@@ -102,11 +102,12 @@ class CommandMessage:
     def __init__(self):
         self.msg = PtoCommand_msg(header=Header(frame_id=FRAME_FLAP))
 
-    def answer(self, cmd: ImpedanceCommand, law, state: FlapState) -> PtoCommand_msg:
-        """``cmd`` of ``law`` answering ``state`` (its stamp, run and step)."""
+    def answer(self, cmd: ImpedanceCommand, law, state: FlapState, torque: float) -> PtoCommand_msg:
+        """``cmd`` of ``law`` answering ``state`` (its stamp, run and step); ``torque`` [N m]: the
+        command's torque at that state."""
         msg, gains = self.msg, law.gains
         msg.header.stamp = state.header.stamp
-        msg.run_id, msg.step, msg.torque = state.run_id, state.step, cmd.torque(state.pitch, state.pitch_rate)
+        msg.run_id, msg.step, msg.torque = state.run_id, state.step, torque
         msg.control_law, msg.damping, msg.stiffness = law.name, cmd.damping, cmd.stiffness
         msg.torque_offset, msg.torque_limit = cmd.torque_offset, cmd.torque_limit
         msg.gain_names, msg.gain_values = list(gains), [float(v) for v in gains.values()]

@@ -179,7 +179,7 @@ class PtoControllerNode(TwinNode):
         torque = cmd.torque(msg.pitch, msg.pitch_rate)
         if not math.isfinite(torque):
             return None, f"step {msg.step}: command torque {torque} N m"
-        return self.message.answer(cmd, self.law, msg), None  # (the one message, refilled: valid only)
+        return self.message.answer(cmd, self.law, msg, torque), None  # (the one message, refilled: valid only)
 
     def summary(self) -> dict:
         """The law, its gains and its compute time per command [s]."""
