@@ -36,6 +36,12 @@ STEP_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL,
                          history=HistoryPolicy.KEEP_LAST)
+# Its readers: a reader's history is per topic, not per publisher, so at depth 1 a stray node's
+# latched message (another run on the domain) arriving together with this run's could displace
+# it, and the run would never start or its bag miss its spectrum. Depth is no matching criterion.
+LATCHED_READER_QOS = QoSProfile(depth=64, reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                                history=HistoryPolicy.KEEP_LAST)
 
 
 class ParameterError(ValueError):

@@ -22,7 +22,7 @@ from rosgraph_msgs.msg import Clock
 from oswec_interfaces.msg import FlapState, PowerReport, PtoCommand, WaveSpectrum
 
 from ..stepping import Advance, SteppingPolicy
-from .base import LATCHED_QOS, STEP_QOS, Param, TwinNode, non_negative, not_yet_listening, one_of, positive, run
+from .base import LATCHED_READER_QOS, STEP_QOS, Param, TwinNode, non_negative, not_yet_listening, one_of, positive, run
 from .convert import RunGate, StepMessages, admit_spectrum, command_from_msg, wave_from_msg
 from .params import DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, load_device_param, load_hydro_param
 
@@ -59,7 +59,7 @@ class FlapDynamicsNode(TwinNode):
         self.clock_pub = self.create_publisher(Clock, "/clock", STEP_QOS)
         self.state_pub = self.create_publisher(FlapState, "/flap_state", STEP_QOS)
         self.power_pub = self.create_publisher(PowerReport, "/power", STEP_QOS)
-        self.create_subscription(WaveSpectrum, "/wave_spectrum", self.on_wave, LATCHED_QOS)
+        self.create_subscription(WaveSpectrum, "/wave_spectrum", self.on_wave, LATCHED_READER_QOS)
         self.create_subscription(PtoCommand, PTO_TOPIC, self.on_command, STEP_QOS)
         self.done, self.policy, self.wave_msg = False, None, None  # policy: a SteppingPolicy once running
         self.gate = RunGate(self.p["run_id"])  # by hand (no run_id): the first spectrum's run

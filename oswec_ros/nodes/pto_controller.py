@@ -39,7 +39,7 @@ from oswec_interfaces.msg import FlapState, PtoCommand, WaveSpectrum
 
 from ..config import PtoConfig
 from ..pto import fixed_command, pto_from_config
-from .base import LATCHED_QOS, STEP_QOS, Param, ParameterError, TwinNode, run
+from .base import LATCHED_READER_QOS, STEP_QOS, Param, ParameterError, TwinNode, run
 from .convert import CommandMessage, RunGate, admit_spectrum, flap_motion, invalid_flap_state, wave_from_msg
 from .params import (DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, build_model, declare_model,
                      load_device_param, load_hydro_param, model_params)
@@ -76,7 +76,7 @@ class PtoControllerNode(TwinNode):
         self.compute_times: list[float] = []  # [s] per command
         self.gate = RunGate(self.p["run_id"])
         self.cmd_pub, self.message = None, CommandMessage()
-        self.create_subscription(WaveSpectrum, "/wave_spectrum", self.on_wave, LATCHED_QOS)
+        self.create_subscription(WaveSpectrum, "/wave_spectrum", self.on_wave, LATCHED_READER_QOS)
         self.create_subscription(FlapState, "/flap_state", self.on_flap_state, STEP_QOS)
         if not self.needs_sea:
             self.cmd_pub = self.create_publisher(PtoCommand, "/pto_command", STEP_QOS)

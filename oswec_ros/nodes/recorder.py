@@ -36,7 +36,7 @@ from ..record import TWIN_TOPICS, BagExistsError, BagWriter, TopicInfo, run_id_o
 from ..record.loss import LossLedger, expected_steps
 from ..record.provenance import run_provenance
 from ..record.schema import LATCHED_TOPICS, STANDARD_TOPICS
-from .base import LATCHED_QOS, Param, ParameterError, TwinNode, message_class, positive, run
+from .base import LATCHED_READER_QOS, Param, ParameterError, TwinNode, message_class, positive, run
 from .follow import FOLLOW_PARAMS, FOLLOW_QOS, FollowsRun
 from .params import (DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, load_device_param, load_hydro_param,
                      resolve_path)
@@ -81,7 +81,7 @@ class RecorderNode(FollowsRun, TwinNode):
         self.gate = RunGate(self.p["run_id"])
         self.ledger = LossLedger(self.p["topics"], self.p["dt"], expected_steps(provenance)[1])
         self.follow({topic: (message_class(TWIN_TOPICS[topic]), self._writer(topic),
-                             LATCHED_QOS if topic in LATCHED_TOPICS else FOLLOW_QOS, True)
+                             LATCHED_READER_QOS if topic in LATCHED_TOPICS else FOLLOW_QOS, True)
                      for topic in self.p["topics"]})
         self.create_timer(self.p["flush_period"], self.bag.flush)
         self.get_logger().info(f"recording {len(self.p['topics'])} topics to {bag_dir}")
