@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from operator import attrgetter
 
 import numpy as np
@@ -42,6 +42,10 @@ class TwinSummary:
     jitter_max: float = math.nan     # [s]
     run_id: str = ""                 # the run's id (its messages carry it)
     foreign: dict = field(default_factory=dict)  # topic -> messages of another run, ignored
+    # an array run: ``run`` is flap 1's; here every flap's {"position": [x, y] [m], "run": its
+    # RunSummary dict, "faults": its counts}, and the array's total mean absorbed power [W]
+    flaps: list = field(default_factory=list)
+    total_mean_power: float = math.nan
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -52,14 +56,21 @@ class TwinSummary:
         return summary_text(self.as_dict())
 
 
-def summary_text(s: dict) -> str:
-    """A person-readable summary of a twin run (:meth:`TwinSummary.as_dict` form)."""
-    r = s["run"]
-    lines = [
-        f"twin run ({s['mode']}, {'complete' if s['complete'] else 'INCOMPLETE'}): {s['steps']} steps "
-        f"of {r['dt']} s in {s['wall_time']:.2f} s wall ({s['steps_per_second']:.0f} steps/s)",
-        f"  sea: {r['wave_kind']} Hs/H {r['hs']} m, Tp/T {r['tp']} s, seed {r['seed']}",
-        f"  PTO: {r['pto']} {r['pto_gains']}",
+def array_twin_summary(flaps: list[TwinSummary], positions) -> TwinSummary:
+    """An array run's summary from each flap's (same run, mode, steps, wall time): faults summed,
+    examples pooled, every flap's figures under ``flaps``."""
+    first = flaps[0]
+    kinds = list(first.faults)  # a live run's FAULTS, a bag's no_command
+    faults = {k: sum(f.faults[k] for f in flaps) for k in kinds}
+    examples = {k: [e for f in flaps for e in f.fault_examples.get(k, [])][:_KEEP_DETAILS] for k in kinds}
+    per_flap = [{"position": [float(v) for v in xy], "run": f.run.to_dict(), "faults": dict(f.faults)}
+                for f, xy in zip(flaps, positions)]
+    total = float(sum(f.run.power.mean_power for f in flaps))
+    return replace(first, faults=faults, fault_examples=examples, flaps=per_flap, total_mean_power=total)
+
+
+def _power_lines(r: dict) -> list[str]:
+    return [
         f"  mean absorbed power {r['mean_power'] / 1e3:.4g} kW over {r['window_start']:.0f}-"
         f"{r['window_end']:.0f} s, incident {r['incident_power'] / 1e3:.4g} kW "
         f"(J {r['energy_flux'] / 1e3:.4g} kW/m x {r['flap_width']} m)",
@@ -67,8 +78,29 @@ def summary_text(s: dict) -> str:
         f"(with its optimal passive damping: {100 * r['optimal_passive_capture_factor']:.3g} %)",
         f"  max |pitch| {r['max_abs_pitch']:.4g} rad, max |PTO torque| "
         f"{r['max_abs_torque_pto'] / 1e3:.4g} kN m",
-        "  faults: " + ", ".join(f"{k} {v}" for k, v in s["faults"].items()),
     ]
+
+
+def _array_lines(s: dict) -> list[str]:
+    lines = [f"  array of {len(s['flaps'])} flaps: total mean absorbed power {s['total_mean_power'] / 1e3:.4g} kW"]
+    for i, f in enumerate(s["flaps"], 1):
+        r, (x, y) = f["run"], f["position"]
+        lines.append(f"  flap {i} at x {x:g} m, y {y:g} m: PTO {r['pto']}, mean power {r['mean_power'] / 1e3:.4g} kW, "
+                     f"capture factor {100 * r['capture_factor']:.4g} %, max |pitch| {r['max_abs_pitch']:.4g} rad"
+                     + "".join(f", {k} {v}" for k, v in f["faults"].items() if v))
+    return lines
+
+
+def summary_text(s: dict) -> str:
+    """A person-readable summary of a twin run (:meth:`TwinSummary.as_dict` form)."""
+    r = s["run"]
+    lines = [
+        f"twin run ({s['mode']}, {'complete' if s['complete'] else 'INCOMPLETE'}): {s['steps']} steps "
+        f"of {r['dt']} s in {s['wall_time']:.2f} s wall ({s['steps_per_second']:.0f} steps/s)",
+        f"  sea: {r['wave_kind']} Hs/H {r['hs']} m, Tp/T {r['tp']} s, seed {r['seed']}",
+    ]
+    lines += _array_lines(s) if s.get("flaps") else [f"  PTO: {r['pto']} {r['pto_gains']}", *_power_lines(r)]
+    lines.append("  faults: " + ", ".join(f"{k} {v}" for k, v in s["faults"].items()))
     lines += [f"  REFUSED: {why}" for why in s.get("fault_examples", {}).get("refused", [])]
     c = s.get("controller")
     if c and c.get("commands"):

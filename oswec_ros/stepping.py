@@ -1,12 +1,14 @@
-"""The twin's stepping policy: when the flap steps, with which PTO command, and what is a fault (no ROS).
+"""The twin's stepping policy: when the flaps step, with which PTO commands, and what is a fault (no ROS).
 
-:class:`SteppingPolicy` owns one run's :class:`oswec_ros.dynamics.FlapSimulator`
-and :class:`oswec_ros.run.RunRecord`. Its inputs are the events the
-flap_dynamics node sees: a PTO command arrived (:meth:`SteppingPolicy.on_command`),
-a timer tick (:meth:`SteppingPolicy.on_tick`, with whether a controller is
-connected). Wall time [s] comes in as an argument, so tests drive it by hand.
-Each input answers with the next action: an :class:`Advance` (a step was taken
-with this command: publish its output) or ``None`` (wait).
+:class:`SteppingPolicy` owns one run's plant, a :class:`oswec_ros.dynamics.FlapSimulator` (one
+flap) or an :class:`oswec_ros.array.ArraySimulator` (an array: N coupled flaps, each with its own
+controller), and a :class:`oswec_ros.run.RunRecord` per flap. Its inputs are the events the
+flap_dynamics node sees: a PTO command for a flap arrived (:meth:`SteppingPolicy.on_command`),
+a timer tick (:meth:`SteppingPolicy.on_tick`, with which flaps have a controller connected).
+Wall time [s] comes in as an argument, so tests drive it by hand. Each input answers with the
+next action: an :class:`Advance` (a step was taken with these commands: publish its outputs) or
+``None`` (wait). An array steps when every flap's command for the step is in (lockstep), or on
+the tick (realtime); each flap's faults are its own.
 
 Modes
 - ``lockstep``: step k -> k+1 as soon as the valid command for step k arrives.
@@ -35,15 +37,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Sequence
 
 import numpy as np
 
+from .array.coefficients import ArrayHydro
+from .array.run import ArrayResult, array_result
+from .array.simulator import ArraySimulator
 from .chain import SimulationResult
 from .dynamics import FlapSimulator, StepOutput
 from .hydro.coefficients import HingeHydro
 from .power import PowerMeter, PowerReading, meter_reading
 from .pto import ImpedanceCommand
-from .run import RunRecord, TwinSummary
+from .run import RunRecord, TwinSummary, array_twin_summary
 from .waves import WaveField
 
 MODES = ("lockstep", "realtime")
@@ -53,29 +59,60 @@ FALLBACK_BURST = 100  # lockstep fallback steps per tick at most, so the executo
 
 @dataclass(frozen=True)
 class Advance:
-    """One step was taken with ``command``: publish ``output`` (the state at t_{k+1}).
+    """One step was taken with ``commands`` (one per flap): publish ``outputs`` (the states at t_{k+1}).
 
-    ``fallback``: the warning to log when the fallback command was applied (None: it was not);
+    ``fallback``: the warning to log when a fallback command was applied (None: none was);
     ``last``: this was the run's final step (publish it, then finish).
     """
 
-    command: ImpedanceCommand
-    output: StepOutput
+    commands: tuple[ImpedanceCommand, ...]
+    outputs: tuple[StepOutput, ...]
     fallback: str | None = None
     last: bool = False
+
+    @property
+    def output(self) -> StepOutput:
+        """Flap 1's output (the single flap's)."""
+        return self.outputs[0]
+
+    @property
+    def command(self) -> ImpedanceCommand:
+        """Flap 1's command (the single flap's)."""
+        return self.commands[0]
+
+
+class _OneFlap:
+    """A :class:`FlapSimulator` seen as a plant of one flap (the array simulator's interface)."""
+
+    n_flaps = 1
+
+    def __init__(self, hydro: HingeHydro, wave: WaveField, dt: float):
+        self.sim, self.dt, self.flaps = FlapSimulator(hydro, wave, dt), dt, (hydro,)
+
+    @property
+    def step_index(self) -> int:
+        return self.sim.step_index
+
+    @property
+    def output(self) -> tuple[StepOutput]:
+        return (self.sim.output,)
+
+    def step(self, commands: Sequence[ImpedanceCommand]) -> tuple[StepOutput]:
+        return (self.sim.step(commands[0]),)
 
 
 class SteppingPolicy:
     """One twin run's stepping and fault policy; starts at wall time ``now`` [s] at step 0.
 
-    hydro, wave, dt [s]: the simulation (:class:`FlapSimulator`); n_steps: run length [-];
-    mode: 'lockstep' | 'realtime'; command_timeout [s] of wall time; fallback: 'zero' | 'hold';
-    run_id: the run's id; foreign: the node's live count of other runs' messages (topic -> n),
-    reported in the summary; torque_limit [N m]: the plant's (inf: none); energy_flux [W/m] and
-    width [m]: the incident flux and flap width of the power meter's capture figures.
+    hydro: a :class:`HingeHydro` (one flap) or an :class:`ArrayHydro` (N flaps); wave, dt [s]:
+    the simulation; n_steps: run length [-]; mode: 'lockstep' | 'realtime'; command_timeout [s]
+    of wall time; fallback: 'zero' | 'hold'; run_id: the run's id; foreign: the node's live count
+    of other runs' messages (topic -> n), reported in the summary; torque_limit [N m]: the
+    plant's (inf: none); energy_flux [W/m] and width [m]: the incident flux and flap width of
+    the power meters' capture figures. Flaps are numbered from 0 here (1 in topic names).
     """
 
-    def __init__(self, hydro: HingeHydro, wave: WaveField, dt: float, n_steps: int, *, now: float,
+    def __init__(self, hydro: HingeHydro | ArrayHydro, wave: WaveField, dt: float, n_steps: int, *, now: float,
                  mode: str = "lockstep", command_timeout: float = 2.0, fallback: str = "zero",
                  run_id: str = "", foreign: dict | None = None, torque_limit: float = math.inf,
                  energy_flux: float = math.nan, width: float = math.nan):
@@ -83,32 +120,47 @@ class SteppingPolicy:
             raise ValueError(f"stepping mode must be one of {', '.join(MODES)}, got {mode!r}")
         if fallback not in FALLBACKS:
             raise ValueError(f"fallback must be one of {', '.join(FALLBACKS)}, got {fallback!r}")
-        self.sim = FlapSimulator(hydro, wave, dt)
-        self.record = RunRecord(hydro, wave, dt, mode=mode, run_id=run_id)
-        if foreign is not None:
-            self.record.foreign = foreign  # the node's gate keeps counting into it
+        self.array = hydro if isinstance(hydro, ArrayHydro) else None
+        self.sim = ArraySimulator(hydro, wave, dt) if self.array is not None else _OneFlap(hydro, wave, dt)
+        self.n_flaps = self.sim.n_flaps
+        self.records = [RunRecord(h, wave, dt, mode=mode, run_id=run_id) for h in self.sim.flaps]
+        self.record = self.records[0]  # the run's: the stepping faults of a single flap
+        for r in self.records if foreign is not None else ():
+            r.foreign = foreign  # the node's gate keeps counting into it
         self.torque_limit, self.flux, self.width = torque_limit, energy_flux, width
-        self.meter = PowerMeter()
+        self.meters = [PowerMeter() for _ in range(self.n_flaps)]
+        self.readings: list[PowerReading] = [None] * self.n_flaps
         self._append(self.sim.output)
         self.n_steps, self.mode = n_steps, mode
         self.command_timeout, self.fallback_kind = command_timeout, fallback
         self.finished = False
-        self.last_command = ImpedanceCommand()
-        self.pending: dict[int, ImpedanceCommand] = {}  # realtime: the command waiting for its tick
-        self.answered = -1                        # the last step a command came for
-        self.waiting_since = now                  # lockstep: when the last state went out [s]
-        self.last_heard = now                     # realtime: when a command was last used [s]
+        self.last_commands = [ImpedanceCommand()] * self.n_flaps
+        self.arrived: dict[int, ImpedanceCommand] = {}  # flap -> its command for the current step
+        self.answered = [-1] * self.n_flaps             # the last step a command came for, per flap
+        self.waiting_since = now                  # lockstep: when the last states went out [s]
+        self.last_heard = [now] * self.n_flaps    # realtime: when a flap's command was last used [s]
         self.tick_times: list[float] = []         # realtime: wall time of each step [s]
 
     @property
-    def output(self) -> StepOutput:
-        """The current state (at start: step 0, to publish before any command)."""
+    def outputs(self) -> tuple[StepOutput, ...]:
+        """The current state of every flap (at start: step 0, to publish before any command)."""
         return self.sim.output
 
-    def begin(self, now: float) -> StepOutput:
-        """State 0 goes out at wall time ``now`` [s]: the command timeout counts from here, not from
-        construction (building the simulator can take seconds on a loaded machine). Returns it."""
-        self.waiting_since = self.last_heard = now
+    @property
+    def output(self) -> StepOutput:
+        """Flap 1's current state (the single flap's)."""
+        return self.sim.output[0]
+
+    @property
+    def reading(self) -> PowerReading:
+        """Flap 1's power meter reading (the single flap's)."""
+        return self.readings[0]
+
+    def begin(self, now: float) -> tuple[StepOutput, ...]:
+        """States 0 go out at wall time ``now`` [s]: the command timeout counts from here, not from
+        construction (building the simulator can take seconds on a loaded machine). Returns them."""
+        self.waiting_since = now
+        self.last_heard = [now] * self.n_flaps
         return self.sim.output
 
     @property
@@ -118,85 +170,110 @@ class SteppingPolicy:
 
     # ------------------------------------------------------------ inputs
     def on_command(self, step: int, command: ImpedanceCommand | str, now: float, law: str = "unknown",
-                   gains: dict | None = None) -> Advance | None:
-        """A command for ``step`` arrived at ``now`` [s]: the core command, or why it was invalid (str).
-
-        ``law`` and ``gains`` name the controller's law for the summary.
+                   gains: dict | None = None, flap: int = 0) -> Advance | None:
+        """A command for ``flap``'s ``step`` arrived at ``now`` [s]: the core command, or why it was
+        invalid (str). ``law`` and ``gains`` name the controller's law for the summary.
         """
         if self.finished:
             return None
-        k = self.sim.step_index
+        k, record = self.sim.step_index, self.records[flap]
+        where = self._where(flap)
         if isinstance(command, str):
-            self.record.count("rejected", f"step {step}: {command}")
+            record.count("rejected", f"{where}step {step}: {command}")
             return None
-        if step == self.answered:
-            self.refuse(f"a second command for step {step}: two controllers are commanding the flap")
+        if step == self.answered[flap]:
+            self.refuse(f"a second command for {where}step {step}: two controllers are commanding the flap", flap)
             return None
         if step != k:
-            self.record.count("stale", f"command for step {step} while at step {k}")
+            record.count("stale", f"{where}command for step {step} while at step {k}")
             return None
-        self.answered = step
-        self.record.pto_name, self.record.pto_gains = law, dict(gains or {})
-        if self.mode == "lockstep":
-            return self._advance(command, now)
-        self.pending[k] = command
+        self.answered[flap] = step
+        record.pto_name, record.pto_gains = law, dict(gains or {})
+        self.arrived[flap] = command
+        if self.mode == "lockstep" and len(self.arrived) == self.n_flaps:
+            return self._advance(self._take_arrived(), now)
         return None
 
-    def on_tick(self, now: float, controller_connected: bool) -> Advance | None:
-        """A timer tick at ``now`` [s]: a fallback step (lockstep), the tick's step (realtime), or None."""
+    def on_tick(self, now: float, controller_connected: bool | Sequence[bool]) -> Advance | None:
+        """A timer tick at ``now`` [s]: a fallback step (lockstep), the tick's step (realtime), or None.
+        ``controller_connected``: whether a controller is connected, one value or one per flap."""
         if self.finished:
             return None
+        connected = ([controller_connected] * self.n_flaps if isinstance(controller_connected, bool)
+                     else list(controller_connected))
         if self.mode == "lockstep":
-            return self._lockstep_watchdog(now, controller_connected)
+            return self._lockstep_watchdog(now, connected)
         return self._realtime_tick(now)
 
     # ------------------------------------------------------------ policy
-    def _lockstep_watchdog(self, now: float, controller_connected: bool) -> Advance | None:
-        if controller_connected and now - self.waiting_since <= self.command_timeout:
+    def _where(self, flap: int) -> str:
+        return f"flap {flap + 1} " if self.array is not None else ""
+
+    def _take_arrived(self) -> list:
+        commands = [self.arrived.get(i) for i in range(self.n_flaps)]
+        self.arrived.clear()
+        return commands
+
+    def _lockstep_watchdog(self, now: float, connected: list[bool]) -> Advance | None:
+        missing = [i for i in range(self.n_flaps) if i not in self.arrived]
+        awaited = [i for i in missing if connected[i]]  # a flap without a controller is not waited for
+        if awaited and now - self.waiting_since <= self.command_timeout:
             return None
-        why = f"no command within {self.command_timeout} s" if controller_connected else \
-            "no controller connected"
-        return self._fallback(f"step {self.sim.step_index}: {why}", now)
+        commands, warnings = self._take_arrived(), []
+        for i in missing:
+            why = f"no command within {self.command_timeout} s" if connected[i] else "no controller connected"
+            commands[i] = self._fallback(i, f"{self._where(i)}step {self.sim.step_index}: {why}", warnings)
+        return self._advance(commands, now, "; ".join(warnings))
 
     def _realtime_tick(self, now: float) -> Advance | None:
         k = self.sim.step_index
-        if k == 0 and 0 not in self.pending and now - self.last_heard < self.command_timeout:
+        if k == 0 and len(self.arrived) < self.n_flaps and \
+                all(now - heard < self.command_timeout for heard in self.last_heard):
             return None
         self.tick_times.append(now)
-        command = self.pending.pop(k, None)
-        self.pending.clear()
-        if command is not None:
-            self.last_heard = now
-            return self._advance(command, now)
-        if now - self.last_heard > self.command_timeout:
-            return self._fallback(f"step {k}: no command for {self.command_timeout} s", now)
-        self.record.count("late", f"step {k}: command late, holding the last one")
-        return self._advance(self.last_command, now)
+        commands, warnings = self._take_arrived(), []
+        for i, command in enumerate(commands):
+            if command is not None:
+                self.last_heard[i] = now
+            elif now - self.last_heard[i] > self.command_timeout:
+                commands[i] = self._fallback(i, f"{self._where(i)}step {k}: no command for {self.command_timeout} s",
+                                             warnings)
+            else:
+                self.records[i].count("late", f"{self._where(i)}step {k}: command late, holding the last one")
+                commands[i] = self.last_commands[i]
+        return self._advance(commands, now, "; ".join(warnings))
 
-    def _fallback(self, detail: str, now: float) -> Advance:
-        self.record.count("fallback", detail)
-        command = self.last_command if self.fallback_kind == "hold" else ImpedanceCommand()
-        return self._advance(command, now, f"{detail}: applying the {self.fallback_kind} fallback torque")
+    def _fallback(self, flap: int, detail: str, warnings: list) -> ImpedanceCommand:
+        """Flap ``flap``'s fallback command, counted; its warning goes into ``warnings``."""
+        self.records[flap].count("fallback", detail)
+        warnings.append(f"{detail}: applying the {self.fallback_kind} fallback torque")
+        return self.last_commands[flap] if self.fallback_kind == "hold" else ImpedanceCommand()
 
-    def refuse(self, reason: str) -> None:
+    def refuse(self, reason: str, flap: int = 0) -> None:
         """End the run here, incomplete: it cannot go on honestly (``reason``, counted *refused*)."""
         if not self.finished:
-            self.record.count("refused", reason)
+            self.records[flap].count("refused", reason)
             self.finished = True
 
-    def _append(self, out: StepOutput) -> None:
-        self.record.append(out)  # the final state too: the node publishes every step
-        self.reading: PowerReading = meter_reading(self.meter, out.t, out.power, flux=self.flux, width=self.width)
+    @property
+    def refused(self) -> list[str]:
+        """Why the run was ended early (empty: it was not)."""
+        return [why for r in self.records for why in r.fault_examples["refused"]]
 
-    def _advance(self, command: ImpedanceCommand, now: float, fallback: str | None = None) -> Advance:
-        if command.torque_limit > self.torque_limit:
-            command = replace(command, torque_limit=self.torque_limit)
-        out = self.sim.step(command)
-        self.last_command = command
-        self._append(out)
+    def _append(self, outputs: tuple[StepOutput, ...]) -> None:
+        for i, (record, out) in enumerate(zip(self.records, outputs)):
+            record.append(out)  # the final state too: the node publishes every step
+            self.readings[i] = meter_reading(self.meters[i], out.t, out.power, flux=self.flux, width=self.width)
+
+    def _advance(self, commands: list, now: float, fallback: str = "") -> Advance:
+        commands = tuple(replace(c, torque_limit=self.torque_limit) if c.torque_limit > self.torque_limit else c
+                         for c in commands)
+        outputs = self.sim.step(commands)
+        self.last_commands = list(commands)
+        self._append(outputs)
         self.waiting_since = now
-        self.finished = out.step >= self.n_steps
-        return Advance(command, out, fallback, self.finished)
+        self.finished = outputs[0].step >= self.n_steps
+        return Advance(commands, outputs, fallback or None, self.finished)
 
     # ------------------------------------------------------------ the end
     @property
@@ -204,10 +281,15 @@ class SteppingPolicy:
         """Steps taken so far [-]."""
         return len(self.record.outputs) - 1
 
-    def outcome(self) -> tuple[SimulationResult, TwinSummary]:
-        """The run's time series and summary, also after an interrupted run (marked incomplete)."""
-        if self.tick_times:
-            self.record.jitter = np.diff(self.tick_times) - self.sim.dt
-        result = self.record.result()
-        complete = self.sim.step_index >= self.n_steps and not self.record.faults["refused"]
-        return result, self.record.summary(complete, result)
+    def outcome(self) -> tuple[SimulationResult | ArrayResult, TwinSummary]:
+        """The run's time series and summary, also after an interrupted run (marked incomplete):
+        a single flap's SimulationResult, or an array's ArrayResult and its summary per flap."""
+        jitter = np.diff(self.tick_times) - self.sim.dt if self.tick_times else None
+        for r in self.records:
+            r.jitter = jitter
+        complete = self.sim.step_index >= self.n_steps and not self.refused
+        results = [r.result() for r in self.records]
+        summaries = [r.summary(complete, res) for r, res in zip(self.records, results)]
+        if self.array is None:
+            return results[0], summaries[0]
+        return array_result(results, self.array), array_twin_summary(summaries, self.array.positions)

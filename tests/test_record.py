@@ -19,7 +19,7 @@ from oswec_ros import viz
 from oswec_ros.config import WaveSpec, load_device
 from oswec_ros.nodes import launch
 from oswec_ros.record import Bag, recover
-from oswec_ros.record.summary import bag_summary, compare_with_live
+from oswec_ros.record.summary import bag_summary, compare_runs
 
 pytestmark = pytest.mark.ros
 DURATION, DT = 60.0, 0.1
@@ -145,11 +145,11 @@ def test_summary_from_the_bag_alone_equals_the_live_summary(recorded, hydro_cach
     rows = np.column_stack([live["time"].values] + [live[f].values for f in OUTPUT_FIELDS[1:]])[:n]
     ref = result_from_rows(rows, hydro, wave, DT, pto_name="damper",
                            pto_gains={"damping": 12000.0}).summary.to_dict()
-    diffs = compare_with_live(s.run.to_dict(), ref)
+    diffs = compare_runs(s.run.to_dict(), ref)
     assert max(diffs.values()) <= 1e-12, diffs
     # ... and the live summary itself
     assert s.complete and s.steps == STEPS and s.faults == {"no_command": 0}
-    diffs = compare_with_live(s.run.to_dict(), result.summary["run"])
+    diffs = compare_runs(s.run.to_dict(), result.summary["run"])
     assert max(diffs.values()) <= 1e-12, diffs
     assert s.mode == "lockstep" and s.wall_time == pytest.approx(result.summary["wall_time"], rel=0.5)
 

@@ -103,7 +103,7 @@ def test_realtime_without_commands_for_the_timeout_falls_back():
 def test_command_for_another_step_is_ignored_as_stale(mode):
     p = policy(mode)
     assert p.on_command(1, GOOD, ms(5)) is None
-    assert p.sim.step_index == 0 and not p.pending
+    assert p.sim.step_index == 0 and not p.arrived
     assert faults(p) == {"stale": 1}
     assert p.record.fault_examples["stale"] == ["command for step 1 while at step 0"]
 

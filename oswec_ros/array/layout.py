@@ -12,7 +12,7 @@ Units are SI; x is the wave direction, y along the crest.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -83,6 +83,7 @@ class FlapArray:
     positions: np.ndarray
     ptos: tuple[PtoConfig, ...]
     source: str = ""
+    device_source: str = ""  # the design's device file, when loaded from one
 
     @property
     def n_flaps(self) -> int:
@@ -94,7 +95,7 @@ class FlapArray:
         if len(positions) != self.n_flaps:
             raise ValueError(f"{len(positions)} positions for an array of {self.n_flaps} flaps")
         check_footprints(self.device, positions, self.source or self.name)
-        return FlapArray(name or self.name, self.device, positions, self.ptos, self.source)
+        return FlapArray(name or self.name, self.device, positions, self.ptos, self.source, self.device_source)
 
 
 def row_positions(device: DeviceConfig, count: int, gap: float, x: float = 0.0) -> np.ndarray:
@@ -156,7 +157,7 @@ def load_array(path: str | Path) -> FlapArray:
     if not Path(device_path).is_file():
         raise ConfigError(f"{path}: device: no such device file {cfg.device} (looked beside the array file "
                           f"and in the data folder)")
-    return resolve_array(cfg, load_device(device_path), str(path))
+    return replace(resolve_array(cfg, load_device(device_path), str(path)), device_source=str(device_path))
 
 
 def single_flap_array(device: DeviceConfig) -> FlapArray:

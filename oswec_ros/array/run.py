@@ -81,6 +81,12 @@ def simulate_array(hydro: ArrayHydro, wave: WaveField | Sequence[ExcitationSerie
     results = tuple(result_from_rows(rows[:, i], sim.flaps[i], _flap_wave(wave, i), dt, pto_name=m.name,
                                      pto_gains=m.gains, window_start=window_start)
                     for i, m in enumerate(pto_models))
+    return array_result(results, hydro)
+
+
+def array_result(results: Sequence[SimulationResult], hydro: ArrayHydro) -> ArrayResult:
+    """The ArrayResult of every flap's SimulationResult (a headless run's or a twin run's)."""
+    results = tuple(results)
     return ArrayResult(flaps=results, dataset=_dataset(results, hydro), positions=np.asarray(hydro.positions))
 
 

@@ -105,7 +105,7 @@ def _summary(console, bag, json_out: Path | None) -> None:
     live = bag.live_summary()
     mismatch = False
     if live is not None:
-        diffs = compare_with_live(s["run"], live["run"])
+        diffs = compare_with_live(s, live)
         worst = max(diffs, key=diffs.get)
         mismatch = diffs[worst] > MATCH_TOLERANCE
         verdict = "[red]DIFFERS from[/]" if mismatch else "matches"

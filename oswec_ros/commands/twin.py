@@ -1,6 +1,6 @@
 """``oswec twin``: run the ROS 2 digital twin, record it, show it in Rerun, print its summary.
 
-    oswec twin [--config FILE] [--device FILE] [--set NODE.PARAM=VALUE ...] [--mode lockstep|realtime]
+    oswec twin [--config FILE] [--device FILE | --array FILE] [--set NODE.PARAM=VALUE ...] [--mode lockstep|realtime]
                [--duration S] [--name RUN] [--bags DIR] [--no-record] [--allow-faults]
                [--rerun spawn|web|save|connect|URL] [--rerun-url URL] [--in-process]
                [--controller SPEC [--controller-param K=V ...] | --no-controller]
@@ -9,7 +9,9 @@ By default the recorder node writes the run to ``<bags>/<name>/`` (rosbag2
 layout, MCAP) with the run's summary beside it (``summary.json``); ``--rerun``
 adds the rerun_bridge node (``save``: ``<bags>/<name>/<name>.rrd``).
 ``--device FILE`` (the nodes' shared ``device`` parameter) runs FILE's hydro and its
-``pto`` block; ``--set pto_controller.pto.damping=...`` overrides a field of it.
+``pto`` block; ``--set pto_controller.pto.damping=...`` overrides a field of it. ``--array FILE``
+runs an array of flaps (config/devices/arrays/): one pto_controller per flap in the flap's
+namespace, topics /flap_N/flap_state, /flap_N/pto_command, /flap_N/power (docs/array.md).
 ``--controller SPEC`` runs a :class:`oswec_ros.control.Controller` in pto_controller instead;
 ``--no-controller`` starts none, and the plant waits for an external node speaking the lockstep
 protocol (docs/control.md).
@@ -53,6 +55,8 @@ def twin(
     config: Path = typer.Option(DEFAULT_CONFIG, "--config", "-c", help="ROS params file of the twin's nodes."),
     device: Path = typer.Option(None, "--device", "-d", help="Device YAML: its hydro and its PTO "
                                 "(default: the config's device)."),
+    array: Path = typer.Option(None, "--array", help="Array file (config/devices/arrays/): N coupled flaps, "
+                               "one controller per flap, topics under /flap_N (docs/array.md)."),
     mode: Mode = typer.Option(None, help="Stepping mode (default: the config's, lockstep)."),
     duration: float = typer.Option(None, help="Simulated time [s] (default: the config's)."),
     json_out: Path = typer.Option(None, "--json", help="Write the run summary here (JSON)."),
@@ -93,6 +97,7 @@ def twin(
         _check_finite("--duration", duration)
         target = viz.RerunTarget.parse(rerun, rerun_url) if rerun else None
         controller_overrides = _controller_overrides(controller, controller_param, no_controller)
+        plant_overrides = _plant_overrides(device, array)
     except ValueError as e:
         _error(console, e)
         raise typer.Exit(EXIT_REFUSED)
@@ -101,7 +106,7 @@ def twin(
         _reserve(console, bag_dir)
     run = TwinCommand(console, config, name, bag_dir if record else None, target, in_process, keep)
     run.with_controller = not no_controller
-    overrides = _overrides(set_, device, mode, duration, output) + controller_overrides
+    overrides = plant_overrides + _overrides(set_, mode, duration, output) + controller_overrides
     if standard_topics or foxglove:
         run.extra_followers = ("standard_topics",)
         overrides += [f"standard_topics.foxglove_port={foxglove}"] if foxglove else []
@@ -286,10 +291,24 @@ class TwinCommand:
             shutil.rmtree(self.work_dir, ignore_errors=True)
 
 
-def _overrides(set_, device, mode, duration, output) -> list[str]:
-    overrides = list(set_)
+def _plant_overrides(device: Path | None, array: Path | None) -> list[str]:
+    """The shared ``device`` (and ``array``) parameters of ``--device`` / ``--array``: an array's
+    nodes take its design's device file."""
+    if array is None:
+        return [] if device is None else [f"/**.device={device.resolve()}"]
     if device is not None:
-        overrides.append(f"/**.device={device.resolve()}")
+        raise ValueError("--array FILE names its flaps' device file itself: leave out --device")
+    from ..array.layout import load_array
+    from ..config import ConfigError
+    try:
+        loaded = load_array(array)
+    except ConfigError as e:
+        raise ValueError(f"--array: {e}") from None
+    return [f"/**.array={Path(loaded.source).resolve()}", f"/**.device={Path(loaded.device_source).resolve()}"]
+
+
+def _overrides(set_, mode, duration, output) -> list[str]:
+    overrides = list(set_)
     if mode is not None:
         overrides.append(f"flap_dynamics.mode={mode.value}")
     if duration is not None:

@@ -9,6 +9,11 @@ node maps it onto subscriptions, a timer, publishers.
 The run starts once the sea is known and exactly one node publishes ``/pto_command`` and listens
 to ``/flap_state``; a second command publisher blocks the start, and a second command for one
 step ends the run (incomplete, *refused*): two controllers would race for the flap.
+
+An array (parameter ``array``): N coupled flaps, each with its own topics in its namespace
+(``/flap_1/flap_state``, ``/flap_1/pto_command``, ``/flap_1/power``, ...) and its own controller
+(a pto_controller started in namespace ``/flap_1``); one /clock. A step is taken once every
+flap's command for it is in (lockstep).
 """
 
 import json
@@ -21,10 +26,12 @@ from rosgraph_msgs.msg import Clock
 
 from oswec_interfaces.msg import FlapState, PowerReport, PtoCommand, WaveSpectrum
 
+from ..record.schema import flap_topic
 from ..stepping import Advance, SteppingPolicy
 from .base import LATCHED_READER_QOS, STEP_QOS, Param, TwinNode, non_negative, not_yet_listening, one_of, positive, run
 from .convert import RunGate, StepMessages, admit_spectrum, command_from_msg, wave_from_msg
-from .params import DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, load_device_param, load_hydro_param
+from .params import (ARRAY_PARAM, DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, load_array_hydro_param,
+                     load_array_param, load_device_param, load_hydro_param)
 
 NAME = "flap_dynamics"
 PTO_TOPIC = "/pto_command"
@@ -33,7 +40,7 @@ PTO_TOPIC = "/pto_command"
 class FlapDynamicsNode(TwinNode):
     """Steps the flap (Cummins equation) and publishes /clock and /flap_state."""
 
-    PARAMS = (DEVICE_PARAM, DT_PARAM, RUN_ID_PARAM, HYDRO_CACHE_PARAM,
+    PARAMS = (DEVICE_PARAM, ARRAY_PARAM, DT_PARAM, RUN_ID_PARAM, HYDRO_CACHE_PARAM,
         Param("duration", 400.0, "simulated time [s]", positive, "> 0 [s]"),
         Param("mode", "lockstep", "lockstep | realtime", one_of("lockstep", "realtime"),
               "'lockstep' or 'realtime'"),
@@ -53,14 +60,20 @@ class FlapDynamicsNode(TwinNode):
 
     def __init__(self):
         super().__init__(NAME)
-        self.device = load_device_param(self.p["device"])
-        self.hydro = load_hydro_param(self.device, self.p["hydro_cache"])
+        array = load_array_param(self.p["array"])
+        self.device = array.device if array else load_device_param(self.p["device"])
+        self.hydro = (load_array_hydro_param(array, self.p["hydro_cache"]) if array
+                      else load_hydro_param(self.device, self.p["hydro_cache"]))
+        # flap numbers in topic names: None (the single flap: /flap_state) or 1..N (/flap_i/flap_state)
+        self.flaps = list(range(1, array.n_flaps + 1)) if array else [None]
         self.dt, self.mode, self.n_steps = self.p["dt"], self.p["mode"], round(self.p["duration"] / self.p["dt"])
         self.clock_pub = self.create_publisher(Clock, "/clock", STEP_QOS)
-        self.state_pub = self.create_publisher(FlapState, "/flap_state", STEP_QOS)
-        self.power_pub = self.create_publisher(PowerReport, "/power", STEP_QOS)
+        self.state_pubs = [self.create_publisher(FlapState, flap_topic("/flap_state", f), STEP_QOS) for f in self.flaps]
+        self.power_pubs = [self.create_publisher(PowerReport, flap_topic("/power", f), STEP_QOS) for f in self.flaps]
         self.create_subscription(WaveSpectrum, "/wave_spectrum", self.on_wave, LATCHED_READER_QOS)
-        self.create_subscription(PtoCommand, PTO_TOPIC, self.on_command, STEP_QOS)
+        for i, f in enumerate(self.flaps):
+            self.create_subscription(PtoCommand, flap_topic(PTO_TOPIC, f),
+                                     lambda msg, i=i: self.on_command(msg, i), STEP_QOS)
         self.done, self.policy, self.wave_msg = False, None, None  # policy: a SteppingPolicy once running
         self.gate = RunGate(self.p["run_id"])  # by hand (no run_id): the first spectrum's run
         self.started = time.monotonic()
@@ -83,25 +96,26 @@ class FlapDynamicsNode(TwinNode):
         """The sea, one controller listening to /flap_state, ``wait_for`` nodes, subscribers our
         publishers have not matched yet."""
         missing = [] if self.wave_msg is not None else ["/wave_spectrum (sea_state)"]
-        controllers = self.controllers()
-        if not controllers:
-            missing.append(f"a {PTO_TOPIC} publisher (pto_controller or your controller)")
-        elif len(controllers) > 1:
-            self.get_logger().error(self.two_controllers(controllers), throttle_duration_sec=5.0)
-            missing.append("one controller, not " + str(len(controllers)))
-        missing += not_yet_listening(self, {"/flap_state": self.state_pub}, controllers)
-        missing += not_yet_listening(self, {"/clock": self.clock_pub, "/flap_state": self.state_pub},
-                                     self.p["wait_for"])
+        for i, f in enumerate(self.flaps):
+            topic, controllers = flap_topic(PTO_TOPIC, f), self.controllers(i)
+            if not controllers:
+                missing.append(f"a {topic} publisher (pto_controller or your controller)")
+            elif len(controllers) > 1:
+                self.get_logger().error(self.two_controllers(i), throttle_duration_sec=5.0)
+                missing.append(f"one controller on {topic}, not {len(controllers)}")
+            missing += not_yet_listening(self, {flap_topic("/flap_state", f): self.state_pubs[i]}, controllers)
+        missing += not_yet_listening(self, {"/clock": self.clock_pub, flap_topic("/flap_state", self.flaps[0]):
+                                            self.state_pubs[0]}, self.p["wait_for"])
         return missing
 
-    def controllers(self) -> list[str]:
-        """The nodes publishing /pto_command."""
-        return [info.node_name for info in self.get_publishers_info_by_topic(PTO_TOPIC)]
+    def controllers(self, i: int = 0) -> list[str]:
+        """The nodes publishing flap ``i``'s (from 0) PTO commands."""
+        return [info.node_name for info in self.get_publishers_info_by_topic(flap_topic(PTO_TOPIC, self.flaps[i]))]
 
-    @staticmethod
-    def two_controllers(names: list[str]) -> str:
-        return (f"{len(names)} publishers of {PTO_TOPIC} (nodes {', '.join(sorted(names))}): the plant takes "
-                "commands from one controller only; stop all but one")
+    def two_controllers(self, i: int) -> str:
+        names, topic = self.controllers(i), flap_topic(PTO_TOPIC, self.flaps[i])
+        return (f"{len(names)} publishers of {topic} (nodes {', '.join(sorted(names))}): the plant takes "
+                "a flap's commands from one controller only; stop all but one")
 
     def try_start(self) -> None:
         missing = self.missing_peers()
@@ -117,43 +131,47 @@ class FlapDynamicsNode(TwinNode):
                                      now=time.monotonic(), run_id=self.gate.run_id,
                                      foreign=self.gate.foreign, torque_limit=self.p["torque_limit"] or math.inf,
                                      energy_flux=self.wave_msg.energy_flux, width=self.device.flap.width, **rules)
-        self.messages = StepMessages(self.gate.run_id)
-        self.get_logger().info(f"{self.mode} run: {self.n_steps} steps of {self.dt} s")
+        self.messages = [StepMessages(self.gate.run_id) for _ in self.flaps]
+        flaps = f" of {len(self.flaps)} flaps" if self.flaps[0] else ""
+        self.get_logger().info(f"{self.mode} run{flaps}: {self.n_steps} steps of {self.dt} s")
         self.publish(self.policy.begin(time.monotonic()))
 
-    def publish(self, out) -> None:
-        # the state first: the controller's answer to it is the lockstep loop's critical path
-        self.state_pub.publish(self.messages.flap_state(out))
-        self.clock_pub.publish(self.messages.clock_at(out.t))
-        self.power_pub.publish(self.messages.power_report(self.policy.reading, out))
+    def publish(self, outputs) -> None:
+        # the states first: the controllers' answers to them are the lockstep loop's critical path
+        for pub, messages, out in zip(self.state_pubs, self.messages, outputs):
+            pub.publish(messages.flap_state(out))
+        self.clock_pub.publish(self.messages[0].clock_at(outputs[0].t))
+        for pub, messages, reading, out in zip(self.power_pubs, self.messages, self.policy.readings, outputs):
+            pub.publish(messages.power_report(reading, out))
 
     def apply(self, step: Advance | None) -> bool:
         """Publish a step's state (the last too, for the recorders); True while the run goes on."""
         if step is not None:
             if step.fallback:
                 self.get_logger().warning(step.fallback, throttle_duration_sec=2.0)
-            self.publish(step.output)
+            self.publish(step.outputs)
             self.done = step.last
         return step is not None and not self.done
 
-    def on_command(self, msg: PtoCommand) -> None:
-        if self.gate.admit(PTO_TOPIC, msg.run_id) and self.policy is not None:
+    def on_command(self, msg: PtoCommand, i: int = 0) -> None:
+        """Flap ``i``'s (from 0) command."""
+        if self.gate.admit(flap_topic(PTO_TOPIC, self.flaps[i]), msg.run_id) and self.policy is not None:
+            state = self.policy.outputs[i]
             try:
-                cmd = command_from_msg(msg, self.policy.output if msg.step == self.policy.output.step else None)
+                cmd = command_from_msg(msg, state if msg.step == state.step else None)
             except ValueError as e:
                 cmd = str(e)  # the policy counts it as rejected
             self.apply(self.policy.on_command(msg.step, cmd, time.monotonic(), msg.control_law,
-                                              dict(zip(msg.gain_names, msg.gain_values))))
+                                              dict(zip(msg.gain_names, msg.gain_values)), flap=i))
             if self.policy.finished and not self.done:  # refused: two controllers
-                self.get_logger().error(f"run ended: {self.policy.record.fault_examples['refused'][-1]} "
-                                        f"({self.two_controllers(self.controllers())})")
+                self.get_logger().error(f"run ended: {self.policy.refused[-1]} ({self.two_controllers(i)})")
                 self.done = True
 
     def on_timer(self) -> None:
         if self.policy is None:
             return None if self.done else self.try_start()  # done: gave up waiting
         for _ in range(self.policy.steps_per_tick):
-            connected = self.count_publishers(PTO_TOPIC) > 0
+            connected = [self.count_publishers(flap_topic(PTO_TOPIC, f)) > 0 for f in self.flaps]
             if not self.apply(self.policy.on_tick(time.monotonic(), connected)):
                 return
 

@@ -12,6 +12,10 @@ them (:func:`check_parameters`: unknown names, per-node values of the shared one
 PARAMS and the configuration models it builds), so a bad value is one line within a second; a
 node that still refuses its start (exit status 2) stops the run at once. The summary read back
 is this run's only: flap_dynamics writes the ``run_id`` the launcher gave it.
+
+An array (``/**.array``): one pto_controller per flap, each a process in the flap's namespace
+(``flap_2/pto_controller``: node ``/flap_2/pto_controller``), with the ``pto_controller``
+section's parameters and its own section's over them (``--set flap_2/pto_controller.pto.damping=...``).
 """
 
 from __future__ import annotations
@@ -38,7 +42,8 @@ from ..messages import new_run_id
 from ..progress import Progress
 from ..rosenv import apply_defaults
 from .base import LAUNCHER_PID, ParameterError
-from .params import build_model, load_device_param, model_params, resolve_path
+from ..record.schema import flap_namespace
+from .params import build_model, load_array_param, load_device_param, model_params, resolve_path
 
 NODES = ("sea_state", "pto_controller", "flap_dynamics")  # start order: the simulator last
 CONTROLLER = "pto_controller"  # left out by TwinConfig(controller=False): an external node commands the flap
@@ -48,7 +53,7 @@ FOLLOW_GRACE = 15.0  # [s] for the followers to take the run's last messages and
 POLL = 0.1  # [s] between the launcher's looks at its nodes
 # One value for every node, set once under /** (or an option): a per-node dt would label one
 # node's steps with another's times, a per-node device would mix two flaps in one run.
-SHARED = ("device", "dt", "hydro_cache", "run_id")
+SHARED = ("device", "array", "dt", "hydro_cache", "run_id")
 
 
 class TwinError(RuntimeError):
@@ -65,8 +70,22 @@ class TwinConfig:
 
     @property
     def nodes(self) -> tuple[str, ...]:
-        """The twin's own nodes, in start order (the simulator last)."""
-        return NODES if self.controller else tuple(n for n in NODES if n != CONTROLLER)
+        """The twin's own nodes, in start order (the simulator last); an array's controllers are
+        ``flap_N/pto_controller``, one per flap."""
+        n_flaps = self.n_flaps()
+        controllers = ((CONTROLLER,) if n_flaps is None else
+                       tuple(f"{flap_namespace(i)[1:]}/{CONTROLLER}" for i in range(1, n_flaps + 1)))
+        return ("sea_state",) + (controllers if self.controller else ()) + ("flap_dynamics",)
+
+    def n_flaps(self) -> int | None:
+        """The array's number of flaps (None: a single flap)."""
+        array = self.node_params(self.parameters(), "flap_dynamics").get("array")
+        if not array:
+            return None
+        try:
+            return load_array_param(array).n_flaps
+        except ParameterError as e:
+            raise TwinError(str(e)) from None
 
     def parameters(self) -> dict:
         try:
@@ -91,9 +110,9 @@ def _apply_override(data: dict, item: str) -> None:
     node, _, name = key.partition(".")
     if not sep or not name:
         raise TwinError(f"override {item!r}: expected NODE.PARAM=VALUE (e.g. flap_dynamics.duration=40)")
-    if node not in NODES + FOLLOWERS + ("/**",):
+    if node_base(node) not in NODES + FOLLOWERS + ("/**",):
         raise TwinError(f"override {item!r}: unknown node {node!r}; nodes: {', '.join(NODES)}")
-    section = data.setdefault(node, {}).setdefault("ros__parameters", {})
+    section = data.setdefault(_section_key(node), {}).setdefault("ros__parameters", {})
     *parents, leaf = name.split(".")
     for part in parents:
         section = section.setdefault(part, {})
@@ -102,6 +121,21 @@ def _apply_override(data: dict, item: str) -> None:
     except yaml.YAMLError:
         raise TwinError(f"override {item!r}: the value is neither a number nor valid YAML") from None
 
+
+
+def node_base(node: str) -> str:
+    """The node (its module) of a launcher node key: ``flap_2/pto_controller`` -> ``pto_controller``."""
+    return node if node == "/**" else node.rsplit("/", 1)[-1]
+
+
+def node_namespace(node: str) -> str:
+    """The namespace of a launcher node key: ``flap_2/pto_controller`` -> ``/flap_2``; ``/`` at the root."""
+    return "/" + node.rpartition("/")[0]
+
+
+def _section_key(node: str) -> str:
+    """The params-file key of a launcher node key (a namespaced node's is its full name)."""
+    return node if "/" not in node or node == "/**" else "/" + node.lstrip("/")
 
 
 def _flatten(section: dict, prefix: str = "") -> dict:
@@ -116,11 +150,15 @@ def _flatten(section: dict, prefix: str = "") -> dict:
 
 
 def _section(data: dict, node: str) -> dict:
-    return _flatten((data.get(node) or {}).get("ros__parameters") or {})
+    """A node's own parameters (a namespaced node's: its base node's section, its own over them)."""
+    own = _flatten((data.get(_section_key(node)) or {}).get("ros__parameters") or {})
+    if node_base(node) == node or node == "/**":
+        return own
+    return {**_section(data, node_base(node)), **own}
 
 
 def node_class(node: str):
-    return importlib.import_module(f"oswec_ros.nodes.{node}").NODE_CLASS
+    return importlib.import_module(f"oswec_ros.nodes.{node_base(node)}").NODE_CLASS
 
 
 def _refuse_unknown(node: str, given: dict, declared) -> None:
@@ -182,6 +220,10 @@ def checked_node_params(cfg: TwinConfig, extra_nodes: tuple[str, ...] = ()) -> d
 def check_parameters(data: dict, nodes) -> None:
     """Refuse, before any node starts, what the nodes would refuse or silently ignore: unknown
     parameters (with close matches), per-node values of the :data:`SHARED` ones, bad values."""
+    for key in data:
+        if key != "/**" and node_base(key.lstrip("/")) == CONTROLLER and key.lstrip("/") not in nodes + (CONTROLLER,):
+            raise TwinError(f"parameters of {key}: no such controller in this run (its controllers: "
+                            f"{', '.join(n for n in nodes if node_base(n) == CONTROLLER) or 'none'})")
     declared = {node: {spec.name for spec in node_class(node).help_params()} for node in nodes}
     shared = _section(data, "/**")
     _refuse_unknown("/**", shared, set().union(*declared.values()))
@@ -226,14 +268,19 @@ def _domain(env: dict, domain_id: int | None) -> int:
 def prepare_hydro(params: dict, progress: Progress | None = None):
     """Build (or find in the cache) the device's hydro database before any node starts
     (``progress``: the BEM's, :mod:`oswec_ros.progress`)."""
+    from ..array.database import get_array_hydro
     from ..hydro import get_hydro
     device_path = params.get("device")
     if not device_path:
         raise TwinError("the twin config sets no 'device' parameter")
     path = resolve_path(device_path)
     try:
-        device = load_device(path)
-        return get_hydro(device, cache_dir=params.get("hydro_cache") or None, progress=progress)
+        cache = params.get("hydro_cache") or None
+        if params.get("array"):
+            return get_array_hydro(load_array_param(params["array"]), cache_dir=cache, progress=progress)
+        return get_hydro(load_device(path), cache_dir=cache, progress=progress)
+    except ParameterError as e:
+        raise TwinError(str(e)) from None
     except ConfigError as e:
         raise TwinError(f"parameter 'device': {e}") from None
     except OSError as e:  # e.g. the device's mesh file is missing
@@ -266,10 +313,11 @@ class NodeProcesses:
         self.logs: dict[str, Path] = {}
 
     def start(self, node: str) -> subprocess.Popen:
-        """Start (or restart) ``node``; its output is appended to its log file."""
-        self.logs[node] = self.work_dir / f"{node}.log"
+        """Start (or restart) ``node`` (``ns/name``: in namespace /ns); its output is appended to its log file."""
+        self.logs[node] = self.work_dir / f"{node.replace('/', '.')}.log"
+        namespace = ["-r", f"__ns:={node_namespace(node)}"] if "/" in node else []
         self.procs[node] = subprocess.Popen(
-            [sys.executable, "-m", f"oswec_ros.nodes.{node}", "--ros-args", "--params-file",
+            [sys.executable, "-m", f"oswec_ros.nodes.{node_base(node)}", "--ros-args", *namespace, "--params-file",
              str(self.params_file)], env={**self.env, LAUNCHER_PID: str(os.getpid())},
             stdout=open(self.logs[node], "a"),
             stderr=subprocess.STDOUT, start_new_session=True)
@@ -323,10 +371,10 @@ def _write_params(cfg: TwinConfig, work_dir: Path, extra_nodes: tuple[str, ...],
     data = cfg.parameters()
     fd = data.setdefault("flap_dynamics", {}).setdefault("ros__parameters", {})
     fd.setdefault("summary_path", str(work_dir / "summary.json"))
-    fd["wait_for"] = list(cfg.nodes[:-1] + tuple(extra_nodes))
-    if cfg.controller:
-        data.setdefault(CONTROLLER, {}).setdefault("ros__parameters", {})["summary_path"] = \
-            str(work_dir / "controller.json")
+    fd["wait_for"] = list(dict.fromkeys(node_base(n) for n in cfg.nodes[:-1] + tuple(extra_nodes)))
+    for node in (n for n in cfg.nodes if node_base(n) == CONTROLLER):
+        data.setdefault(_section_key(node), {}).setdefault("ros__parameters", {})["summary_path"] = \
+            str(work_dir / _controller_summary(node))
     if run_id:  # every node's: they ignore (and count) messages of any other run
         data.setdefault("/**", {}).setdefault("ros__parameters", {})["run_id"] = run_id
     params_file = work_dir / "params.yaml"
@@ -339,14 +387,23 @@ def _write_params(cfg: TwinConfig, work_dir: Path, extra_nodes: tuple[str, ...],
     return params_file, Path(fd["summary_path"])
 
 
+def _controller_summary(node: str) -> str:
+    """The file a controller writes its summary to (``controller.json``; an array's: ``flap_2.controller.json``)."""
+    return "controller.json" if "/" not in node else f"{node_namespace(node)[1:]}.controller.json"
+
+
 def _read_summary(path: Path, run_id: str, work_dir: Path | None = None) -> tuple[dict | None, str]:
-    """This run's summary (with pto_controller's from ``work_dir``, under "controller", when it
-    wrote one) and, when there is none, why."""
+    """This run's summary (with pto_controller's from ``work_dir``, under "controller", or each
+    flap's under its ``flaps`` entry, when they wrote one) and, when there is none, why."""
     summary, problem = _read_json(path, run_id)
-    if summary is not None and work_dir is not None:
-        controller, _ = _read_json(work_dir / "controller.json", run_id)
+    if summary is None or work_dir is None:
+        return summary, problem
+    flaps = summary.get("flaps") or []
+    for entry, node in [(summary, CONTROLLER)] + [(f, f"{flap_namespace(i)[1:]}/{CONTROLLER}")
+                                                  for i, f in enumerate(flaps, 1)]:
+        controller, _ = _read_json(work_dir / _controller_summary(node), run_id)
         if controller is not None:
-            summary["controller"] = controller
+            entry["controller"] = controller
     return summary, problem
 
 
@@ -418,6 +475,9 @@ def run_in_process(cfg: TwinConfig, *, work_dir: Path, extra_nodes: tuple[str, .
 
     from .base import make_executor
 
+    if cfg.n_flaps() is not None:
+        raise TwinError("an array runs one controller per flap, each in its namespace: one process per node "
+                        "(leave out --in-process)")
     run_id = _run_id(cfg)
     params_file, summary_path = _write_params(cfg, work_dir, extra_nodes, run_id)
     if env is not None:

@@ -31,6 +31,8 @@ DEVICE_PARAM = Param("device", str(CONFIG_DIR / "devices" / "wecsim_oswec.yaml")
                      "device YAML (geometry, mass, hydro settings, PTO)")
 DT_PARAM = Param("dt", 0.1, "simulation time step [s]", positive, "> 0 [s]")
 HYDRO_CACHE_PARAM = Param("hydro_cache", "", "hydro database cache folder; empty = the default")
+ARRAY_PARAM = Param("array", "", "array file (N flaps of one design, config/devices/arrays/); empty = "
+                    "the single flap of 'device'. Each flap's topics are in its namespace /flap_N")
 # Every node of a run shares it (params file /** section): messages of another run are ignored.
 RUN_ID_PARAM = Param("run_id", "", "the run's id; empty = sea_state makes one, the others adopt it")
 
@@ -58,6 +60,24 @@ def load_hydro_param(device: DeviceConfig, cache: str):
     starts, so for its nodes this is a cache hit."""
     from ..hydro import get_hydro
     return get_hydro(device, cache_dir=cache or None)
+
+
+def load_array_param(value: str):
+    """The :class:`~oswec_ros.array.FlapArray` of the ``array`` parameter, None when it is empty."""
+    if not value:
+        return None
+    from ..array.layout import load_array
+    try:
+        return load_array(resolve_path(value))
+    except ConfigError as e:
+        raise ParameterError(f"parameter 'array': {e}") from None
+
+
+def load_array_hydro_param(array, cache: str):
+    """The array's :class:`~oswec_ros.array.ArrayHydro` (as :func:`load_hydro_param`: ``oswec twin``
+    builds it before any node starts)."""
+    from ..array.database import get_array_hydro
+    return get_array_hydro(array, cache_dir=cache or None)
 
 
 # ------------------------------------------------------------ parameters from a model

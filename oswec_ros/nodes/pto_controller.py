@@ -23,6 +23,10 @@ counted; so is an unusable ``/wave_spectrum``. Messages of another run (``run_id
 and counted. The command publisher is created only once the law has what it needs (the sea
 state, for ``optimal_passive`` and every controller): ``flap_dynamics`` starts when it sees it.
 ``summary_path``: where the node writes its law and the compute time per command (JSON).
+
+Topic names are relative, so a namespace moves them: in an array (parameter ``array``) the
+controller of flap N runs in namespace ``/flap_N`` (``--ros-args -r __ns:=/flap_N``), answers
+``/flap_N/flap_state`` on ``/flap_N/pto_command``, and takes flap N's PTO block and coefficients.
 """
 
 from __future__ import annotations
@@ -41,8 +45,10 @@ from ..config import PtoConfig
 from ..pto import fixed_command, pto_from_config
 from .base import LATCHED_READER_QOS, STEP_QOS, Param, ParameterError, TwinNode, run
 from .convert import CommandMessage, RunGate, admit_spectrum, flap_motion, invalid_flap_state, wave_from_msg
-from .params import (DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, build_model, declare_model,
-                     load_device_param, load_hydro_param, model_params)
+from ..record.schema import flap_namespace
+from .params import (ARRAY_PARAM, DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, build_model,
+                     declare_model, load_array_hydro_param, load_array_param, load_device_param, load_hydro_param,
+                     model_params)
 
 NAME = "pto_controller"
 DYNAMIC_PTO = ("kind", "damping", "stiffness", "torque_limit")  # PtoConfig fields settable in a run
@@ -51,7 +57,7 @@ DYNAMIC_PTO = ("kind", "damping", "stiffness", "torque_limit")  # PtoConfig fiel
 class PtoControllerNode(TwinNode):
     """Answers each /flap_state with a /pto_command."""
 
-    PARAMS = (DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM,
+    PARAMS = (DEVICE_PARAM, ARRAY_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM,
               Param("controller", "", "a Controller to run instead of the pto.* law: a built-in name, "
                     "path/to/file.py:ClassName or package.module:ClassName (docs/control.md)"),
               Param("controller_params", [], "the controller's parameters, ['KEY=VALUE', ...] "
@@ -66,8 +72,11 @@ class PtoControllerNode(TwinNode):
 
     def __init__(self):
         super().__init__(NAME)
-        self.device = load_device_param(self.p["device"])
-        self.cfg = declare_model(self, PtoConfig, self.PTO_PREFIX, self.device.pto, dynamic=DYNAMIC_PTO)
+        self.array = load_array_param(self.p["array"])
+        self.flap = self._flap_number()
+        self.device = self.array.device if self.array else load_device_param(self.p["device"])
+        self.pto_defaults = self.array.ptos[self.flap - 1] if self.array else self.device.pto
+        self.cfg = declare_model(self, PtoConfig, self.PTO_PREFIX, self.pto_defaults, dynamic=DYNAMIC_PTO)
         self.hydro, self.wave, self.law = None, None, None
         self.controller_params = self.check_params(self.p)
         if not self.p["controller"]:
@@ -77,11 +86,23 @@ class PtoControllerNode(TwinNode):
         self.gate = RunGate(self.p["run_id"])
         self.cmd_pub, self.message = None, CommandMessage()
         self.create_subscription(WaveSpectrum, "/wave_spectrum", self.on_wave, LATCHED_READER_QOS)
-        self.create_subscription(FlapState, "/flap_state", self.on_flap_state, STEP_QOS)
+        self.create_subscription(FlapState, "flap_state", self.on_flap_state, STEP_QOS)
         if not self.needs_sea:
-            self.cmd_pub = self.create_publisher(PtoCommand, "/pto_command", STEP_QOS)
+            self.cmd_pub = self.create_publisher(PtoCommand, "pto_command", STEP_QOS)
             self.get_logger().info(f"control law {self.law.name} {self.law.gains or ''}")
         self.add_on_set_parameters_callback(self.on_set_parameters)
+
+    def _flap_number(self) -> int | None:
+        """An array's flap this node controls (1..N), from its namespace; None without an array."""
+        if self.array is None:
+            return None
+        namespace = self.get_namespace()
+        for flap in range(1, self.array.n_flaps + 1):
+            if namespace == flap_namespace(flap):
+                return flap
+        raise ParameterError(f"{NAME}: parameter 'array': a controller of an array of {self.array.n_flaps} flaps "
+                             f"runs in a flap's namespace (--ros-args -r __ns:=/flap_1 ... /flap_{self.array.n_flaps}), "
+                             f"not {namespace!r}")
 
     @property
     def needs_sea(self) -> bool:
@@ -105,7 +126,8 @@ class PtoControllerNode(TwinNode):
         """The hydro data, loaded the first time a law needs it (optimal damping, an end stop, a controller)."""
         if self.hydro is None and (cfg.kind == "optimal_passive" or cfg.stroke_limit is not None
                                    or self.p["controller"]):
-            self.hydro = load_hydro_param(self.device, self.p["hydro_cache"])
+            self.hydro = (load_array_hydro_param(self.array, self.p["hydro_cache"]).flap(self.flap - 1) if self.array
+                          else load_hydro_param(self.device, self.p["hydro_cache"]))
         return self.hydro
 
     def on_set_parameters(self, params) -> SetParametersResult:
@@ -128,7 +150,7 @@ class PtoControllerNode(TwinNode):
 
     def _law_with(self, changes: dict):
         """The PtoConfig and law of the current ``pto.*`` values with ``changes`` applied."""
-        specs = model_params(PtoConfig, self.PTO_PREFIX, self.device.pto, DYNAMIC_PTO)
+        specs = model_params(PtoConfig, self.PTO_PREFIX, self.pto_defaults, DYNAMIC_PTO)
         values = {p.name: p.validate(NAME, changes[p.name]) if p.name in changes
                   else self.get_parameter(p.name).value for p in specs}
         cfg = build_model(PtoConfig, specs, values, NAME)
@@ -150,7 +172,7 @@ class PtoControllerNode(TwinNode):
         else:
             fixed_command(self.law, self.wave)  # tune to the sea now, not on the first step
         self.get_logger().info(f"tuned to the sea state: {self.law.name} {self.law.gains}")
-        self.cmd_pub = self.create_publisher(PtoCommand, "/pto_command", STEP_QOS)
+        self.cmd_pub = self.create_publisher(PtoCommand, "pto_command", STEP_QOS)
 
     def on_flap_state(self, msg: FlapState) -> None:
         if self.cmd_pub is None or not self.gate.admit("/flap_state", msg.run_id):

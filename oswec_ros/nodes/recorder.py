@@ -35,29 +35,30 @@ from ..messages import RunGate
 from ..record import TWIN_TOPICS, BagExistsError, BagWriter, TopicInfo, run_id_of, stamp_ns
 from ..record.loss import LossLedger, expected_steps
 from ..record.provenance import run_provenance
-from ..record.schema import LATCHED_TOPICS, STANDARD_TOPICS
+from ..record.schema import LATCHED_TOPICS, STANDARD_TOPICS, expand_topics, flap_topic, is_twin_topic, topic_type
 from .base import LATCHED_READER_QOS, Param, ParameterError, TwinNode, message_class, positive, run
 from .follow import FOLLOW_PARAMS, FOLLOW_QOS, FollowsRun
-from .params import (DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, load_device_param, load_hydro_param,
-                     resolve_path)
+from .params import (ARRAY_PARAM, DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, load_array_hydro_param,
+                     load_array_param, load_device_param, load_hydro_param, resolve_path)
 
 NAME = "recorder"
 CLOCK_BYTES = 12  # a serialized Clock: the CDR header and one builtin_interfaces/Time
 
 
 def _twin_topics(v) -> bool:
-    return len(v) > 0 and all(t in TWIN_TOPICS for t in v)
+    return len(v) > 0 and all(is_twin_topic(t) for t in v)
 
 
 class RecorderNode(FollowsRun, TwinNode):
     """Records the twin's topics into <bags_dir>/<run_name>/ (rosbag2 layout, MCAP)."""
 
     PARAMS = (
-        DEVICE_PARAM, DT_PARAM, RUN_ID_PARAM,
+        DEVICE_PARAM, ARRAY_PARAM, DT_PARAM, RUN_ID_PARAM,
         Param("bag", "", "bag folder to write; empty = <bags_dir>/<run_name>"),
         Param("bags_dir", "bags", "folder of the bags"),
         Param("run_name", "", "run name; empty = run-<UTC date and time>"),
-        Param("topics", [t for t in TWIN_TOPICS if t not in STANDARD_TOPICS], "topics to record", _twin_topics,
+        Param("topics", [t for t in TWIN_TOPICS if t not in STANDARD_TOPICS], "topics to record (in an array, "
+              "/flap_state, /pto_command and /power stand for every flap's)", _twin_topics,
               "a non-empty list of twin topics (" + ", ".join(TWIN_TOPICS) + ")"),
         Param("flush_period", 0.5, "wall time between flushes [s]: what a killed recorder can lose",
               positive, "> 0 [s]"),
@@ -71,20 +72,24 @@ class RecorderNode(FollowsRun, TwinNode):
         name = self.p["run_name"] or time.strftime("run-%Y%m%d-%H%M%S", time.gmtime())
         bag_dir = Path(self.p["bag"]) if self.p["bag"] else Path(self.p["bags_dir"]) / name
         device_path = resolve_path(self.p["device"])
-        device = load_device_param(self.p["device"])
+        array = load_array_param(self.p["array"])
+        hydro = (load_array_hydro_param(array, self.p["hydro_cache"]) if array
+                 else load_hydro_param(load_device_param(self.p["device"]), self.p["hydro_cache"]))
         provenance = run_provenance(run_name=name, params=self._params(), device_text=device_path.read_text(),
-                                    hydro=load_hydro_param(device, self.p["hydro_cache"]))
+                                    hydro=hydro, array_text=Path(array.source).read_text() if array else "")
+        self.topics = expand_topics(self.p["topics"], array.n_flaps if array else None)
+        self.clock_source = flap_topic("/flap_state", 1 if array else None)  # /clock from its stamps
         try:
-            self.bag = BagWriter(bag_dir, [TopicInfo.for_twin_topic(t) for t in self.p["topics"]], provenance)
+            self.bag = BagWriter(bag_dir, [TopicInfo.for_twin_topic(t) for t in self.topics], provenance)
         except BagExistsError as e:
             raise ParameterError(f"{NAME}: parameter 'bag'/'run_name': {e}") from None
         self.gate = RunGate(self.p["run_id"])
-        self.ledger = LossLedger(self.p["topics"], self.p["dt"], expected_steps(provenance)[1])
-        self.follow({topic: (message_class(TWIN_TOPICS[topic]), self._writer(topic),
+        self.ledger = LossLedger(self.topics, self.p["dt"], expected_steps(provenance)[1])
+        self.follow({topic: (message_class(topic_type(topic)), self._writer(topic),
                              LATCHED_READER_QOS if topic in LATCHED_TOPICS else FOLLOW_QOS, True)
-                     for topic in self.p["topics"]})
+                     for topic in self.topics})
         self.create_timer(self.p["flush_period"], self.bag.flush)
-        self.get_logger().info(f"recording {len(self.p['topics'])} topics to {bag_dir}")
+        self.get_logger().info(f"recording {len(self.topics)} topics to {bag_dir}")
 
     def _params(self) -> dict:
         if not self.p["params_file"]:
@@ -108,7 +113,7 @@ class RecorderNode(FollowsRun, TwinNode):
             if not self.gate.admit(topic, run_id):
                 return False
             self._write(topic, data, log_time, info)
-            if topic == "/flap_state" and "/clock" in self.p["topics"]:
+            if topic == self.clock_source and "/clock" in self.topics:
                 self._write("/clock", data[:CLOCK_BYTES], log_time, info)
             return True
         return write

@@ -26,7 +26,8 @@ from .base import LATCHED_QOS, STEP_QOS, BatchReader, TwinNode, run
 from ..messages import new_run_id
 from ..record import run_id_of, stamp_ns
 from .convert import RunGate, sea_state_msgs, wave_to_msg
-from .params import DEVICE_PARAM, DT_PARAM, RUN_ID_PARAM, declare_model, load_device_param, model_params
+from ..record.schema import flap_topic
+from .params import ARRAY_PARAM, DEVICE_PARAM, DT_PARAM, RUN_ID_PARAM, declare_model, load_device_param, model_params
 
 NAME = "sea_state"
 MAX_TIME = 2.0**31  # [s] the range of a builtin_interfaces/Time (int32 seconds)
@@ -35,7 +36,7 @@ MAX_TIME = 2.0**31  # [s] the range of a builtin_interfaces/Time (int32 seconds)
 class SeaStateNode(TwinNode):
     """Publishes the wave field (/wave_spectrum, once) and the sea at the flap (/sea_state)."""
 
-    PARAMS = (DEVICE_PARAM, DT_PARAM, RUN_ID_PARAM)
+    PARAMS = (DEVICE_PARAM, ARRAY_PARAM, DT_PARAM, RUN_ID_PARAM)
     WAVE_PREFIX = "wave."  # the WaveSpec fields: wave.kind, wave.hs, ...
 
     @classmethod
@@ -56,7 +57,9 @@ class SeaStateNode(TwinNode):
                            g=device.hydro.g)
         self.spectrum_pub.publish(wave_to_msg(self.wave, flux, self.gate.run_id))
         self.reader = BatchReader(self, self.on_poll)
-        self.state_sub = self.reader.subscribe(FlapState, "/flap_state", STEP_QOS, raw=True)
+        # the steps' times: the flap's states (an array's: flap 1's, every flap steps together)
+        steps = flap_topic("/flap_state", 1 if self.p["array"] else None)
+        self.state_sub = self.reader.subscribe(FlapState, steps, STEP_QOS, raw=True)
         self.get_logger().info(f"run {self.gate.run_id}, {self.wave.kind} sea: Hs {self.wave.hs} m, Tp {self.wave.tp} s, "
                                f"{len(self.wave.omega)} components, J {flux / 1e3:.2f} kW/m")
 

@@ -22,6 +22,8 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 
+from .schema import base_topic
+
 STEP_TOPICS = ("/clock", "/sea_state", "/flap_state", "/pto_command", "/power")
 ANSWER_TOPICS = ("/pto_command",)  # one message per step but the last
 
@@ -48,7 +50,7 @@ class LossLedger:
     def note(self, topic: str, log_time: int, sequence: int | None = None) -> None:
         """One recorded message: ``log_time`` [ns] (its simulation stamp), publisher ``sequence``."""
         rec = self.topics[topic]
-        if topic in STEP_TOPICS:
+        if base_topic(topic) in STEP_TOPICS:
             rec.steps.add(int(round(log_time * 1e-9 / self.dt)))
         if sequence is None:
             return
@@ -62,10 +64,10 @@ class LossLedger:
         """Step topic -> steps of the run with no message on it [-]."""
         out = {}
         for topic, rec in self.topics.items():
-            if topic not in STEP_TOPICS:
+            if base_topic(topic) not in STEP_TOPICS:
                 continue
             last = self.expected_steps if self.expected_steps is not None else max(rec.steps, default=-1)
-            wanted = range(0, last) if topic in ANSWER_TOPICS else range(0, last + 1)
+            wanted = range(0, last) if base_topic(topic) in ANSWER_TOPICS else range(0, last + 1)
             out[topic] = sum(1 for k in wanted if k not in rec.steps)
         return out
 

@@ -46,11 +46,13 @@ def package_versions() -> dict[str, str]:
     return versions
 
 
-def run_provenance(*, run_name: str, params: dict | None, device_text: str, hydro) -> dict[str, str]:
+def run_provenance(*, run_name: str, params: dict | None, device_text: str, hydro,
+                   array_text: str = "") -> dict[str, str]:
     """The provenance record of a twin run.
 
     ``params``: the ROS params file the nodes were started with (as a dict), or None;
-    ``device_text``: the device YAML; ``hydro``: the run's HingeHydro (hash and scalars).
+    ``device_text``: the device YAML; ``hydro``: the run's HingeHydro or ArrayHydro (hash and
+    scalars); ``array_text``: an array run's array file ("" for a single flap).
     """
     sea = _node_params(params, "sea_state").get("wave", {})
     flap = _node_params(params, "flap_dynamics")
@@ -65,6 +67,7 @@ def run_provenance(*, run_name: str, params: dict | None, device_text: str, hydr
         "dt": str(flap.get("dt", "unknown")),
         "config": yaml.safe_dump(params, sort_keys=False) if params is not None else "",
         "device": device_text,
+        **({"array": array_text} if array_text else {}),
         "hydro_hash": str(hydro.meta.get("hash", "unknown")),
         "hydro_source": str(hydro.meta.get("source", "")),
         "versions": json.dumps(package_versions()),

@@ -32,12 +32,58 @@ TWIN_TOPICS = {
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
 }
 STANDARD_TOPICS = ("/joint_states", "/markers", "/diagnostics")  # recorded when standard_topics runs
+# An array run has these once per flap, each in the flap's namespace (/flap_2/flap_state): a
+# controller or tool written for one flap serves any flap of an array by its namespace alone.
+PER_FLAP_TOPICS = ("/flap_state", "/pto_command", "/power")
 LATCHED_TOPICS = frozenset({"/wave_spectrum"})
 STEP_DEPTH = 1000  # as the twin's nodes (nodes/base.py STEP_QOS)
 
 
 class SchemaError(LookupError):
     """A message type whose definition is not installed."""
+
+
+def flap_namespace(flap: int) -> str:
+    """The ROS namespace of an array's flap ``flap`` (numbered from 1): ``/flap_2``."""
+    return f"/flap_{flap}"
+
+
+def flap_topic(topic: str, flap: int | None) -> str:
+    """Flap ``flap``'s (from 1) own ``topic`` in an array (``/flap_2/flap_state``); None: the single flap's."""
+    return topic if flap is None else flap_namespace(flap) + topic
+
+
+def base_topic(topic: str) -> str:
+    """The twin topic a flap's own topic is an instance of (``/flap_2/power`` -> ``/power``)."""
+    parts = topic.split("/")
+    if len(parts) == 3 and parts[1].startswith("flap_") and parts[1][5:].isdigit() and "/" + parts[2] in PER_FLAP_TOPICS:
+        return "/" + parts[2]
+    return topic
+
+
+def is_twin_topic(topic: str) -> bool:
+    return base_topic(topic) in TWIN_TOPICS
+
+
+def topic_type(topic: str) -> str:
+    """The message type of a twin topic (a flap's own one included)."""
+    try:
+        return TWIN_TOPICS[base_topic(topic)]
+    except KeyError:
+        raise SchemaError(f"{topic!r} is not a twin topic; twin topics: {', '.join(TWIN_TOPICS)} "
+                          f"(and, in an array, {', '.join(PER_FLAP_TOPICS)} under /flap_N)") from None
+
+
+def expand_topics(topics, n_flaps: int | None) -> list[str]:
+    """The run's topics for ``topics`` (twin topic names): in an array of ``n_flaps``, each per-flap
+    topic stands for every flap's (None: the single flap's topics, unchanged)."""
+    out = []
+    for t in topics:
+        if n_flaps is not None and t in PER_FLAP_TOPICS:
+            out += [flap_topic(t, i) for i in range(1, n_flaps + 1)]
+        else:
+            out.append(t)
+    return out
 
 
 def qos_profile(topic: str) -> dict:
@@ -136,7 +182,5 @@ class TopicInfo:
 
     @classmethod
     def for_twin_topic(cls, topic: str) -> "TopicInfo":
-        if topic not in TWIN_TOPICS:
-            raise SchemaError(f"{topic!r} is not a twin topic; twin topics: {', '.join(TWIN_TOPICS)}")
-        msgtype = TWIN_TOPICS[topic]
+        msgtype = topic_type(topic)
         return cls(topic, msgtype, message_definition(msgtype), type_hash(msgtype), qos_profile(topic))

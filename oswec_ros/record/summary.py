@@ -11,6 +11,10 @@ What a bag cannot know: the live fault counters (fallback, late, stale,
 rejected). The bag summary counts instead ``no_command``: steps for which no
 ``/pto_command`` was recorded.
 
+An array's bag (its provenance holds the array file) is summarised flap by flap from each flap's
+``/flap_N/flap_state`` and ``/flap_N/pto_command``, and the flaps' summaries are combined as a
+live array run's are (:func:`oswec_ros.run.array_twin_summary`).
+
 The messages decoded from the bag are read by :mod:`oswec_ros.messages`, the very
 readers the live nodes use (nothing of ``nodes/`` is imported: no ROS here).
 """
@@ -22,11 +26,13 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import yaml
 
 from ..messages import stamp_of, step_output, wave_from_msg
-from ..run import RunRecord, TwinSummary
+from ..run import RunRecord, TwinSummary, array_twin_summary
 from .provenance import HYDRO_SCALARS
 from .reader import Bag, BagError
+from .schema import flap_topic
 
 # figures of RunSummary.to_dict() that must match between a bag and its live run
 COMPARED = ("mean_power", "energy", "energy_total", "energy_flux", "incident_power", "capture_width",
@@ -72,25 +78,26 @@ class BagRun:
     no_command: int
 
 
-def load_run(bag: Bag) -> BagRun:
-    """Read /wave_spectrum, /flap_state and /pto_command into a RunRecord."""
+def load_run(bag: Bag, flap: int | None = None) -> BagRun:
+    """Read /wave_spectrum, /flap_state and /pto_command (an array's flap ``flap``'s, from 1) into a RunRecord."""
     wave_msg = bag.first("/wave_spectrum")
     if wave_msg is None:
         raise BagError(f"{bag.mcap_path}: no /wave_spectrum message: the sea of the run is unknown")
-    states = [(raw.publish_time, msg) for raw, msg in bag.decoded(["/flap_state"])]
+    state_topic = flap_topic("/flap_state", flap)
+    states = [(raw.publish_time, msg) for raw, msg in bag.decoded([state_topic])]
     if len(states) < 2:
-        raise BagError(f"{bag.mcap_path}: {len(states)} /flap_state message(s): nothing to summarise")
+        raise BagError(f"{bag.mcap_path}: {len(states)} {state_topic} message(s): nothing to summarise")
     dt = _float(bag, "dt") or stamp_of(states[1][1]) - stamp_of(states[0][1])
     record = RunRecord(hydro_from_provenance(bag), wave_from_msg(wave_msg), dt,
                        mode=bag.provenance.get("mode", "unknown"))
     for _, msg in states:
         t = msg.step * dt  # as the simulator computes it; the stamp is t rounded to the ns
         if abs(stamp_of(msg) - t) > 1e-9 * max(1.0, t):
-            raise BagError(f"{bag.mcap_path}: /flap_state step {msg.step} stamped {stamp_of(msg)} s, "
+            raise BagError(f"{bag.mcap_path}: {state_topic} step {msg.step} stamped {stamp_of(msg)} s, "
                            f"not step x dt = {t} s (dt {dt} s)")
         record.append(step_output(msg, t))
     commanded = set()
-    for _, cmd in bag.decoded(["/pto_command"]):
+    for _, cmd in bag.decoded([flap_topic("/pto_command", flap)]):
         commanded.add(cmd.step)
         record.pto_name, record.pto_gains = cmd.control_law, dict(zip(cmd.gain_names, cmd.gain_values))
     duration = _float(bag, "duration")
@@ -106,7 +113,30 @@ def bag_summary(bag: Bag) -> TwinSummary:
     Wall time and steps/s are the recording's (from the publish times of the flap states);
     a realtime run's step jitter likewise.
     """
-    run = load_run(bag)
+    positions = array_positions(bag)
+    if positions is None:
+        return _flap_summary(bag, None)
+    flaps = [_flap_summary(bag, i) for i in range(1, len(positions) + 1)]
+    return array_twin_summary(flaps, positions)
+
+
+def array_positions(bag: Bag) -> np.ndarray | None:
+    """The flap centres (N, 2) [m] of an array run's bag, from its provenance; None for one flap."""
+    text = bag.provenance.get("array")
+    if not text:
+        return None
+    from ..array.layout import ArrayConfig, resolve_array
+    from ..config import DeviceConfig
+    try:
+        cfg = ArrayConfig.model_validate(yaml.safe_load(text))
+        device = DeviceConfig.model_validate(yaml.safe_load(bag.provenance.get("device", "")))
+        return resolve_array(cfg, device, str(bag.mcap_path)).positions
+    except (ValueError, yaml.YAMLError) as e:
+        raise BagError(f"{bag.mcap_path}: the provenance's array or device file is unreadable ({e})") from None
+
+
+def _flap_summary(bag: Bag, flap: int | None) -> TwinSummary:
+    run = load_run(bag, flap)
     rec = run.record
     steps = len(rec.outputs) - 1
     wall = float(run.publish_times[-1] - run.publish_times[0])
@@ -129,7 +159,19 @@ def wave_run_id(bag: Bag) -> str:
     return getattr(msg, "run_id", "") if msg is not None else ""
 
 
-def compare_with_live(bag_run: dict, live_run: dict) -> dict[str, float]:
+def compare_with_live(bag_summary: dict, live_summary: dict) -> dict[str, float]:
+    """Relative difference [-] of each compared figure of two summaries (:meth:`TwinSummary.as_dict`
+    form; an array's figures per flap, ``flap N: figure``)."""
+    bag_flaps, live_flaps = bag_summary.get("flaps") or [], live_summary.get("flaps") or []
+    if len(bag_flaps) != len(live_flaps):
+        return {"n_flaps": math.inf}
+    if not bag_flaps:
+        return compare_runs(bag_summary["run"], live_summary["run"])
+    return {f"flap {i}: {k}": v for i, (a, b) in enumerate(zip(bag_flaps, live_flaps), 1)
+            for k, v in compare_runs(a["run"], b["run"]).items()}
+
+
+def compare_runs(bag_run: dict, live_run: dict) -> dict[str, float]:
     """Relative difference [-] of each compared figure (``RunSummary.to_dict()`` form)."""
     diffs = {}
     for key in COMPARED:
