@@ -2,6 +2,7 @@
 
 Usage: python benchmarks/bench_twin.py [--steps 4000] [--realtime-seconds 30] [--device PATH]
                                       [--standard-topics-only] [--baseline-only] [--repeats 3]
+                                      [--array FILE]
 Targets (issue 6): >= 1000 steps/s with three processes, >= 2000 in one process;
 realtime p99 jitter <= 5 ms. Also the cost of the standard_topics node (issue 17): lockstep
 steps/s with and without it, runs alternated, medians and their ratio.
@@ -10,6 +11,10 @@ Baseline (issue 19), in the same run: an rclpy ping-pong between 2 processes (a 
 a PtoCommand back, the twin's messages and step QoS, EventsExecutor when rclpy has it), round
 trips/s, alternated with lockstep twin runs; prints both medians and their ratio (target >= 0.8).
 The 1-minute load average is printed at the start.
+
+``--array FILE`` (issue 18): the array twin instead, N flaps, one pto_controller process per flap:
+lockstep steps/s (median of the repeats) and realtime jitter, beside the single flap's lockstep
+rate in the same run (its device: the array's design).
 """
 
 from __future__ import annotations
@@ -31,12 +36,14 @@ from oswec_ros.nodes import launch  # noqa: E402
 REPO = Path(__file__).resolve().parents[1]
 
 
-def config(device: Path, *overrides: str) -> launch.TwinConfig:
-    return launch.TwinConfig(CONFIG_DIR / "twin" / "default.yaml", [f"/**.device={device}", *overrides])
+def config(device: Path, *overrides: str, array: Path | None = None) -> launch.TwinConfig:
+    plant = [f"/**.device={device}"] + ([f"/**.array={array}"] if array else [])
+    return launch.TwinConfig(CONFIG_DIR / "twin" / "default.yaml", [*plant, *overrides])
 
 
-def lockstep(device: Path, steps: int, in_process: bool, extra: tuple[str, ...] = ()) -> dict:
-    cfg = config(device, f"flap_dynamics.duration={steps * 0.1}")
+def lockstep(device: Path, steps: int, in_process: bool, extra: tuple[str, ...] = (),
+             array: Path | None = None) -> dict:
+    cfg = config(device, f"flap_dynamics.duration={steps * 0.1}", array=array)
     work = Path(tempfile.mkdtemp(prefix="bench-twin-"))
     if in_process:
         return launch.run_in_process(cfg, work_dir=work, extra_nodes=extra).summary
@@ -155,10 +162,32 @@ def baseline(device: Path, steps: int, repeats: int) -> None:
           f"{', '.join(f'{r:.0f}' for r in twin)})   ratio {t / p:.2f} (target >= 0.8)")
 
 
-def realtime(device: Path, seconds: float) -> dict:
-    cfg = config(device, "flap_dynamics.mode=realtime", f"flap_dynamics.duration={seconds}")
+def realtime(device: Path, seconds: float, array: Path | None = None) -> dict:
+    cfg = config(device, "flap_dynamics.mode=realtime", f"flap_dynamics.duration={seconds}", array=array)
     work = Path(tempfile.mkdtemp(prefix="bench-twin-"))
     return launch.run_processes(cfg, work_dir=work, env=launch.ros_environment(log_dir=str(work))).summary
+
+
+def array_twin(array: Path, steps: int, seconds: float, repeats: int) -> None:
+    """The array twin's lockstep rate and realtime jitter, the single flap's rate alternated with it."""
+    from oswec_ros.array.layout import load_array
+    loaded = load_array(array)
+    device = Path(loaded.device_source)
+    launch.prepare_hydro({"device": str(device), "array": str(array)})
+    launch.prepare_hydro({"device": str(device)})
+    rates, single = [], []
+    for _ in range(repeats):
+        rates.append(lockstep(device, steps, in_process=False, array=array)["steps_per_second"])
+        single.append(lockstep(device, steps, in_process=False)["steps_per_second"])
+    rt = realtime(device, seconds, array=array)
+    n = loaded.n_flaps
+    print(f"array twin, {n} flaps ({n + 2} processes), lockstep: {statistics.median(rates):8.0f} steps/s "
+          f"(median of {repeats}: {', '.join(f'{r:.0f}' for r in rates)})")
+    print(f"single flap (3 processes), lockstep:     {statistics.median(single):8.0f} steps/s "
+          f"(median of {repeats}: {', '.join(f'{r:.0f}' for r in single)})")
+    print(f"array realtime jitter over {rt['steps']} steps: p50 {1e3 * rt['jitter_p50']:.2f} ms, "
+          f"p99 {1e3 * rt['jitter_p99']:.2f} ms, max {1e3 * rt['jitter_max']:.2f} ms   (single flap's target "
+          f"p99 <= 5 ms); faults {rt['faults']}")
 
 
 def main() -> None:
@@ -169,6 +198,7 @@ def main() -> None:
     ap.add_argument("--standard-topics-only", action="store_true", help="only the standard_topics cost")
     ap.add_argument("--baseline-only", action="store_true", help="only the ping-pong baseline and lockstep")
     ap.add_argument("--repeats", type=int, default=3, help="alternating runs of each contender")
+    ap.add_argument("--array", type=Path, help="benchmark the array twin of this array file instead")
     ap.add_argument("--pong", action="store_true", help=argparse.SUPPRESS)  # the ping-pong's second process
     args = ap.parse_args()
     if args.pong:
@@ -178,6 +208,9 @@ def main() -> None:
     load = os.getloadavg()
     print(f"twin benchmark: {args.steps} steps, {os.cpu_count()} cores, load average "
           f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at start")
+    if args.array:
+        array_twin(args.array, args.steps, args.realtime_seconds, args.repeats)
+        return
     launch.prepare_hydro({"device": str(args.device)})
     baseline(args.device, args.steps, args.repeats)
     if args.baseline_only:

@@ -430,7 +430,7 @@ def test_cli_array_simulate_and_errors(pair, tmp_path):
                     f"hydro: {{panel_size: {h.panel_size}, n_omega: {h.n_omega}, omega_min: {h.omega_min}, "
                     f"omega_max: {h.omega_max}}}\n")
     out = tmp_path / "run.json"
-    r = CliRunner().invoke(app, ["array", "simulate", "--array", str(path), "--regular", "--height", "1",
+    r = CliRunner().invoke(app, ["array", "simulate", "--array", str(path), "--wave", "regular", "--height", "1",
                                  "--period", "8", "--duration", "100", "--ramp", "30", "--cache-dir", str(cache),
                                  "--no-progress", "--json", str(out)])
     assert r.exit_code == 0, r.output

@@ -263,7 +263,7 @@ def test_ctrl_c_in_the_launcher_stops_cleanly_with_a_summary(tmp_path, hydro_cac
     proc.send_signal(signal.SIGINT)
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 1, out
-    assert "INCOMPLETE" in out
+    assert "INCOMPLETE" in out, out
     import json
     s = json.loads((tmp_path / "s.json").read_text())
     assert not s["complete"] and 0 < s["steps"] < 1200

@@ -1,7 +1,7 @@
 """``oswec array``: arrays of flaps (multi-body BEM, coupled time domain, interaction factor).
 
     oswec array hydro --array config/devices/arrays/wecsim_oswec_row3.yaml
-    oswec array simulate --array FILE [--hs 2 --tp 8 | --regular --height 1 --period 8] [--json F]
+    oswec array simulate --array FILE [--wave irregular --hs 2 --tp 8 | --height 1 --period 8] [--json F]
     oswec array sweep --array FILE --gaps 2,5,10,20,40 [--tp 6,8,10] [--hs 1] [--heading 0] [--out DIR]
 
 and ``oswec aep --array FILE`` (:func:`run_aep`). Exit status 0 ok, 2 bad input, 1 a run that failed.
@@ -18,6 +18,9 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
+
+from ..config import SpectrumKind, WaveSpec
+from .simulate import WaveKind, field_help
 
 ARRAY_OPTION = typer.Option(..., "--array", "-a", help="array file, e.g. config/devices/arrays/wecsim_oswec_row3.yaml")
 CACHE_OPTION = typer.Option(None, "--cache-dir", help="hydro cache folder (default $OSWEC_HYDRO_CACHE)")
@@ -98,34 +101,36 @@ def hydro_command(array_file: Path = ARRAY_OPTION, force: bool = typer.Option(Fa
 
 def simulate_command(
     array_file: Path = ARRAY_OPTION,
-    regular: bool = typer.Option(False, "--regular", help="a regular wave (--height, --period)"),
-    height: float = typer.Option(1.0, "--height", help="regular wave height [m]"),
-    period: float = typer.Option(8.0, "--period", help="regular wave period [s]"),
-    hs: float = typer.Option(2.0, "--hs", help="significant wave height [m]"),
-    tp: float = typer.Option(8.0, "--tp", help="peak period [s]"),
-    heading: float = typer.Option(0.0, "--heading", help="wave direction [rad] (one of the BEM's)"),
-    seed: int = typer.Option(0, "--seed", help="wave phase seed"),
+    wave: WaveKind = typer.Option("regular", "--wave", help="regular or irregular waves"),
+    height: Optional[float] = typer.Option(None, "--height", help=field_help(WaveSpec, "height", "needed by --wave regular")),
+    period: Optional[float] = typer.Option(None, "--period", help=field_help(WaveSpec, "period", "needed by --wave regular")),
+    hs: Optional[float] = typer.Option(None, "--hs", help=field_help(WaveSpec, "hs", "needed by --wave irregular")),
+    tp: Optional[float] = typer.Option(None, "--tp", help=field_help(WaveSpec, "tp", "needed by --wave irregular")),
+    spectrum: Optional[SpectrumKind] = typer.Option(None, "--spectrum", help=field_help(WaveSpec, "spectrum")),
+    seed: Optional[int] = typer.Option(None, "--seed", help=field_help(WaveSpec, "seed")),
+    n_components: Optional[int] = typer.Option(None, "--n-components", help=field_help(WaveSpec, "n_components")),
+    ramp: Optional[float] = typer.Option(None, "--ramp", help=field_help(WaveSpec, "ramp_time", "power is averaged after it")),
+    direction: Optional[float] = typer.Option(None, "--direction", help=field_help(WaveSpec, "direction", "one of the BEM's")),
     duration: float = typer.Option(400.0, "--duration", help="simulated time [s]"),
     dt: float = typer.Option(0.1, "--dt", help="time step [s]"),
-    ramp: float = typer.Option(100.0, "--ramp", help="wave ramp [s]; power is averaged after it"),
     json_out: Optional[Path] = typer.Option(None, "--json", help="write the summary as JSON"),
     out: Optional[Path] = typer.Option(None, "--out", help="write the time series (NetCDF, dims time x flap)"),
     cache_dir: Optional[Path] = CACHE_OPTION,
     progress: bool = typer.Option(True, "--progress/--no-progress", help="progress bars"),
 ) -> None:
-    """Run the array headless, each flap with its own PTO; per-flap power and q against the flap alone."""
+    """Run the array headless, each flap with its own PTO; per-flap power and q against the flap alone.
+    The sea options are ``oswec simulate``'s (a :class:`oswec_ros.config.WaveSpec`), as the twin's sea_state."""
     from ..array.run import array_ptos, simulate_array
     from ..chain import simulate
     from ..dynamics import DivergenceError
     from ..pto import pto_from_config
-    from ..waves import irregular_wave, regular_wave
+    from .simulate import wave_spec
 
     try:
         array, hydro, isolated = _hydro(array_file, cache_dir, progress)
-        depth = hydro.water_depth
-        band = {"omega_min": float(hydro.omega[0]), "omega_max": float(hydro.omega[-1])}  # the spectrum in the BEM band
-        wave = regular_wave(height, period, direction=heading, ramp_time=ramp, water_depth=depth) if regular else \
-            irregular_wave(hs, tp, seed=seed, direction=heading, ramp_time=ramp, water_depth=depth, **band)
+        wave = wave_spec(wave, height=height, period=period, hs=hs, tp=tp, spectrum=spectrum, seed=seed,
+                         n_components=n_components, ramp_time=ramp, direction=direction
+                         ).build(water_depth=hydro.water_depth)
         result = simulate_array(hydro, wave, array_ptos(array, hydro), duration, dt)
         alone = [simulate(isolated, wave, pto_from_config(cfg, isolated), duration, dt).summary.power.mean_power
                  for cfg in array.ptos]

@@ -73,7 +73,7 @@ def pto_config(device, **options) -> PtoConfig:
     return _build(PtoConfig, PTO_FLAGS, {**device.pto.model_dump(), **given})
 
 
-def _help(model, field: str, default: str = "") -> str:
+def field_help(model, field: str, default: str = "") -> str:
     """An option's help: the field's description (with its unit) and its default."""
     f = next(f for f in field_schemas(model) if f.name == field)
     off = f"; {OFF} = none" if f.optional else ""
@@ -182,28 +182,28 @@ def run(device: Path, *, wave: str = "regular", height=None, period=None, hs=Non
 def command(
     device: Path = typer.Option(..., "--device", "-d", help="device YAML, e.g. config/devices/wecsim_oswec.yaml"),
     wave: WaveKind = typer.Option("regular", "--wave", help="regular or irregular waves"),
-    height: Optional[float] = typer.Option(None, "--height", help=_help(WaveSpec, "height", "needed by --wave regular")),
-    period: Optional[float] = typer.Option(None, "--period", help=_help(WaveSpec, "period", "needed by --wave regular")),
-    hs: Optional[float] = typer.Option(None, "--hs", help=_help(WaveSpec, "hs", "needed by --wave irregular")),
-    tp: Optional[float] = typer.Option(None, "--tp", help=_help(WaveSpec, "tp", "needed by --wave irregular")),
-    spectrum: Optional[SpectrumKind] = typer.Option(None, "--spectrum", help=_help(WaveSpec, "spectrum")),
-    gamma: Optional[float] = typer.Option(None, "--gamma", help=_help(WaveSpec, "gamma")),
-    seed: Optional[int] = typer.Option(None, "--seed", help=_help(WaveSpec, "seed")),
-    n_components: Optional[int] = typer.Option(None, "--n-components", help=_help(WaveSpec, "n_components")),
+    height: Optional[float] = typer.Option(None, "--height", help=field_help(WaveSpec, "height", "needed by --wave regular")),
+    period: Optional[float] = typer.Option(None, "--period", help=field_help(WaveSpec, "period", "needed by --wave regular")),
+    hs: Optional[float] = typer.Option(None, "--hs", help=field_help(WaveSpec, "hs", "needed by --wave irregular")),
+    tp: Optional[float] = typer.Option(None, "--tp", help=field_help(WaveSpec, "tp", "needed by --wave irregular")),
+    spectrum: Optional[SpectrumKind] = typer.Option(None, "--spectrum", help=field_help(WaveSpec, "spectrum")),
+    gamma: Optional[float] = typer.Option(None, "--gamma", help=field_help(WaveSpec, "gamma")),
+    seed: Optional[int] = typer.Option(None, "--seed", help=field_help(WaveSpec, "seed")),
+    n_components: Optional[int] = typer.Option(None, "--n-components", help=field_help(WaveSpec, "n_components")),
     discretisation: Optional[DiscretisationKind] = typer.Option(None, "--discretisation",
-                                                                help=_help(WaveSpec, "discretisation")),
-    ramp: Optional[float] = typer.Option(None, "--ramp", help=_help(WaveSpec, "ramp_time")
+                                                                help=field_help(WaveSpec, "discretisation")),
+    ramp: Optional[float] = typer.Option(None, "--ramp", help=field_help(WaveSpec, "ramp_time")
                                          + "; the power window starts there"),
-    direction: Optional[float] = typer.Option(None, "--direction", help=_help(WaveSpec, "direction")),
+    direction: Optional[float] = typer.Option(None, "--direction", help=field_help(WaveSpec, "direction")),
     duration: float = typer.Option(400.0, "--duration", help="simulated time [s]"),
     dt: float = typer.Option(0.1, "--dt", help="time step [s]"),
-    pto: Optional[PtoKind] = typer.Option(None, "--pto", help=_help(PtoConfig, "kind", "default: the device's pto.kind")),
-    damping: Optional[float] = typer.Option(None, "--damping", help=_help(PtoConfig, "damping", "default: the device's")),
-    stiffness: Optional[float] = typer.Option(None, "--stiffness", help=_help(PtoConfig, "stiffness", "default: the device's")),
+    pto: Optional[PtoKind] = typer.Option(None, "--pto", help=field_help(PtoConfig, "kind", "default: the device's pto.kind")),
+    damping: Optional[float] = typer.Option(None, "--damping", help=field_help(PtoConfig, "damping", "default: the device's")),
+    stiffness: Optional[float] = typer.Option(None, "--stiffness", help=field_help(PtoConfig, "stiffness", "default: the device's")),
     torque_limit: Optional[float] = typer.Option(None, "--torque-limit",
-                                                 help=_help(PtoConfig, "torque_limit", "default: the device's")),
+                                                 help=field_help(PtoConfig, "torque_limit", "default: the device's")),
     stroke_limit: Optional[float] = typer.Option(None, "--stroke-limit",
-                                                 help=_help(PtoConfig, "stroke_limit", "default: the device's")),
+                                                 help=field_help(PtoConfig, "stroke_limit", "default: the device's")),
     drag: float = typer.Option(0.0, "--drag", help="quadratic drag coefficient [N m s^2/rad^2] (0 = off)"),
     radiation: RadiationKind = typer.Option("convolution", "--radiation",
                                             help="radiation memory: kernel convolution or a state-space fit"),

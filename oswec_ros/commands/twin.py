@@ -225,7 +225,9 @@ class TwinCommand:
         cfg = launch.TwinConfig(self.config, overrides, controller=self.with_controller)
         env = launch.ros_environment(domain_id)
         params = launch.checked_node_params(cfg, tuple(extra) + (("rerun_bridge",) if self.target else ()))
-        self.console.print(f"[bold]hydro database[/] for {params.get('device')}")
+        if self.in_process:
+            launch.refuse_array_in_process(cfg)
+        self.console.print(f"[bold]hydro database[/] for {params.get('array') or params.get('device')}")
         with progress_bar() as progress:
             launch.prepare_hydro(params, progress)
         if self.target is not None:

@@ -22,6 +22,7 @@ import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -256,6 +257,8 @@ def run(node_name: str, cls: type[TwinNode], args: list[str] | None = None) -> i
         executor.add_node(node)
         while rclpy.ok() and not getattr(node, "done", False):
             executor.spin_once(timeout_sec=0.1)
+        if rclpy.ok():
+            wait_for_acks(node.publishers)
     except ParameterError as e:
         print(f"error: {e}", file=sys.stderr)
         code = 2
@@ -278,6 +281,15 @@ def run(node_name: str, cls: type[TwinNode], args: list[str] | None = None) -> i
 
 
 TEARDOWN_GRACE = 3.0  # [s] for rclpy's teardown once the node has finished (its outputs are written)
+ACK_TIMEOUT = 5.0     # [s] at the end, for reliable subscribers to acknowledge the last messages
+
+
+def wait_for_acks(publishers) -> None:
+    """Let every reliable subscriber acknowledge what ``publishers`` sent (up to ACK_TIMEOUT each):
+    a process that ends at once can take the run's last messages with it, unsent to a reader that
+    lags (a recorder on a loaded machine: CI once lost the last 167 steps of an array run so)."""
+    for pub in publishers:
+        pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
 
 
 def _exit_after_teardown(node_name: str, code: int, executor, node) -> None:

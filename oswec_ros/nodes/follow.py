@@ -10,6 +10,7 @@ import time
 
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from ..record.schema import base_topic
 from .base import BatchReader, Param, positive
 
 # flap_dynamics starts once every follower listens to one of these; a follower subscribes to them
@@ -51,9 +52,11 @@ class FollowsRun:
         """``subscriptions``: topic -> (message class, ``handler(msg, info)``, qos, raw)."""
         self._reader = BatchReader(self, self._poll)
         self._subs: list = []
-        self._pending = {t: subscriptions[t] for t in RUN_TOPICS if t in subscriptions}
+        # an array's flap states too (/flap_N/flap_state), /clock last
+        run_topics = sorted((t for t in subscriptions if base_topic(t) in RUN_TOPICS), key=lambda t: t == "/clock")
+        self._pending = {t: subscriptions[t] for t in run_topics}
         for topic, args in subscriptions.items():
-            if topic not in RUN_TOPICS:
+            if topic not in self._pending:
                 self._subscribe(topic, args)
         self._early = list(self._subs)
         self._follow_since, self._matched_at = time.monotonic(), None

@@ -467,6 +467,13 @@ def run_processes(cfg: TwinConfig, *, work_dir: Path, env: dict, extra_nodes: tu
     return TwinRun(summary, {n: p.returncode for n, p in nodes.procs.items()}, work_dir, dict(nodes.logs), problem)
 
 
+def refuse_array_in_process(cfg: TwinConfig) -> None:
+    """TwinError for an array: its controllers are one process each, in their flaps' namespaces."""
+    if cfg.n_flaps() is not None:
+        raise TwinError("an array runs one controller per flap, each in its namespace: one process per node "
+                        "(leave out --in-process)")
+
+
 def run_in_process(cfg: TwinConfig, *, work_dir: Path, extra_nodes: tuple[str, ...] = (),
                    env: dict | None = None) -> TwinRun:
     """Run every node in this process, on one executor (no inter-process transport);
@@ -475,9 +482,7 @@ def run_in_process(cfg: TwinConfig, *, work_dir: Path, extra_nodes: tuple[str, .
 
     from .base import make_executor
 
-    if cfg.n_flaps() is not None:
-        raise TwinError("an array runs one controller per flap, each in its namespace: one process per node "
-                        "(leave out --in-process)")
+    refuse_array_in_process(cfg)
     run_id = _run_id(cfg)
     params_file, summary_path = _write_params(cfg, work_dir, extra_nodes, run_id)
     if env is not None:

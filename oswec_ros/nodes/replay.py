@@ -22,7 +22,6 @@ from typing import Iterator
 
 import rclpy
 from builtin_interfaces.msg import Time
-from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
@@ -30,10 +29,9 @@ from rosgraph_msgs.msg import Clock
 from ..progress import Progress, report
 from ..record import Bag, BagError, run_id_of
 from ..rosenv import apply_defaults
-from .base import message_class, not_yet_listening
+from .base import message_class, not_yet_listening, wait_for_acks
 
 WAIT_TIMEOUT = 30.0  # [s] for the nodes of ``wait_for``
-ACK_TIMEOUT = 5.0    # [s] at the end, for reliable subscribers to acknowledge the last messages
 
 
 @dataclass
@@ -136,8 +134,7 @@ class Player:
         stats.sim_start = (sim0 or 0) * 1e-9
         stats.wall_time = time.perf_counter() - wall0
         if rclpy.ok():  # (Ctrl-C shuts the context down)
-            for pub in self.publishers.values():
-                pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
+            wait_for_acks(self.publishers.values())
         return stats
 
     def destroy(self) -> None:
