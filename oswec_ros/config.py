@@ -69,14 +69,14 @@ class ConfigError(ValueError):
     """A configuration file is missing, malformed or fails validation."""
 
 
-class _Strict(BaseModel):
+class StrictModel(BaseModel):
     """Base model: unknown keys are errors, values are immutable."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 # --------------------------------------------------------------------- sites
-class Box(_Strict):
+class Box(StrictModel):
     """Selection box in geographic coordinates [degrees]."""
 
     lon_min: float = Field(ge=-180, le=180)
@@ -97,7 +97,7 @@ class Box(_Strict):
         return (lon >= self.lon_min) & (lon <= self.lon_max) & (lat >= self.lat_min) & (lat <= self.lat_max)
 
 
-class Site(_Strict):
+class Site(StrictModel):
     """A port and the box of hindcast points that represent it."""
 
     name: str
@@ -105,7 +105,7 @@ class Site(_Strict):
     box: Box
 
 
-class SitesConfig(_Strict):
+class SitesConfig(StrictModel):
     """``config/sites.yaml``: the study's ports."""
 
     rho: float = Field(1025.0, gt=0, description="sea water density [kg/m^3]")
@@ -121,7 +121,7 @@ class SitesConfig(_Strict):
 
 
 # ------------------------------------------------------------------- devices
-class FlapGeometry(_Strict):
+class FlapGeometry(StrictModel):
     """The flap: a box pitching about the y axis through its hinge.
 
     With a base, the box reaches down to ``base_gap`` above the base top: 0 (the
@@ -139,7 +139,7 @@ class FlapGeometry(_Strict):
     stl: Path | None = Field(None, description="mesh file used instead of the generated box [-]")
 
 
-class BaseGeometry(_Strict):
+class BaseGeometry(StrictModel):
     """The fixed base under the hinge (a box resting on the seabed)."""
 
     width: float = Field(18.0, gt=0, description="base width along y [m]")
@@ -149,7 +149,7 @@ class BaseGeometry(_Strict):
     present: bool = Field(True, description="whether the base is in the BEM model [-]")
 
 
-class MassProperties(_Strict):
+class MassProperties(StrictModel):
     """Rigid-body properties of the flap."""
 
     mass: float = Field(gt=0, description="flap mass [kg]")
@@ -157,7 +157,7 @@ class MassProperties(_Strict):
     pitch_inertia_cog: float = Field(gt=0, description="pitch inertia about the centre of gravity [kg m^2]")
 
 
-class PtoConfig(_Strict):
+class PtoConfig(StrictModel):
     """Power take-off at the hinge: a law of :data:`oswec_ros.pto.PTO_KINDS` and its limits."""
 
     kind: PtoKind = Field("damper", description="control law [-]")
@@ -167,7 +167,7 @@ class PtoConfig(_Strict):
     stroke_limit: float | None = Field(None, gt=0, description="pitch end stop [rad]")
 
 
-class HydroSettings(_Strict):
+class HydroSettings(StrictModel):
     """BEM settings: everything that changes the hydro database."""
 
     rho: float = Field(1000.0, gt=0, description="water density [kg/m^3]")
@@ -187,7 +187,7 @@ class HydroSettings(_Strict):
         return self
 
 
-class DeviceConfig(_Strict):
+class DeviceConfig(StrictModel):
     """``config/devices/<name>.yaml``: one flap design at one water depth."""
 
     name: str = Field(description="device name [-]")
@@ -243,7 +243,7 @@ class DeviceConfig(_Strict):
 
 
 # ---------------------------------------------------------------- sea state
-class WaveSpec(_Strict):
+class WaveSpec(StrictModel):
     """A sea state to synthesise: a regular wave, or an irregular sea from a spectrum.
 
     Used by ``oswec simulate``, the ``sea_state`` node and the studies, so that
@@ -346,7 +346,7 @@ def field_errors(model: type[BaseModel], err: ValidationError, names: Mapping[st
 M = TypeVar("M", bound=BaseModel)
 
 
-def _format_errors(path: Path, err: ValidationError) -> str:
+def format_errors(path: Path, err: ValidationError) -> str:
     lines = []
     for e in err.errors():
         key = ".".join(str(p) for p in e["loc"]) or "<top level>"
@@ -392,7 +392,7 @@ def load_yaml(path: str | Path, model: type[M]) -> M:
     try:
         obj = model.model_validate(data)
     except ValidationError as e:
-        raise ConfigError(_format_errors(path, e)) from None
+        raise ConfigError(format_errors(path, e)) from None
     return obj
 
 

@@ -327,7 +327,7 @@ def test_a_full_disk_is_said_the_bag_finalised_and_the_summary_written(tmp_path,
     assert "disk full" in err and "recovered" in err
     assert Bag(bag_dir).finished and Bag(bag_dir).message_counts() == {"/clock": 200}
     assert (bag_dir / "summary.json").exists()
-    cmd._clean_up(twin._Stopped())
+    cmd._clean_up(twin.Stopped())
     assert not work.exists()
 
 
@@ -345,7 +345,7 @@ def test_a_complete_run_with_faults_exits_3_unless_allowed(tmp_path):
     assert cmd._report(faulted, None, allow_faults=False) == twin.EXIT_FAULTS == 3
     assert cmd._report(dead_node, None, allow_faults=False) == 3
     assert cmd._report(faulted, None, allow_faults=True) == 0
-    cmd._clean_up(twin._Stopped())
+    cmd._clean_up(twin.Stopped())
 
 
 @pytest.mark.parametrize("args,expect", [

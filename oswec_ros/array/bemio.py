@@ -21,8 +21,8 @@ import numpy as np
 
 from ..hydro.adapter import EXCITATION_T_END, IRF_T_END
 from ..hydro.bem import RIGID_DOFS
-from ..hydro.bemio import (BEMIO_EX_NT, BEMIO_IRF_NT, HydroFileError, _col, _get, _json_default, _open, _put,
-                           _scalar, _text, _write_fixed_body, write_simulation_parameters)
+from ..hydro.bemio import (BEMIO_EX_NT, BEMIO_IRF_NT, HydroFileError, matlab_column, read_dataset, json_default, open_h5, put_dataset,
+                           matlab_scalar, put_text, write_fixed_body, write_simulation_parameters)
 from ..hydro.irf import excitation_irf, fine_damping, radiation_irf
 from .bem import dof_name
 from .coefficients import ArrayHydro
@@ -79,18 +79,18 @@ def write_array_bemio_h5(path, ds, ah: ArrayHydro) -> Path:
     k_all = radiation_irf(w, b_all.reshape(-1, len(w)).T, t_k).T.reshape(b_all.shape[:3] + (len(t_k),))
     t_ex = np.linspace(-EXCITATION_T_END, EXCITATION_T_END, BEMIO_EX_NT)
     with h5py.File(path, "w") as f:
-        _text(f, "bem_data/code", "CAPYTAINE")
+        put_text(f, "bem_data/code", "CAPYTAINE")
         write_simulation_parameters(f, g=g, rho=rho, omega=w, water_depth=info["water_depth"],
                                     directions=ah.wave_direction)
         for i, body in enumerate(flap_bodies):
             _write_flap_body(f, body, i, ds, info, a_all[i], a_inf[i], b_all[i], k_all[i], w, t_k, t_ex, fin, order)
         for i, body in enumerate(base_bodies):
             x, y = ah.positions[i]
-            _write_fixed_body(f, body, {"disp_vol": base["disp_vol"], "cb": np.add(base["cb"], [x, y, 0.0]).tolist(),
+            write_fixed_body(f, body, {"disp_vol": base["disp_vol"], "cb": np.add(base["cb"], [x, y, 0.0]).tolist(),
                                         "origin": np.add(base["origin"], [x, y, 0.0]).tolist()})
         _write_array(f, ah)
         f.attrs["oswec_ros_hash"] = ah.meta.get("hash", "")
-        f.attrs["oswec_ros_meta"] = json.dumps(ah.meta, default=_json_default)
+        f.attrs["oswec_ros_meta"] = json.dumps(ah.meta, default=json_default)
     return path
 
 
@@ -99,23 +99,23 @@ def _write_flap_body(f, body, i, ds, info, a_all, a_inf, b_all, k_all, w, t_k, t
     hst = info["hydrostatics"]
     x, y = info["positions"][i]
     p, c = f"body{body}/properties/", f"body{body}/hydro_coeffs/"
-    _text(f, p + "name", f"flap{i + 1}")
-    _put(f, p + "body_number", _scalar(body), "Number of rigid body from the BEM simulation")
-    _put(f, p + "cb", _col(np.add(hst["cb"], [x, y, 0.0])), "Center of buoyancy", "m")
-    _put(f, p + "cg", _col([x, y, info["cog_z"]]), "Center of gravity", "m")
-    _put(f, p + "disp_vol", _scalar(hst["disp_vol"]), "Displaced volume", "m^3")
-    _put(f, p + "dof", _scalar(6), "Degrees of freedom")
-    _put(f, p + "dof_start", _scalar(6 * body - 5), "Degrees of freedom")
-    _put(f, p + "dof_end", _scalar(6 * body), "Degrees of freedom")
-    _put(f, c + "linear_restoring_stiffness", np.asarray(hst["C6"]) / (rho * g),
+    put_text(f, p + "name", f"flap{i + 1}")
+    put_dataset(f, p + "body_number", matlab_scalar(body), "Number of rigid body from the BEM simulation")
+    put_dataset(f, p + "cb", matlab_column(np.add(hst["cb"], [x, y, 0.0])), "Center of buoyancy", "m")
+    put_dataset(f, p + "cg", matlab_column([x, y, info["cog_z"]]), "Center of gravity", "m")
+    put_dataset(f, p + "disp_vol", matlab_scalar(hst["disp_vol"]), "Displaced volume", "m^3")
+    put_dataset(f, p + "dof", matlab_scalar(6), "Degrees of freedom")
+    put_dataset(f, p + "dof_start", matlab_scalar(6 * body - 5), "Degrees of freedom")
+    put_dataset(f, p + "dof_end", matlab_scalar(6 * body), "Degrees of freedom")
+    put_dataset(f, c + "linear_restoring_stiffness", np.asarray(hst["C6"]) / (rho * g),
          "Hydrostatic stiffness matrix (normalized by rho*g)", "N/m")
-    _put(f, c + "added_mass/inf_freq", a_inf / rho, "Infinite frequency added mass (normalized by rho)", "kg")
-    _put(f, c + "added_mass/all", a_all / rho, "Added mass (normalized by rho)", "kg")
-    _put(f, c + "radiation_damping/all", b_all / (rho * w), "Radiation damping (normalized by rho*w)", "N-s/m")
+    put_dataset(f, c + "added_mass/inf_freq", a_inf / rho, "Infinite frequency added mass (normalized by rho)", "kg")
+    put_dataset(f, c + "added_mass/all", a_all / rho, "Added mass (normalized by rho)", "kg")
+    put_dataset(f, c + "radiation_damping/all", b_all / (rho * w), "Radiation damping (normalized by rho*w)", "N-s/m")
     r = c + "radiation_damping/impulse_response_fun/"
-    _put(f, r + "K", k_all / rho, "Impulse response function")
-    _put(f, r + "t", _col(t_k), "Time vector for the impulse resonse function", "s")
-    _put(f, r + "w", _col(fine_damping(w, b_all[4, 6 * (body - 1) + 4])[0]),
+    put_dataset(f, r + "K", k_all / rho, "Impulse response function")
+    put_dataset(f, r + "t", matlab_column(t_k), "Time vector for the impulse resonse function", "s")
+    put_dataset(f, r + "w", matlab_column(fine_damping(w, b_all[4, 6 * (body - 1) + 4])[0]),
          "Interpolated frequencies used to compute the impulse response function", "rad/s")
     rows = [dof_name(i, d) for d in RIGID_DOFS]
     e = c + "excitation/"
@@ -123,17 +123,17 @@ def _write_flap_body(f, body, i, ds, info, a_all, a_inf, b_all, k_all, w, t_k, t
                               ("froude-krylov/", "Froude_Krylov_force", "Froude-Krylov")):
         da = ds[var].sel(influenced_dof=rows).transpose("influenced_dof", "wave_direction", "omega")
         xn = np.conj(np.asarray(da.values)[:, :, fin][:, :, order]) / (rho * g)  # e^{+iwt}
-        _put(f, e + group + "re", xn.real, f"Real component of {label} force (normalized by rho*g)", "N")
-        _put(f, e + group + "im", xn.imag, f"Imaginary component of {label} force (normalized by rho*g)", "N")
-        _put(f, e + group + "mag", np.abs(xn), f"Magnitude of {label} force (normalized by rho*g)", "N")
-        _put(f, e + group + "phase", np.angle(xn), f"Phase angle of {label} force", "rad")
+        put_dataset(f, e + group + "re", xn.real, f"Real component of {label} force (normalized by rho*g)", "N")
+        put_dataset(f, e + group + "im", xn.imag, f"Imaginary component of {label} force (normalized by rho*g)", "N")
+        put_dataset(f, e + group + "mag", np.abs(xn), f"Magnitude of {label} force (normalized by rho*g)", "N")
+        put_dataset(f, e + group + "phase", np.angle(xn), f"Phase angle of {label} force", "rad")
         if not group:
             nb = xn.shape[1]
             fx = excitation_irf(w, (xn * rho * g).reshape(6 * nb, -1).T, t_ex).T.reshape(6, nb, len(t_ex))
     ei = e + "impulse_response_fun/"
-    _put(f, ei + "f", fx / (rho * g), "Impulse response function")
-    _put(f, ei + "t", _col(t_ex), "Time vector for the impulse resonse function", "s")
-    _put(f, ei + "w", _col(np.linspace(w[0], w[-1], 2000)),
+    put_dataset(f, ei + "f", fx / (rho * g), "Impulse response function")
+    put_dataset(f, ei + "t", matlab_column(t_ex), "Time vector for the impulse resonse function", "s")
+    put_dataset(f, ei + "w", matlab_column(np.linspace(w[0], w[-1], 2000)),
          "Interpolated frequencies used to compute the impulse response function", "rad/s")
 
 
@@ -142,26 +142,26 @@ def _write_array(f, ah: ArrayHydro):
     g.attrs["description"] = ("N flaps, each pitching about its own hinge; [w, i, j] = on flap i from flap j; "
                               "excitation [w, direction, flap]; SI units, e^{+i w t}")
     for name, units in {**_FIELDS, **_SCALARS}.items():
-        _put(g, name, getattr(ah, name), name.replace("_", " "), units)
+        put_dataset(g, name, getattr(ah, name), name.replace("_", " "), units)
     for name, units in _COMPLEX.items():
         v = np.asarray(getattr(ah, name))
-        _put(g, name + "_re", v.real, f"real part of {name} per unit wave amplitude", units)
-        _put(g, name + "_im", v.imag, f"imaginary part of {name} per unit wave amplitude", units)
+        put_dataset(g, name + "_re", v.real, f"real part of {name} per unit wave amplitude", units)
+        put_dataset(g, name + "_im", v.imag, f"imaginary part of {name} per unit wave amplitude", units)
 
 
 def read_array_h5(path, *, expected_hash: str | None = None) -> ArrayHydro:
     """The :class:`ArrayHydro` of an array database file (``/array``); :class:`HydroFileError` when the
     file is missing, corrupt, lacks the group, or (with ``expected_hash``) was made for another array."""
     path = Path(path)
-    with _open(path) as f:
+    with open_h5(path) as f:
         stored = f.attrs.get("oswec_ros_hash", None)
         stored = stored.decode() if isinstance(stored, bytes) else stored
         if expected_hash is not None and stored != expected_hash:
             raise HydroFileError(f"{path}: database hash {stored!r} does not match the array ({expected_hash!r})")
-        kw = {name: np.asarray(_get(f, f"array/{name}", path), float) for name in _FIELDS}
-        kw.update({name: float(_get(f, f"array/{name}", path)) for name in _SCALARS})
+        kw = {name: np.asarray(read_dataset(f, f"array/{name}", path), float) for name in _FIELDS}
+        kw.update({name: float(read_dataset(f, f"array/{name}", path)) for name in _SCALARS})
         for name in _COMPLEX:
-            kw[name] = _get(f, f"array/{name}_re", path) + 1j * _get(f, f"array/{name}_im", path)
+            kw[name] = read_dataset(f, f"array/{name}_re", path) + 1j * read_dataset(f, f"array/{name}_im", path)
         meta = json.loads(f.attrs.get("oswec_ros_meta", "{}"))
     n, nw = len(kw["positions"]), len(kw["omega"])
     if kw["added_mass"].shape != (nw, n, n) or kw["excitation"].shape[::2] != (nw, n):

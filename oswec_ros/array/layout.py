@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 from pydantic import Field, ValidationError, model_validator
 
-from ..config import (ConfigError, DeviceConfig, PtoConfig, _format_errors, _Strict, load_device, load_yaml,
+from ..config import (ConfigError, DeviceConfig, PtoConfig, format_errors, StrictModel, load_device, load_yaml,
                       resolve_data_path)
 
 #: most flaps an array may hold (the multi-body BEM grows as N^2 in memory, N^3 in time)
@@ -27,7 +27,7 @@ MAX_FLAPS = 5
 FOOTPRINT_TOL = 1e-6
 
 
-class RowLayout(_Strict):
+class RowLayout(StrictModel):
     """A transverse row: ``count`` flaps along y at x = ``x``, centred on y = 0."""
 
     count: int = Field(ge=1, le=MAX_FLAPS, description="number of flaps [-]")
@@ -35,7 +35,7 @@ class RowLayout(_Strict):
     x: float = Field(0.0, description="x of the row [m]")
 
 
-class FlapPlacement(_Strict):
+class FlapPlacement(StrictModel):
     """One flap of an x-y layout: its hinge-axis centre and optionally its own PTO."""
 
     x: float = Field(0.0, description="x of the flap centre [m]")
@@ -43,7 +43,7 @@ class FlapPlacement(_Strict):
     pto: PtoConfig | None = Field(None, description="this flap's PTO (default: the array's / device's) [-]")
 
 
-class HydroOverrides(_Strict):
+class HydroOverrides(StrictModel):
     """BEM settings of the array that replace the device's (unset: the device's)."""
 
     omega_min: float | None = Field(None, gt=0, description="lowest BEM frequency [rad/s]")
@@ -54,7 +54,7 @@ class HydroOverrides(_Strict):
     lid: bool | None = Field(None, description="lid on the free surface against irregular frequencies [-]")
 
 
-class ArrayConfig(_Strict):
+class ArrayConfig(StrictModel):
     """``config/devices/arrays/<name>.yaml``: N copies of one flap design."""
 
     name: str = Field(description="array name [-]")
@@ -129,7 +129,7 @@ def _array_device(device: DeviceConfig, overrides: HydroOverrides) -> DeviceConf
     try:
         hydro = device.hydro.model_validate({**device.hydro.model_dump(), **update})
     except ValidationError as e:
-        raise ConfigError(_format_errors(Path("hydro"), e)) from None
+        raise ConfigError(format_errors(Path("hydro"), e)) from None
     return device.model_copy(update={"hydro": hydro})
 
 

@@ -44,7 +44,7 @@ class TwinRunner:
         from rich.console import Console
 
         from ..control.score import ScoredRun
-        from .twin import DEFAULT_CONFIG, EXIT_FAULTS, TwinCommand, _controller_overrides, _reserve, _Stopped
+        from .twin import DEFAULT_CONFIG, EXIT_FAULTS, Stopped, TwinCommand, controller_overrides, reserve_bag_folder
 
         log = Console(file=io.StringIO(), width=200)
         work = Path(tempfile.mkdtemp(prefix="oswec-score-"))
@@ -56,12 +56,12 @@ class TwinRunner:
             overrides.append(f"pto_controller.pto.{field}={value if math.isfinite(value) else 0.0}")
         if math.isfinite(limits.torque_limit):  # and the plant's: every command held to it
             overrides.append(f"flap_dynamics.torque_limit={limits.torque_limit}")
-        overrides += _controller_overrides(spec, self.pairs, False)
+        overrides += controller_overrides(spec, self.pairs, False)
         bag = self.bags / name
         try:
-            _reserve(log, bag)
+            reserve_bag_folder(log, bag)
             code = TwinCommand(log, DEFAULT_CONFIG, name, bag, None, False, False).execute(
-                overrides, None, work / "summary.json", False, _Stopped())
+                overrides, None, work / "summary.json", False, Stopped())
         except typer.Exit as e:
             code = e.exit_code
         try:

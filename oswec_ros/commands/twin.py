@@ -96,17 +96,17 @@ def twin(
         name = _run_name(name)
         _check_finite("--duration", duration)
         target = viz.RerunTarget.parse(rerun, rerun_url) if rerun else None
-        controller_overrides = _controller_overrides(controller, controller_param, no_controller)
+        controller_args = controller_overrides(controller, controller_param, no_controller)
         plant_overrides = _plant_overrides(device, array)
     except ValueError as e:
         _error(console, e)
         raise typer.Exit(EXIT_REFUSED)
     bag_dir = (bags / name).resolve()
     if record:
-        _reserve(console, bag_dir)
+        reserve_bag_folder(console, bag_dir)
     run = TwinCommand(console, config, name, bag_dir if record else None, target, in_process, keep)
     run.with_controller = not no_controller
-    overrides = plant_overrides + _overrides(set_, mode, duration, output) + controller_overrides
+    overrides = plant_overrides + _overrides(set_, mode, duration, output) + controller_args
     if standard_topics or foxglove:
         run.extra_followers = ("standard_topics",)
         overrides += [f"standard_topics.foxglove_port={foxglove}"] if foxglove else []
@@ -135,7 +135,7 @@ def _check_finite(option: str, value: float | None) -> None:
         raise ValueError(f"{option} {value}: must be a finite number > 0 [s]")
 
 
-def _reserve(console, bag_dir: Path) -> None:
+def reserve_bag_folder(console, bag_dir: Path) -> None:
     """Create the bag folder, atomically: a name another run has taken is refused (exit 2)."""
     try:
         bag_dir.parent.mkdir(parents=True, exist_ok=True)
@@ -148,7 +148,7 @@ def _reserve(console, bag_dir: Path) -> None:
         raise typer.Exit(EXIT_REFUSED)
 
 
-class _Stopped:
+class Stopped:
     """Whether SIGTERM or SIGHUP came (then the viewer is not served on after the run)."""
     signum = None
 
@@ -157,7 +157,7 @@ class _Stopped:
 def _signals_as_interrupt():
     """SIGTERM and SIGHUP stop the run as Ctrl-C does (KeyboardInterrupt): nodes stopped cleanly,
     the summary of the part that ran printed, the viewer stopped."""
-    stopped = _Stopped()
+    stopped = Stopped()
 
     def interrupt(signum, frame):
         stopped.signum = signum
@@ -320,7 +320,7 @@ def _overrides(set_, mode, duration, output) -> list[str]:
     return overrides
 
 
-def _controller_overrides(controller: str | None, params: list[str], no_controller: bool) -> list[str]:
+def controller_overrides(controller: str | None, params: list[str], no_controller: bool) -> list[str]:
     """pto_controller's ``controller`` and ``controller_params`` from the options."""
     if no_controller and (controller or params):
         raise ValueError("--no-controller starts no pto_controller: --controller and --controller-param "

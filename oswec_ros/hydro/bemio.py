@@ -53,7 +53,7 @@ class HydroFileError(ValueError):
     """A hydro database file is missing, corrupt, or does not match the device."""
 
 
-def _json_default(o):
+def json_default(o):
     if isinstance(o, np.ndarray):
         return o.tolist()
     if isinstance(o, (np.floating, np.integer, np.bool_)):
@@ -61,23 +61,23 @@ def _json_default(o):
     return str(o)
 
 
-def _put(f, path, values, description="", units=""):
+def put_dataset(f, path, values, description="", units=""):
     dset = f.create_dataset(path, data=np.asarray(values))
     dset.attrs["description"] = description
     dset.attrs["units"] = units
     return dset
 
 
-def _col(v):
+def matlab_column(v):
     """MATLAB row vector (1 x n) as h5py sees it: shape (n, 1)."""
     return np.asarray(v, float).reshape(-1, 1)
 
 
-def _scalar(v):
+def matlab_scalar(v):
     return np.asarray([[v]], float)
 
 
-def _text(f, path, text):
+def put_text(f, path, text):
     f.create_dataset(path, data=np.bytes_(text))
 
 
@@ -85,13 +85,13 @@ def _text(f, path, text):
 def write_simulation_parameters(f, *, g: float, rho: float, omega, water_depth: float, directions) -> None:
     """BEMIO's ``simulation_parameters`` group: g [m/s^2], rho [kg/m^3], periods [s] and frequencies
     [rad/s] of ``omega``, water depth [m], wave directions (given in rad, stored in degrees)."""
-    _put(f, "simulation_parameters/scaled", _scalar(0))
-    _put(f, "simulation_parameters/g", _scalar(g), "Gravitational acceleration", "m/s^2")
-    _put(f, "simulation_parameters/rho", _scalar(rho), "Water density", "kg/m^3")
-    _put(f, "simulation_parameters/T", _col(2 * np.pi / omega), "Wave periods", "s")
-    _put(f, "simulation_parameters/w", _col(omega), "Wave frequencies", "rad/s")
-    _put(f, "simulation_parameters/water_depth", _scalar(water_depth), "Water depth", "m")
-    _put(f, "simulation_parameters/wave_dir", _col(np.degrees(directions)), "Wave direction", "deg")
+    put_dataset(f, "simulation_parameters/scaled", matlab_scalar(0))
+    put_dataset(f, "simulation_parameters/g", matlab_scalar(g), "Gravitational acceleration", "m/s^2")
+    put_dataset(f, "simulation_parameters/rho", matlab_scalar(rho), "Water density", "kg/m^3")
+    put_dataset(f, "simulation_parameters/T", matlab_column(2 * np.pi / omega), "Wave periods", "s")
+    put_dataset(f, "simulation_parameters/w", matlab_column(omega), "Wave frequencies", "rad/s")
+    put_dataset(f, "simulation_parameters/water_depth", matlab_scalar(water_depth), "Water depth", "m")
+    put_dataset(f, "simulation_parameters/wave_dir", matlab_column(np.degrees(directions)), "Wave direction", "deg")
 
 
 def write_bemio_h5(path, ds, h: HingeHydro) -> Path:
@@ -151,27 +151,27 @@ def write_bemio_h5(path, ds, h: HingeHydro) -> Path:
         return out
 
     with h5py.File(path, "w") as f:
-        _text(f, "bem_data/code", "CAPYTAINE")
-        _text(f, "body1/properties/name", str(info["meta"].get("device", "flap")))
+        put_text(f, "bem_data/code", "CAPYTAINE")
+        put_text(f, "body1/properties/name", str(info["meta"].get("device", "flap")))
         write_simulation_parameters(f, g=g, rho=rho, omega=w, water_depth=info["water_depth"], directions=dirs)
         p = "body1/properties/"
-        _put(f, p + "body_number", _scalar(1), "Number of rigid body from the BEM simulation")
-        _put(f, p + "cb", _col(hst["cb"]), "Center of buoyancy", "m")
-        _put(f, p + "cg", _col([0.0, 0.0, info["cog_z"]]), "Center of gravity", "m")
-        _put(f, p + "disp_vol", _scalar(hst["disp_vol"]), "Displaced volume", "m^3")
-        _put(f, p + "dof", _scalar(6), "Degrees of freedom")
-        _put(f, p + "dof_start", _scalar(1), "Degrees of freedom")
-        _put(f, p + "dof_end", _scalar(6), "Degrees of freedom")
+        put_dataset(f, p + "body_number", matlab_scalar(1), "Number of rigid body from the BEM simulation")
+        put_dataset(f, p + "cb", matlab_column(hst["cb"]), "Center of buoyancy", "m")
+        put_dataset(f, p + "cg", matlab_column([0.0, 0.0, info["cog_z"]]), "Center of gravity", "m")
+        put_dataset(f, p + "disp_vol", matlab_scalar(hst["disp_vol"]), "Displaced volume", "m^3")
+        put_dataset(f, p + "dof", matlab_scalar(6), "Degrees of freedom")
+        put_dataset(f, p + "dof_start", matlab_scalar(1), "Degrees of freedom")
+        put_dataset(f, p + "dof_end", matlab_scalar(6), "Degrees of freedom")
         c = "body1/hydro_coeffs/"
-        _put(f, c + "linear_restoring_stiffness", np.asarray(hst["C6"]) / (rho * g),
+        put_dataset(f, c + "linear_restoring_stiffness", np.asarray(hst["C6"]) / (rho * g),
              "Hydrostatic stiffness matrix (normalized by rho*g)", "N/m")
-        _put(f, c + "added_mass/inf_freq", cols(a_inf / rho), "Infinite frequency added mass (normalized by rho)", "kg")
-        _put(f, c + "added_mass/all", cols(a_all / rho), "Added mass (normalized by rho)", "kg")
-        _put(f, c + "radiation_damping/all", cols(b_all / (rho * w)), "Radiation damping (normalized by rho*w)", "N-s/m")
+        put_dataset(f, c + "added_mass/inf_freq", cols(a_inf / rho), "Infinite frequency added mass (normalized by rho)", "kg")
+        put_dataset(f, c + "added_mass/all", cols(a_all / rho), "Added mass (normalized by rho)", "kg")
+        put_dataset(f, c + "radiation_damping/all", cols(b_all / (rho * w)), "Radiation damping (normalized by rho*w)", "N-s/m")
         r = c + "radiation_damping/impulse_response_fun/"
-        _put(f, r + "K", cols(k_all / rho), "Impulse response function")
-        _put(f, r + "t", _col(t_k), "Time vector for the impulse resonse function", "s")
-        _put(f, r + "w", _col(w_k), "Interpolated frequencies used to compute the impulse response function", "rad/s")
+        put_dataset(f, r + "K", cols(k_all / rho), "Impulse response function")
+        put_dataset(f, r + "t", matlab_column(t_k), "Time vector for the impulse resonse function", "s")
+        put_dataset(f, r + "w", matlab_column(w_k), "Interpolated frequencies used to compute the impulse response function", "rad/s")
         s = c + "radiation_damping/state_space/"
         ss_a = np.zeros((6, 6, order_max, order_max))
         ss_b = np.zeros((6, 6, order_max, 1))
@@ -187,32 +187,32 @@ def write_bemio_h5(path, ds, h: HingeHydro) -> Path:
             ss_a[i, j, :n, :n], ss_b[i, j, :n, :], ss_c[i, j, :, :n] = fit.A, fit.B, fit.C / rho
             ss_k[i, j] = fit.impulse_response(t_k) / rho
             it[i, j], r2[i, j], conv[i, j] = n, fit.r2, 1.0
-        _put(f, s + "A/all", cols(ss_a), "State Space A Coefficient")
-        _put(f, s + "B/all", cols(ss_b), "State Space B Coefficient")
-        _put(f, s + "C/all", cols(ss_c), "State Space C Coefficient")
-        _put(f, s + "D/all", cols(np.zeros((6, 6))), "State Space D Coefficient")
-        _put(f, s + "K/all", cols(ss_k), "State Space K Coefficient")
-        _put(f, s + "it", cols(it), "Order of state space realization")
-        _put(f, s + "r2t", cols(r2), "State space curve fitting R**2 value")
-        _put(f, s + "conv", cols(conv), "State space conversion status")
+        put_dataset(f, s + "A/all", cols(ss_a), "State Space A Coefficient")
+        put_dataset(f, s + "B/all", cols(ss_b), "State Space B Coefficient")
+        put_dataset(f, s + "C/all", cols(ss_c), "State Space C Coefficient")
+        put_dataset(f, s + "D/all", cols(np.zeros((6, 6))), "State Space D Coefficient")
+        put_dataset(f, s + "K/all", cols(ss_k), "State Space K Coefficient")
+        put_dataset(f, s + "it", cols(it), "Order of state space realization")
+        put_dataset(f, s + "r2t", cols(r2), "State space curve fitting R**2 value")
+        put_dataset(f, s + "conv", cols(conv), "State space conversion status")
         e = c + "excitation/"
         for group, x, label in (("", x_all, "excitation"), ("scattering/", sc_all, "scattering"),
                                 ("froude-krylov/", fk_all, "Froude-Krylov")):
             xn = x / (rho * g)
-            _put(f, e + group + "re", xn.real, f"Real component of {label} force (normalized by rho*g)", "N")
-            _put(f, e + group + "im", xn.imag, f"Imaginary component of {label} force (normalized by rho*g)", "N")
-            _put(f, e + group + "mag", np.abs(xn), f"Magnitude of {label} force (normalized by rho*g)", "N")
-            _put(f, e + group + "phase", np.angle(xn), f"Phase angle of {label} force", "rad")
+            put_dataset(f, e + group + "re", xn.real, f"Real component of {label} force (normalized by rho*g)", "N")
+            put_dataset(f, e + group + "im", xn.imag, f"Imaginary component of {label} force (normalized by rho*g)", "N")
+            put_dataset(f, e + group + "mag", np.abs(xn), f"Magnitude of {label} force (normalized by rho*g)", "N")
+            put_dataset(f, e + group + "phase", np.angle(xn), f"Phase angle of {label} force", "rad")
         ei = e + "impulse_response_fun/"
-        _put(f, ei + "f", f_all / (rho * g), "Impulse response function")
-        _put(f, ei + "t", _col(t_ex), "Time vector for the impulse resonse function", "s")
-        _put(f, ei + "w", _col(np.linspace(w[0], w[-1], 2000)),
+        put_dataset(f, ei + "f", f_all / (rho * g), "Impulse response function")
+        put_dataset(f, ei + "t", matlab_column(t_ex), "Time vector for the impulse resonse function", "s")
+        put_dataset(f, ei + "w", matlab_column(np.linspace(w[0], w[-1], 2000)),
              "Interpolated frequencies used to compute the impulse response function", "rad/s")
         if base is not None:
-            _write_fixed_body(f, 2, base)
+            write_fixed_body(f, 2, base)
         _write_hinge(f, h)
         f.attrs["oswec_ros_hash"] = h.meta.get("hash", "")
-        f.attrs["oswec_ros_meta"] = json.dumps(h.meta, default=_json_default)
+        f.attrs["oswec_ros_meta"] = json.dumps(h.meta, default=json_default)
     return path
 
 
@@ -220,7 +220,7 @@ def write_bemio_h5(path, ds, h: HingeHydro) -> Path:
 _AXES = ("impulse_response_fun/t", "impulse_response_fun/w")
 
 
-def _write_fixed_body(f, number: int, props: dict):
+def write_fixed_body(f, number: int, props: dict):
     """A body that does not move and has no hydro data of its own (the base): its
     geometry (``props``: disp_vol, cb, origin), and body1's hydro_coeffs datasets with
     the same shapes and attributes, all zero (the time and frequency vectors copied).
@@ -231,19 +231,19 @@ def _write_fixed_body(f, number: int, props: dict):
     import h5py
 
     p, name = f"body{number}/properties/", f"body{number}"
-    _text(f, p + "name", "base")
-    _put(f, p + "body_number", _scalar(number), "Number of rigid body from the BEM simulation")
-    _put(f, p + "cb", _col(props["cb"]), "Center of buoyancy", "m")
-    _put(f, p + "cg", _col(props["origin"]), "Center of gravity (body origin: fixed, on the seabed)", "m")
-    _put(f, p + "disp_vol", _scalar(props["disp_vol"]), "Displaced volume", "m^3")
-    _put(f, p + "dof", _scalar(6), "Degrees of freedom")
-    _put(f, p + "dof_start", _scalar(6 * number - 5), "Degrees of freedom")
-    _put(f, p + "dof_end", _scalar(6 * number), "Degrees of freedom")
+    put_text(f, p + "name", "base")
+    put_dataset(f, p + "body_number", matlab_scalar(number), "Number of rigid body from the BEM simulation")
+    put_dataset(f, p + "cb", matlab_column(props["cb"]), "Center of buoyancy", "m")
+    put_dataset(f, p + "cg", matlab_column(props["origin"]), "Center of gravity (body origin: fixed, on the seabed)", "m")
+    put_dataset(f, p + "disp_vol", matlab_scalar(props["disp_vol"]), "Displaced volume", "m^3")
+    put_dataset(f, p + "dof", matlab_scalar(6), "Degrees of freedom")
+    put_dataset(f, p + "dof_start", matlab_scalar(6 * number - 5), "Degrees of freedom")
+    put_dataset(f, p + "dof_end", matlab_scalar(6 * number), "Degrees of freedom")
 
     def copy(key, obj):
         if isinstance(obj, h5py.Dataset):
             values = obj[()] if key.endswith(_AXES) else np.zeros(obj.shape, obj.dtype)
-            _put(f, f"{name}/hydro_coeffs/{key}", values, obj.attrs["description"], obj.attrs["units"])
+            put_dataset(f, f"{name}/hydro_coeffs/{key}", values, obj.attrs["description"], obj.attrs["units"])
 
     f["body1/hydro_coeffs"].visititems(copy)
 
@@ -264,27 +264,27 @@ def _write_hinge(f, h: HingeHydro):
     g.attrs["description"] = ("1-DOF pitch about the hinge (y axis through (0, 0, hinge_z)), SI units, "
                               "e^{+i w t}; surge = surge force on the flap from pitch motion / waves")
     for name, units in _HINGE_FIELDS.items():
-        _put(g, name, getattr(h, name), name.replace("_", " "), units)
+        put_dataset(g, name, getattr(h, name), name.replace("_", " "), units)
     for name, units in _HINGE_COMPLEX.items():
         v = np.asarray(getattr(h, name))
-        _put(g, name + "_re", v.real, f"real part of {name} per unit wave amplitude, (omega, direction)", units)
-        _put(g, name + "_im", v.imag, f"imaginary part of {name} per unit wave amplitude, (omega, direction)", units)
+        put_dataset(g, name + "_re", v.real, f"real part of {name} per unit wave amplitude, (omega, direction)", units)
+        put_dataset(g, name + "_im", v.imag, f"imaginary part of {name} per unit wave amplitude, (omega, direction)", units)
     if h.irf is not None:
         gi = g.create_group("irf")
         for name, units in _IRF_FIELDS.items():
-            _put(gi, name, getattr(h.irf, name), name, units)
+            put_dataset(gi, name, getattr(h.irf, name), name, units)
         gi.attrs["ogilvie_error_added_mass"] = h.irf.ogilvie_error_added_mass
         gi.attrs["ogilvie_error_damping"] = h.irf.ogilvie_error_damping
         if h.irf.state_space is not None:
             gs = gi.create_group("state_space")
             for k in ("A", "B", "C"):
-                _put(gs, k, h.irf.state_space[k])
+                put_dataset(gs, k, h.irf.state_space[k])
             for k in ("D", "order", "r2", "stable"):
                 gs.attrs[k] = h.irf.state_space[k]
 
 
 # ------------------------------------------------------------------- read
-def _open(path):
+def open_h5(path):
     import h5py
 
     path = Path(path)
@@ -296,7 +296,7 @@ def _open(path):
         raise HydroFileError(f"{path}: not a readable HDF5 file (corrupt or truncated?): {e}") from None
 
 
-def _get(f, key, path):
+def read_dataset(f, key, path):
     try:
         return f[key][()]
     except KeyError:
@@ -311,7 +311,7 @@ def read_hinge_h5(path, *, expected_hash: str | None = None) -> HingeHydro:
     was made for another device/settings.
     """
     path = Path(path)
-    with _open(path) as f:
+    with open_h5(path) as f:
         stored = f.attrs.get("oswec_ros_hash", None)
         if isinstance(stored, bytes):
             stored = stored.decode()
@@ -320,10 +320,10 @@ def read_hinge_h5(path, *, expected_hash: str | None = None) -> HingeHydro:
                                  f"({expected_hash!r}): made for other geometry or settings")
         kw = {}
         for name in _HINGE_FIELDS:
-            v = _get(f, f"hinge/{name}", path)
+            v = read_dataset(f, f"hinge/{name}", path)
             kw[name] = float(v) if np.ndim(v) == 0 else np.asarray(v, float)
         for name in _HINGE_COMPLEX:
-            kw[name] = _get(f, f"hinge/{name}_re", path) + 1j * _get(f, f"hinge/{name}_im", path)
+            kw[name] = read_dataset(f, f"hinge/{name}_re", path) + 1j * read_dataset(f, f"hinge/{name}_im", path)
         nw, nb = len(kw["omega"]), len(kw["wave_direction"])
         for name in ("added_mass", "radiation_damping", "added_mass_surge", "radiation_damping_surge"):
             if np.shape(kw[name]) != (nw,):
@@ -336,7 +336,7 @@ def read_hinge_h5(path, *, expected_hash: str | None = None) -> HingeHydro:
         irf = None
         if "hinge/irf" in f:
             gi = f["hinge/irf"]
-            ikw = {name: np.asarray(_get(f, f"hinge/irf/{name}", path)) for name in _IRF_FIELDS}
+            ikw = {name: np.asarray(read_dataset(f, f"hinge/irf/{name}", path)) for name in _IRF_FIELDS}
             ss = None
             if "state_space" in gi:
                 gs = gi["state_space"]
@@ -356,7 +356,7 @@ def read_bemio_h5(path) -> dict:
     """Every dataset of a BEMIO HDF5 file as a nested dict of numpy arrays
     (normalised values, as stored; vectors flattened). Works for files from
     WEC-Sim's BEMIO too."""
-    with _open(path) as f:
+    with open_h5(path) as f:
         if "simulation_parameters" not in f or "body1" not in f:
             raise HydroFileError(f"{path}: not a BEMIO file (no /simulation_parameters or /body1)")
         out: dict = {}

@@ -71,9 +71,9 @@ class FlapDynamicsNode(TwinNode):
         self.state_pubs = [self.create_publisher(FlapState, flap_topic("/flap_state", f), STEP_QOS) for f in self.flaps]
         self.power_pubs = [self.create_publisher(PowerReport, flap_topic("/power", f), STEP_QOS) for f in self.flaps]
         self.create_subscription(WaveSpectrum, "/wave_spectrum", self.on_wave, LATCHED_READER_QOS)
-        for i, f in enumerate(self.flaps):
-            self.create_subscription(PtoCommand, flap_topic(PTO_TOPIC, f),
-                                     lambda msg, i=i: self.on_command(msg, i), STEP_QOS)
+        self.command_subs = [self.create_subscription(PtoCommand, flap_topic(PTO_TOPIC, f),
+                                                      lambda msg, i=i: self.on_command(msg, i), STEP_QOS)
+                             for i, f in enumerate(self.flaps)]
         self.done, self.policy, self.wave_msg = False, None, None  # policy: a SteppingPolicy once running
         self.gate = RunGate(self.p["run_id"])  # by hand (no run_id): the first spectrum's run
         self.started = time.monotonic()
@@ -103,6 +103,8 @@ class FlapDynamicsNode(TwinNode):
             elif len(controllers) > 1:
                 self.get_logger().error(self.two_controllers(i), throttle_duration_sec=5.0)
                 missing.append(f"one controller on {topic}, not {len(controllers)}")
+            elif self.command_subs[i].get_publisher_count() < 1:  # graph first, match later: step 0's answer
+                missing.append(f"{topic} to match its publisher")   # would be lost in between
             missing += not_yet_listening(self, {flap_topic("/flap_state", f): self.state_pubs[i]}, controllers)
         missing += not_yet_listening(self, {"/clock": self.clock_pub, flap_topic("/flap_state", self.flaps[0]):
                                             self.state_pubs[0]}, self.p["wait_for"])

@@ -18,11 +18,11 @@ from ..design import CRITERIA
 DEFAULT_CONFIG = CONFIG_DIR / "study" / "caspian.yaml"
 
 
-class _Strict(BaseModel):
+class StrictModel(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-class AssessmentSettings(_Strict):
+class AssessmentSettings(StrictModel):
     """How the hindcast is assessed (:func:`oswec_ros.site.assess_file`)."""
 
     spectrum: SpectrumKind = "pm"
@@ -30,7 +30,7 @@ class AssessmentSettings(_Strict):
     outlier_sigma: float | None = Field(5.0, gt=0, description="outlier test on ln H [std]; null = off")
 
 
-class SeaStateSettings(_Strict):
+class SeaStateSettings(StrictModel):
     """Each port's representative irregular sea state for the twin runs.
 
     ``point_mean``: a spectrum of the record-mean Hm0 and Tp of the port's chosen
@@ -44,7 +44,7 @@ class SeaStateSettings(_Strict):
     n_components: int = Field(300, ge=10)
 
 
-class DesignSettings(_Strict):
+class DesignSettings(StrictModel):
     """Flap sizing per port (:func:`oswec_ros.design.design_for_site`)."""
 
     criterion: Literal[CRITERIA] = "natural_period"
@@ -55,7 +55,7 @@ class DesignSettings(_Strict):
     n_omega: int = Field(30, ge=4)
 
 
-class BemSettings(_Strict):
+class BemSettings(StrictModel):
     """BEM settings of the databases the runs use (the designs, and the width sweep's flaps)."""
 
     panel_size: float = Field(0.5, gt=0, description="[m]")
@@ -69,7 +69,7 @@ class BemSettings(_Strict):
         return self
 
 
-class RunSettings(_Strict):
+class RunSettings(StrictModel):
     """Time-domain runs (the twin's and the width sweep's)."""
 
     duration: float = Field(400.0, gt=0, description="simulated time [s]")
@@ -87,7 +87,7 @@ class RunSettings(_Strict):
         return self
 
 
-class PtoCase(_Strict):
+class PtoCase(StrictModel):
     """One PTO setting run at every port."""
 
     name: str = Field(pattern=r"^[A-Za-z0-9_-]+$")
@@ -101,14 +101,14 @@ class PtoCase(_Strict):
         return self
 
 
-class WidthSweepSettings(_Strict):
+class WidthSweepSettings(StrictModel):
     """Flap widths swept at each port with headless chain runs (no ROS)."""
 
     widths: list[float] = Field(default_factory=lambda: [18.0, 19.0, 20.0, 21.0, 22.0, 23.0], min_length=2)
     bem: BemSettings = BemSettings(panel_size=1.0, n_omega=30)
 
 
-class StudyConfig(_Strict):
+class StudyConfig(StrictModel):
     """``config/study/<name>.yaml``: the three-port study end to end."""
 
     name: str = Field(pattern=r"^[A-Za-z0-9_-]+$")
