@@ -144,18 +144,17 @@ def _replay(console, bag, *, rate, topics, wait_for, rerun, rerun_url, rrd, doma
 
 
 class _RerunWatcher:
-    """Feeds the replayed messages to Rerun as they go out (sent every 0.1 s of wall time)."""
-
-    TOPICS = ("/flap_state", "/sea_state", "/power")
+    """Feeds the replayed messages to Rerun as they go out (sent every 0.1 s of wall time); an
+    array run's every flap (``/flap_N/flap_state``, ``/flap_N/power``)."""
 
     def __init__(self, bag, rec, viewer):
         from .. import viz
         self.bag, self.rec, self.viewer = bag, rec, viewer
-        self.logger = viz.TwinLogger(rec)
+        self.logger, self.logs = viz.TwinLogger(rec), viz.logs
         self.last_send = time.monotonic()
 
     def __call__(self, raw) -> None:
-        if raw.topic in self.TOPICS:
+        if self.logs(raw.topic):
             self.logger.add(raw.topic, self.bag.decode(raw))
         if time.monotonic() - self.last_send > 0.1:
             self.logger.flush()
@@ -170,16 +169,16 @@ class _RerunWatcher:
 def _rerun_watcher(console, bag, target, rrd: Path | None) -> _RerunWatcher:
     from .. import viz
 
+    scene = viz.scene_from_bag(bag)  # (an array run's: its flaps at their centres)
     viewer, url = target.start()
     if target.kind == "save":
         path = rrd or bag.mcap_path.parent / f"{bag.name}.rrd"
-        rec = viz.open_recording(bag.name, "save", rrd_path=path)
+        rec = viz.open_recording(bag.name, "save", rrd_path=path, scene=scene)
         console.print(f"Rerun recording: {path}")
     else:
-        rec = viz.open_recording(bag.name, "connect", url=url)
+        rec = viz.open_recording(bag.name, "connect", url=url, scene=scene)
         if viewer is not None and viewer.web_url:
             console.print(f"Rerun web viewer: {viewer.web_url}")
-    scene = viz.scene_from_bag(bag)
     if scene is not None:
         viz.log_scene(rec, scene)
     return _RerunWatcher(bag, rec, viewer)

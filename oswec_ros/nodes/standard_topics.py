@@ -9,6 +9,12 @@ every 20 ms, so the lockstep loop never waits for it) and publishes:
 | ``/markers`` | visualization_msgs/MarkerArray | frame ``world`` (z up, 0 at still water): the flap turned about its hinge by the pitch, the base, the seabed and the water line at the elevation, every ``marker_period`` of simulation time |
 | ``/diagnostics`` | diagnostic_msgs/DiagnosticArray | every ``diagnostics_period`` of wall time: run id, steps, simulation time, step rate, and the faults seen on the topics (steps without a PTO command, invalid flap states, lost messages) |
 
+With ``array`` set it follows every flap's ``/flap_N/flap_state`` and ``/flap_N/pto_command``:
+one JointState per step once every flap's state of the step has come, joints ``flap_1_hinge``
+... ``flap_N_hinge`` in flap order; the markers draw each flap (namespaces ``flap_N``,
+``flap_N_base``) at its centre; the diagnostics hold the run's status (faults summed over the
+flaps) and one status per flap (``oswec_ros: flap_N``, its faults).
+
 Every message is stamped with the simulation time of its step. ``foxglove_port`` > 0 also
 serves these topics and ``/power`` over the Foxglove WebSocket protocol on 127.0.0.1 (the
 ``foxglove-sdk`` server; messages as ROS 2 CDR with their ``ros2msg`` definitions, the same
@@ -31,19 +37,31 @@ from visualization_msgs.msg import Marker, MarkerArray
 from oswec_interfaces.msg import FlapState, PowerReport, PtoCommand, SeaState
 
 from ..messages import RunGate, from_time, invalid_flap_state
-from ..record.schema import STANDARD_TOPICS, TWIN_TOPICS
+from ..record.schema import PER_FLAP_TOPICS, STANDARD_TOPICS, expand_topics, flap_topic, topic_type
 from ..viz import FlapScene
 from .base import STEP_QOS, Param, TwinNode, positive, run
 from .follow import FOLLOW_PARAMS, FOLLOW_QOS, FollowsRun
-from .params import DEVICE_PARAM, RUN_ID_PARAM, load_device_param
+from .params import ARRAY_PARAM, DEVICE_PARAM, RUN_ID_PARAM, load_array_param, load_device_param
 
 NAME = "standard_topics"
 FRAME = "world"
 JOINT = "hinge"
 LOOPBACK = "127.0.0.1"
 COMMAND_HORIZON = 50  # [steps] after which a flap state without its PTO command counts as a fault
-# what a Foxglove client gets: this node's topics and the power
-FOXGLOVE_TOPICS = {t: TWIN_TOPICS[t] for t in (*STANDARD_TOPICS, "/power")}
+# what a Foxglove client gets: this node's topics and the power (an array's: every flap's)
+FOXGLOVE_TOPICS = (*STANDARD_TOPICS, "/power")
+
+
+def joint_name(flap: int | None) -> str:
+    """The hinge joint of the single flap (``hinge``) or of an array's flap ``flap`` (``flap_2_hinge``)."""
+    return JOINT if flap is None else f"flap_{flap}_{JOINT}"
+
+
+def marker_namespace(name: str, flap: int | None) -> str:
+    """A flap's marker namespace: ``flap``/``base`` for the single flap, ``flap_2``/``flap_2_base`` in an array."""
+    if flap is None:
+        return name
+    return f"flap_{flap}" if name == "flap" else f"flap_{flap}_{name}"
 
 
 def _rgba(r: float, g: float, b: float, a: float = 1.0) -> ColorRGBA:
@@ -58,20 +76,19 @@ def _box(mid: int, name: str, centre: tuple, size: tuple, colour: ColorRGBA, pit
                   scale=Vector3(x=size[0], y=size[1], z=size[2]), color=colour)
 
 
-def scene_markers(scene: FlapScene, pitch: float, elevation: float, stamp: Time) -> MarkerArray:
-    """The flap (top down-wave, +x, for a positive ``pitch`` [rad]), base, seabed and the water
-    line at ``elevation`` [m], in frame ``world``."""
+def scene_markers(scene: FlapScene, pitches, elevation: float, stamp: Time) -> MarkerArray:
+    """Each flap of ``scene`` at its centre, turned about its hinge by its pitch of ``pitches`` [rad]
+    (top down-wave, +x, for a positive pitch), the seabed, each flap's base and the water line at
+    ``elevation`` [m], in frame ``world``."""
     lx, ly = scene.half_span
-    h = scene.height
-    markers = [
-        _box(0, "flap", (0.5 * h * math.sin(pitch), 0.0, scene.hinge_z + 0.5 * h * math.cos(pitch)),
-             (scene.thickness, scene.width, h), _rgba(0.9, 0.55, 0.12), pitch),
-        _box(1, "seabed", (0.0, 0.0, -scene.water_depth - 0.2), (2 * lx, 2 * ly, 0.4), _rgba(0.76, 0.7, 0.5)),
-    ]
+    flaps = list(zip(scene.flaps, pitches, strict=True))
+    markers = [_flap_box(scene, flap, x, y, pitch) for (flap, x, y), pitch in flaps]
+    markers.append(_box(1, "seabed", (0.0, 0.0, -scene.water_depth - 0.2), (2 * lx, 2 * ly, 0.4),
+                        _rgba(0.76, 0.7, 0.5)))
     if scene.base is not None:
         bx, by, bz = scene.base
-        markers.append(_box(2, "base", (0.0, 0.0, -scene.water_depth + bz / 2), (bx, by, bz),
-                            _rgba(0.43, 0.43, 0.43)))
+        markers += [_box(2, marker_namespace("base", flap), (x, y, -scene.water_depth + bz / 2), (bx, by, bz),
+                         _rgba(0.43, 0.43, 0.43)) for flap, x, y in scene.flaps]
     water = Marker(ns="water_line", id=3, type=Marker.LINE_LIST, action=Marker.ADD,
                    pose=Pose(orientation=Quaternion(w=1.0)), scale=Vector3(x=0.1),
                    color=_rgba(0.08, 0.24, 0.8),
@@ -82,11 +99,19 @@ def scene_markers(scene: FlapScene, pitch: float, elevation: float, stamp: Time)
     return MarkerArray(markers=markers)
 
 
+def _flap_box(scene: FlapScene, flap: int | None, x: float, y: float, pitch: float) -> Marker:
+    """A flap, hinged at (``x``, ``y``, hinge_z) [m], turned about its hinge by ``pitch`` [rad]."""
+    h = scene.height
+    return _box(0, marker_namespace("flap", flap), (x + 0.5 * h * math.sin(pitch), y, scene.hinge_z + 0.5 * h * math.cos(pitch)),
+                (scene.thickness, scene.width, h), _rgba(0.9, 0.55, 0.12), pitch)
+
+
 class StandardTopicsNode(FollowsRun, TwinNode):
     """Publishes the run as /joint_states, /markers and /diagnostics (standard ROS 2 types)."""
 
     PARAMS = (
         DEVICE_PARAM,
+        ARRAY_PARAM,
         RUN_ID_PARAM,
         Param("marker_period", 0.5, "simulation time between /markers [s]", positive, "> 0 [s]"),
         Param("diagnostics_period", 1.0, "wall time between /diagnostics [s]", positive, "> 0 [s]"),
@@ -97,23 +122,26 @@ class StandardTopicsNode(FollowsRun, TwinNode):
 
     def __init__(self):
         super().__init__(NAME)
-        self.scene = FlapScene.from_device(load_device_param(self.p["device"]))
+        array = load_array_param(self.p["array"])
+        self.scene = FlapScene.from_array(array) if array else FlapScene.from_device(load_device_param(self.p["device"]))
+        self.tracks = [_FlapTrack(flap) for flap in self.scene.flap_numbers]
+        self.joint_names = [joint_name(flap) for flap in self.scene.flap_numbers]
         self.joint_pub = self.create_publisher(JointState, "/joint_states", STEP_QOS)
         self.marker_pub = self.create_publisher(MarkerArray, "/markers", STEP_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", STEP_QOS)
-        self.steps = self.invalid = self.uncommanded = 0
-        # steps seen on one of /flap_state, /pto_command and not yet on the other (they come in batches)
-        self.waiting: set[int] = set()
-        self.commands: set[int] = set()
+        self.steps = 0
+        self.gathering: dict[int, dict[int, FlapState]] = {}  # step -> flap index -> state, until every flap's came
         self.elevation, self.next_marker, self.last = 0.0, 0.0, None
         self.rate = _StepRate()
         self.gate = RunGate(self.p["run_id"])
-        self.foxglove = FoxgloveBridge(self.p["foxglove_port"]) if self.p["foxglove_port"] else None
-        topics = {"/sea_state": (SeaState, self.on_sea_state, FOLLOW_QOS, False),
-                  "/pto_command": (PtoCommand, self.on_command, FOLLOW_QOS, False),
-                  "/flap_state": (FlapState, self.on_flap_state, FOLLOW_QOS, False)}
-        if self.foxglove is not None:
-            topics["/power"] = (PowerReport, self.on_power, FOLLOW_QOS, True)
+        foxglove_topics = expand_topics(FOXGLOVE_TOPICS, array.n_flaps if array else None)
+        self.foxglove = FoxgloveBridge(self.p["foxglove_port"], foxglove_topics) if self.p["foxglove_port"] else None
+        topics = {"/sea_state": (SeaState, self.on_sea_state, FOLLOW_QOS, False)}
+        for i, track in enumerate(self.tracks):
+            topics[track.topic("/pto_command")] = (PtoCommand, self._on_command(i), FOLLOW_QOS, False)
+            topics[track.topic("/flap_state")] = (FlapState, self._on_flap_state(i), FOLLOW_QOS, False)
+            if self.foxglove is not None:
+                topics[track.topic("/power")] = (PowerReport, self._on_power(track.topic("/power")), FOLLOW_QOS, True)
         self.follow(topics)
         self.create_timer(self.p["diagnostics_period"], self.publish_diagnostics)
 
@@ -128,62 +156,85 @@ class StandardTopicsNode(FollowsRun, TwinNode):
         self.elevation = msg.elevation
         return True
 
-    def on_command(self, msg: PtoCommand, info) -> bool:
-        if not self.gate.admit("/pto_command", msg.run_id):
-            return False
-        _match(msg.step, self.waiting, self.commands)
-        return True
+    def _on_command(self, i: int):
+        track = self.tracks[i]
+        topic = track.topic("/pto_command")
 
-    def on_power(self, data: bytes, info) -> bool:
-        self.foxglove.log("/power", data, info["source_timestamp"])
-        return True
+        def on_command(msg: PtoCommand, info) -> bool:
+            if not self.gate.admit(topic, msg.run_id):
+                return False
+            _match(msg.step, track.waiting, track.commands)
+            return True
+        return on_command
 
-    def on_flap_state(self, msg: FlapState, info) -> bool:
-        if not self.gate.admit("/flap_state", msg.run_id):
-            return False
-        if invalid_flap_state(msg):
-            self.invalid += 1
-            self.gate.reject("/flap_state")
-            return False
-        _match(msg.step, self.commands, self.waiting)
+    def _on_power(self, topic: str):
+        def on_power(data: bytes, info) -> bool:
+            self.foxglove.log(topic, data, info["source_timestamp"])
+            return True
+        return on_power
+
+    def _on_flap_state(self, i: int):
+        track = self.tracks[i]
+        topic = track.topic("/flap_state")
+
+        def on_flap_state(msg: FlapState, info) -> bool:
+            if not self.gate.admit(topic, msg.run_id):
+                return False
+            if invalid_flap_state(msg):
+                track.invalid += 1
+                self.gate.reject(topic)
+                return False
+            track.on_state(msg.step)
+            states = self._gather(i, msg)
+            if states is not None:
+                self.on_step(states)
+            return True
+        return on_flap_state
+
+    def _gather(self, i: int, msg: FlapState) -> list[FlapState] | None:
+        """Flap ``i``'s (from 0) state of its step; every flap's states of that step, in flap order,
+        once the last has come. Older steps still incomplete lost a flap's state (counted as lost
+        or invalid): their joint states are not published."""
+        states = self.gathering.setdefault(msg.step, {})
+        states[i] = msg
+        if len(states) < len(self.tracks):
+            return None
+        self.gathering = {step: got for step, got in self.gathering.items() if step > msg.step}
+        return [states[j] for j in range(len(self.tracks))]
+
+    def on_step(self, states: list[FlapState]) -> None:
+        """Every flap's state of one step: its joint state and, every ``marker_period``, the markers."""
         self.steps += 1
         self.rate.add(1)
-        stamp = msg.header.stamp
+        stamp = states[0].header.stamp
         stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         self._publish(self.joint_pub, "/joint_states", JointState(
-            header=Header(stamp=stamp), name=[JOINT], position=[msg.pitch],
-            velocity=[msg.pitch_rate], effort=[msg.torque_pto]), stamp_ns)
+            header=Header(stamp=stamp), name=self.joint_names, position=[s.pitch for s in states],
+            velocity=[s.pitch_rate for s in states], effort=[s.torque_pto for s in states]), stamp_ns)
         t = from_time(stamp)
         if t >= self.next_marker:
             self.next_marker = t + self.p["marker_period"]
             self._publish(self.marker_pub, "/markers",
-                          scene_markers(self.scene, msg.pitch, self.elevation, stamp), stamp_ns)
-        self.last = msg
-        return True
-
-    def _count_uncommanded(self) -> None:
-        """A step whose command has not come ``COMMAND_HORIZON`` steps later got none (fallback, late)."""
-        if self.last is None:
-            return
-        old = {k for k in self.waiting if k < self.last.step - COMMAND_HORIZON}
-        self.uncommanded += len(old)
-        self.waiting -= old
-        self.commands = {k for k in self.commands if k >= self.last.step - COMMAND_HORIZON}
+                          scene_markers(self.scene, [s.pitch for s in states], self.elevation, stamp), stamp_ns)
+        self.last = states[0]
 
     def publish_diagnostics(self) -> None:
-        self._count_uncommanded()
+        for track in self.tracks:
+            track.count_uncommanded()
         stamp = self.last.header.stamp if self.last is not None else Time()
-        faults = {"steps without a PTO command": self.uncommanded, "invalid flap states": self.invalid,
-                  "lost messages": sum(self.lost.values())}
+        per_flap = [track.faults(sum(n for topic, n in self.lost.items() if track.owns(topic)))
+                    for track in self.tracks]
+        faults = {key: sum(f[key] for f in per_flap) for key in per_flap[0]}
+        faults["lost messages"] = sum(self.lost.values())  # the sea's too
+        hardware = self.gate.run_id or "oswec_twin"
         values = {"run id": self.gate.run_id, "steps": self.steps,
                   "simulation time [s]": f"{from_time(stamp):.3f}",
                   "step rate [steps/s]": f"{self.rate.per_second():.1f}", **faults}
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.WARN if any(faults.values()) else DiagnosticStatus.OK,
-            name="oswec_ros: twin run", hardware_id=self.gate.run_id or "oswec_twin",
-            message="faults seen" if any(faults.values()) else "running",
-            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
-        self._publish(self.diag_pub, "/diagnostics", DiagnosticArray(header=Header(stamp=stamp), status=[status]),
+        status = [_status("oswec_ros: twin run", hardware, values, faults)]
+        if self.scene.positions is not None:  # an array: each flap's own status too
+            status += [_status(f"oswec_ros: flap_{track.flap}", hardware, {"steps": track.states, **f}, f)
+                       for track, f in zip(self.tracks, per_flap)]
+        self._publish(self.diag_pub, "/diagnostics", DiagnosticArray(header=Header(stamp=stamp), status=status),
                       stamp.sec * 1_000_000_000 + stamp.nanosec)
 
     def finish(self) -> None:
@@ -192,6 +243,51 @@ class StandardTopicsNode(FollowsRun, TwinNode):
         if self.foxglove is not None:
             self.foxglove.stop()
         self.get_logger().info(f"published {self.steps} joint states")
+
+
+def _status(name: str, hardware_id: str, values: dict, faults: dict) -> DiagnosticStatus:
+    """OK, or WARN when one of ``faults`` is not 0."""
+    bad = any(faults.values())
+    return DiagnosticStatus(level=DiagnosticStatus.WARN if bad else DiagnosticStatus.OK, name=name,
+                            hardware_id=hardware_id, message="faults seen" if bad else "running",
+                            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
+
+
+class _FlapTrack:
+    """One flap's faults as seen on its topics (the single flap's: ``flap`` None)."""
+
+    def __init__(self, flap: int | None):
+        self.flap = flap
+        self.states = self.invalid = self.uncommanded = 0
+        # steps seen on one of its flap_state, pto_command and not yet on the other (they come in batches)
+        self.waiting: set[int] = set()
+        self.commands: set[int] = set()
+        self.last_step: int | None = None
+
+    def topic(self, name: str) -> str:
+        return flap_topic(name, self.flap)
+
+    def owns(self, topic: str) -> bool:
+        return topic in {self.topic(t) for t in PER_FLAP_TOPICS}
+
+    def on_state(self, step: int) -> None:
+        _match(step, self.commands, self.waiting)
+        self.states += 1
+        self.last_step = step
+
+    def count_uncommanded(self) -> None:
+        """A step whose command has not come ``COMMAND_HORIZON`` steps later got none (fallback, late)."""
+        if self.last_step is None:
+            return
+        horizon = self.last_step - COMMAND_HORIZON
+        old = {k for k in self.waiting if k < horizon}
+        self.uncommanded += len(old)
+        self.waiting -= old
+        self.commands = {k for k in self.commands if k >= horizon}
+
+    def faults(self, lost: int) -> dict:
+        return {"steps without a PTO command": self.uncommanded, "invalid flap states": self.invalid,
+                "lost messages": lost}
 
 
 def _match(step: int, other: set[int], mine: set[int]) -> None:
@@ -219,10 +315,10 @@ class _StepRate:
 
 
 class FoxgloveBridge:
-    """A Foxglove WebSocket server on 127.0.0.1:``port`` with one channel per topic of
-    :data:`FOXGLOVE_TOPICS` (CDR messages, ``ros2msg`` definitions as in a bag)."""
+    """A Foxglove WebSocket server on 127.0.0.1:``port`` with one channel per twin topic of ``topics``
+    (:data:`FOXGLOVE_TOPICS`, an array's flaps' each; CDR messages, ``ros2msg`` definitions as in a bag)."""
 
-    def __init__(self, port: int):
+    def __init__(self, port: int, topics=FOXGLOVE_TOPICS):
         import foxglove
 
         from ..record.schema import message_definition
@@ -230,8 +326,8 @@ class FoxgloveBridge:
         self.server = foxglove.start_server(name="oswec_ros", host=LOOPBACK, port=port)
         self.channels = {
             topic: foxglove.Channel(topic, message_encoding="cdr", schema=foxglove.Schema(
-                name=msgtype, encoding="ros2msg", data=message_definition(msgtype).encode()))
-            for topic, msgtype in FOXGLOVE_TOPICS.items()}
+                name=topic_type(topic), encoding="ros2msg", data=message_definition(topic_type(topic)).encode()))
+            for topic in topics}
 
     def log(self, topic: str, data: bytes, stamp_ns: int) -> None:
         self.channels[topic].log(data, log_time=stamp_ns)
