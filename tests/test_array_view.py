@@ -164,6 +164,9 @@ def test_replay_of_the_array_bag_shows_both_flaps(array_run, pair, tmp_path):
     result = oswec("replay", array_run.path, "--fast", "--rerun", "save", "--rrd", rrd)
     assert result.returncode == 0, result.stdout + result.stderr
     check_rrd_shows_both_flaps(rrd, array_run, pair)
+    # the standard topics carry no run id: replayed, not skipped as another run's
+    out = result.stdout + result.stderr
+    assert "another run" not in out and "/joint_states" in out, out
 
 
 def test_array_entities_and_blueprint(pair):

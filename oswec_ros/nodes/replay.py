@@ -29,6 +29,7 @@ from rosgraph_msgs.msg import Clock
 from ..progress import Progress, report
 from ..record import Bag, BagError, run_id_of
 from ..rosenv import apply_defaults
+from ..record.schema import base_topic
 from .base import message_class, not_yet_listening, wait_for_acks
 
 WAIT_TIMEOUT = 30.0  # [s] for the nodes of ``wait_for``
@@ -88,13 +89,16 @@ class Player:
             Clock, "/clock", _qos(metadata.get("/clock", {})))
         first = next(bag.messages(["/wave_spectrum"]), None) if "/wave_spectrum" in types else None
         self.run_id = _run_id(first.data) if first is not None else None
+        # the twin's own messages carry the run id; the standard ones (/joint_states ...) do not
+        self.with_run_id = {t for t in self.topics if types[t].startswith("oswec_interfaces/")}
 
     def wait_for(self, nodes, timeout: float = WAIT_TIMEOUT) -> None:
         """Block until every node in ``nodes`` listens, as flap_dynamics waits for its followers
         (:func:`oswec_ros.nodes.base.not_yet_listening`)."""
         run_topics = {"/clock": self.clock_pub or self.publishers["/clock"]}
-        if "/flap_state" in self.publishers:
-            run_topics["/flap_state"] = self.publishers["/flap_state"]
+        states = [t for t in self.publishers if base_topic(t) == "/flap_state"]  # an array's: flap 1's
+        if states:
+            run_topics[states[0]] = self.publishers[states[0]]
         deadline = time.monotonic() + timeout
         while missing := not_yet_listening(self.node, run_topics, nodes):
             if time.monotonic() > deadline:
@@ -112,7 +116,7 @@ class Player:
         wall0, sim0, last_clock = time.perf_counter(), None, None
         try:
             for m in self.bag.messages(self.topics):
-                if self.run_id is not None and _run_id(m.data) not in (None, self.run_id):
+                if self.run_id is not None and m.topic in self.with_run_id and _run_id(m.data) not in (None, self.run_id):
                     stats.foreign[m.topic] = stats.foreign.get(m.topic, 0) + 1
                     continue
                 sim0 = m.log_time if sim0 is None else sim0
