@@ -177,15 +177,15 @@ class SteppingPolicy:
         if self.finished:
             return None
         k, record = self.sim.step_index, self.records[flap]
-        where = self._where(flap)
         if isinstance(command, str):
-            record.count("rejected", f"{where}step {step}: {command}")
+            record.count("rejected", f"{self._where(flap)}step {step}: {command}")
             return None
         if step == self.answered[flap]:
-            self.refuse(f"a second command for {where}step {step}: two controllers are commanding the flap", flap)
+            self.refuse(f"a second command for {self._where(flap)}step {step}: two controllers are commanding "
+                        "the flap", flap)
             return None
         if step != k:
-            record.count("stale", f"{where}command for step {step} while at step {k}")
+            record.count("stale", f"{self._where(flap)}command for step {step} while at step {k}")
             return None
         self.answered[flap] = step
         record.pto_name, record.pto_gains = law, dict(gains or {})
@@ -261,13 +261,15 @@ class SteppingPolicy:
         return [why for r in self.records for why in r.fault_examples["refused"]]
 
     def _append(self, outputs: tuple[StepOutput, ...]) -> None:
-        for i, (record, out) in enumerate(zip(self.records, outputs)):
-            record.append(out)  # the final state too: the node publishes every step
+        for i, out in enumerate(outputs):
+            self.records[i].append(out)  # the final state too: the node publishes every step
             self.readings[i] = meter_reading(self.meters[i], out.t, out.power, flux=self.flux, width=self.width)
 
     def _advance(self, commands: list, now: float, fallback: str = "") -> Advance:
-        commands = tuple(replace(c, torque_limit=self.torque_limit) if c.torque_limit > self.torque_limit else c
-                         for c in commands)
+        if self.torque_limit < math.inf:
+            commands = [replace(c, torque_limit=self.torque_limit) if c.torque_limit > self.torque_limit else c
+                        for c in commands]
+        commands = tuple(commands)
         outputs = self.sim.step(commands)
         self.last_commands = list(commands)
         self._append(outputs)
