@@ -170,3 +170,12 @@ def test_a_controller_of_an_array_outside_a_flap_namespace_is_refused(tmp_path):
                            "-p", f"array:={PAIR}", "-p", f"device:={REPO / 'tests' / 'data' / 'coarse_device.yaml'}"],
                           env=launch.ros_environment(log_dir=str(tmp_path)), capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and "runs in a flap's namespace" in proc.stdout + proc.stderr
+
+
+def test_the_docs_arrays_load():
+    """The coarse arrays the docs run: a row centred on y = 0, centres one width + gap apart."""
+    for name, count in (("coarse_pair.yaml", 2), ("coarse_row5.yaml", 5)):
+        array = load_array(REPO / "tests" / "data" / name)
+        y = array.positions[:, 1]
+        assert array.n_flaps == count and y.sum() == pytest.approx(0.0, abs=1e-12)
+        np.testing.assert_allclose(np.diff(y), array.device.flap.width + 4.0)
