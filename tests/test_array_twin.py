@@ -4,6 +4,7 @@ its namespace /flap_N; the same numbers as the headless array run, recorded and 
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -179,3 +180,77 @@ def test_the_docs_arrays_load():
         y = array.positions[:, 1]
         assert array.n_flaps == count and y.sum() == pytest.approx(0.0, abs=1e-12)
         np.testing.assert_allclose(np.diff(y), array.device.flap.width + 4.0)
+
+
+class _CentralController:
+    """One node of ours commanding the whole array: every /flap_N/flap_state answered on
+    /flap_N/pto_command with a torque command, -c x pitch rate held over the step."""
+
+    def __init__(self, damping: float, n_flaps: int):
+        import rclpy
+
+        from oswec_interfaces.msg import FlapState, PtoCommand
+        from oswec_ros.nodes.base import STEP_QOS
+
+        self.node = rclpy.create_node("array_controller")
+        self.damping, self.PtoCommand = damping, PtoCommand
+        self.pubs = [self.node.create_publisher(PtoCommand, f"/flap_{i}/pto_command", STEP_QOS)
+                     for i in range(1, n_flaps + 1)]
+        for i in range(n_flaps):
+            self.node.create_subscription(FlapState, f"/flap_{i + 1}/flap_state",
+                                          lambda msg, i=i: self.answer(i, msg), STEP_QOS)
+
+    def answer(self, i, msg):
+        self.pubs[i].publish(self.PtoCommand(header=msg.header, run_id=msg.run_id, step=msg.step,
+                                             torque=-self.damping * msg.pitch_rate))
+
+
+@pytest.mark.ros
+def test_one_external_node_can_command_the_whole_array(pair, tmp_path):
+    """`--no-controller`: a central controller of ours answers both flaps; the run equals the
+    array core stepped by hand with the same torque commands (each flap's mean power to 1e-9)."""
+    import rclpy
+
+    from oswec_ros.array.simulator import ArraySimulator
+    from oswec_ros.nodes.base import make_executor
+    from oswec_ros.nodes.launch import ros_environment
+
+    _, hydro, cache = pair
+    damping, duration = 2.0e6, 30.0
+    out = tmp_path / "twin.json"
+    env = {**ros_environment(log_dir=str(tmp_path)), "COLUMNS": "400"}
+    proc = subprocess.Popen([sys.executable, "-m", "oswec_ros.cli", "twin", "--array", str(PAIR), "--no-controller",
+                             "--duration", str(duration), "--no-record", "--no-standard-topics", "--json", str(out),
+                             "--set", f"/**.hydro_cache={cache}", "--set", "sea_state.wave.n_components=100",
+                             "--set", "sea_state.wave.ramp_time=20"],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    rclpy.init()  # on the session's domain (tests/conftest.py), which the twin is handed down
+    ours = None
+    try:
+        ours = _CentralController(damping, 2)
+        executor = make_executor()
+        executor.add_node(ours.node)
+        deadline = time.monotonic() + 300
+        while proc.poll() is None and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        if ours is not None:
+            ours.node.destroy_node()
+        rclpy.try_shutdown()
+    log, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 0, log
+    assert "/flap_N/pto_command" in log
+    sim, n = ArraySimulator(hydro, wave(hydro), DT), int(round(duration / DT))
+    for _ in range(n):
+        sim.step([ImpedanceCommand(torque_offset=-damping * s.pitch_rate) for s in sim.state])
+    policy = SteppingPolicy(hydro, wave(hydro), DT, n, now=0.0)  # the same figures, from the same steps
+    for k in range(n):
+        for i, s in enumerate(policy.outputs):
+            policy.on_command(k, ImpedanceCommand(torque_offset=-damping * s.pitch_rate), 0.0, flap=i)
+    np.testing.assert_allclose([o.pitch for o in policy.outputs], [o.pitch for o in sim.output], rtol=0, atol=1e-15)
+    _, ref = policy.outcome()
+    twin = json.loads(out.read_text())
+    assert twin["faults"] == NO_FAULTS
+    for live, expected in zip(twin["flaps"], ref.flaps):
+        assert live["run"]["mean_power"] == pytest.approx(expected["run"]["mean_power"], rel=1e-9)
+        assert live["run"]["max_abs_torque_pto"] > 1e3  # [N m]: applied, not dropped

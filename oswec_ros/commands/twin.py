@@ -239,9 +239,11 @@ class TwinCommand:
         self.console.print(f"watch it: export ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} "
                            f"ROS_AUTOMATIC_DISCOVERY_RANGE={discovery_range(env)}")
         if not self.with_controller:
+            topics = "/pto_command and subscribes to /flap_state" if not params.get("array") else \
+                "/flap_N/pto_command and subscribes to /flap_N/flap_state, for every flap N (one node may serve all)"
             self.console.print(f"no pto_controller (--no-controller): start your controller with that environment; "
                                f"the plant waits {params.get('startup_timeout', 60.0):g} s for one node that "
-                               "publishes /pto_command and subscribes to /flap_state (docs/control.md)")
+                               f"publishes {topics} (docs/control.md)")
         self.started = True
         if self.in_process:
             return launch.run_in_process(cfg, work_dir=self.work_dir, extra_nodes=tuple(extra), env=env)
