@@ -32,7 +32,7 @@ MAX_SWEEPS = 100
 _ADDED_MASS, _TOTAL, _ADDED_MASS_S, _TOTAL_S = 7, 11, 14, 18
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def solve_small(a, b, x, m, y):
     """x = a^-1 b, Gaussian elimination with partial pivoting on the scratch copies m (n, n), y (n,)
     (a, b kept); one unknown: x = b / a."""
@@ -61,28 +61,143 @@ def solve_small(a, b, x, m, y):
 
 
 @njit(cache=True)
-def memory(kp, ks, kf, hist, head, hp, hs):
-    """Radiation memory of the past steps m = 1 .. L-1 per flap (pitch hp, surge hs).
-
-    ``hist`` (2L, N) holds each flap's past rates (trapezoid weights folded in) twice, at rows
-    r and r + L, so the last L - 1 of them are one contiguous block ending at row head + L.
-    One flap sums them in the single flap's order (bit for bit); more flaps take one matrix-vector
-    product with ``kf`` (2N, (L-1) N), the kernels laid out as that block (BLAS: ~10x faster)."""
-    n, nf = kp.shape[0], hist.shape[1]
-    if nf == 1:
-        hp[0] = 0.0
-        hs[0] = 0.0
-        for m in range(1, n):
-            h = hist[head + n - m + 1, 0]
-            hp[0] += kp[m, 0, 0] * h
-            hs[0] += ks[m, 0, 0] * h
-        return
-    out = np.dot(kf, hist[head + 2:head + n + 1].reshape(-1))
-    hp[:] = out[:nf]
-    hs[:] = out[nf:]
+def fft(x, rev, twiddle, inverse):
+    """In-place radix-2 FFT of x (2^p,) complex, unnormalised: sum_n x_n exp(-+2 pi i f n / len(x))
+    (the sign + if ``inverse``); rev = bit-reversed indices, twiddle = exp(-2 pi i k / len(x)), k < len(x) / 2."""
+    n = x.shape[0]
+    for i in range(n):
+        j = rev[i]
+        if j > i:
+            x[i], x[j] = x[j], x[i]
+    size = 2
+    while size <= n:
+        half, stride = size // 2, n // size
+        for start in range(0, n, size):
+            for k in range(half):
+                w = twiddle[k * stride]
+                if inverse:
+                    w = w.conjugate()
+                a, b = x[start + k], x[start + k + half] * w
+                x[start + k], x[start + k + half] = a + b, a - b
+        size *= 2
 
 
 @njit(cache=True)
+def _block_spectra(conv, fdl, hist, head, slot):
+    """FFTs (length 2B, zero-padded) of every flap's last B rates into the spectra ring's ``slot``,
+    two real flaps per complex transform."""
+    gr, rev, twiddle = conv[1], conv[3], conv[4]
+    xr, xi, buf = fdl[0], fdl[1], fdl[5]
+    length, nf, nb = hist.shape[0] // 2, gr.shape[2], gr.shape[3]
+    block, n2 = nb - 1, 2 * (nb - 1)
+    first = head + length - block + 1  # the block's oldest rate in the double-buffered history
+    for j in range(0, nf, 2):
+        pair = j + 1 < nf
+        for u in range(block):
+            buf[u] = complex(hist[first + u, j], hist[first + u, j + 1] if pair else 0.0)
+        buf[block:] = 0.0
+        fft(buf, rev, twiddle, False)
+        for f in range(nb):
+            a, c = buf[f], buf[(n2 - f) % n2].conjugate()
+            p, q = 0.5 * (a + c), -0.5j * (a - c)  # the spectra of the real and imaginary parts
+            xr[slot, j, f], xi[slot, j, f] = p.real, p.imag
+            if pair:
+                xr[slot, j + 1, f], xi[slot, j + 1, f] = q.real, q.imag
+
+
+@njit(cache=True)
+def _block_products(conv, fdl, block_index):
+    """z[o] = sum over the past blocks d = 1 .. D of G_d[o, j] X_(J - d)[j], bin by bin (J = block_index)."""
+    gr, gi = conv[1], conv[2]
+    xr, xi, zr, zi = fdl[0], fdl[1], fdl[3], fdl[4]
+    segments, no, nf, nb = gr.shape
+    zr[:, :] = 0.0
+    zi[:, :] = 0.0
+    for d in range(1, min(segments, block_index) + 1):  # blocks before t = 0 are zero
+        s = (block_index - d) % segments
+        for o in range(no):
+            for j in range(nf):
+                for f in range(nb):
+                    ar, ai, br, bi = gr[d - 1, o, j, f], gi[d - 1, o, j, f], xr[s, j, f], xi[s, j, f]
+                    zr[o, f] += ar * br - ai * bi
+                    zi[o, f] += ar * bi + ai * br
+
+
+@njit(cache=True)
+def _block_outputs(conv, fdl):
+    """The block's memory from its past blocks, yb[b, o] (b = 0 .. B-1): inverse FFTs of z, two
+    real outputs per complex transform (the 1 / 2B is in the kernel spectra)."""
+    rev, twiddle = conv[3], conv[4]
+    yb, zr, zi, buf = fdl[2], fdl[3], fdl[4], fdl[5]
+    no, nb = zr.shape
+    block, n2 = nb - 1, 2 * (nb - 1)
+    for o in range(0, no, 2):  # 2N outputs: an even count
+        for f in range(nb):
+            buf[f] = complex(zr[o, f] - zi[o + 1, f], zi[o, f] + zr[o + 1, f])
+        for f in range(nb, n2):  # Hermitian halves: conj(Z_o) + i conj(Z_o+1)
+            g = n2 - f
+            buf[f] = complex(zr[o, g] + zi[o + 1, g], zr[o + 1, g] - zi[o, g])
+        fft(buf, rev, twiddle, True)
+        for b in range(block):
+            yb[b, o], yb[b, o + 1] = buf[block - 1 + b].real, buf[block - 1 + b].imag
+
+
+@njit(cache=True, fastmath={"reassoc"})
+def _recent(kd, yb, hist, head, b, hp, hs):
+    """hp, hs = yb[b] + the direct sum over the current block's b rates (lags 1 .. b); reassociated
+    dot products over the contiguous window (vector code; a call of its own, so that the step API
+    and the batch run share these operations)."""
+    nf = hist.shape[1]
+    length = hist.shape[0] // 2
+    window = hist[head + length + 1 - b:head + length + 1].reshape(-1)
+    first = kd.shape[1] - b * nf
+    for o in range(2 * nf):
+        row = kd[o, first:]  # sliced: the loop below indexes from 0 (no wrap-around checks)
+        s = 0.0
+        for p in range(window.shape[0]):
+            s += row[p] * window[p]
+        if o < nf:
+            hp[o] = yb[b, o] + s
+        else:
+            hs[o - nf] = yb[b, o] + s
+
+
+@njit(cache=True, inline="always")
+def memory(conv, fdl, hist, head, step, hp, hs):
+    """Radiation memory at t_step of the past steps m = 1 .. L-1 per flap (pitch hp, surge hs).
+
+    ``hist`` (2L, N) holds each flap's past rates (trapezoid weights folded in) twice, at rows
+    r and r + L, so the last L - 1 of them are one contiguous block ending at row head + L;
+    ``conv`` = (kd, gr, gi, rev, twiddle) from :func:`oswec_ros.array.simulator.convolution_plan`,
+    kd (2N, (L-1) N) the kernels laid out as that block (:func:`oswec_ros.array.simulator.memory_matrix`).
+    One flap sums them directly in the single flap's order (bit for bit). More flaps split the
+    steps into blocks of B: the rates of the current block are summed directly (lags < B), the
+    older blocks' once per block by FFT (uniformly partitioned overlap-save: the spectra of the
+    last D blocks in a ring, ``fdl`` = (xr, xi, yb, zr, zi, buf)), ~10x fewer operations than the
+    direct sum for 5 flaps and 600 lags."""
+    kd = conv[0]
+    nf = hist.shape[1]
+    if nf == 1:
+        length = kd.shape[1] + 1
+        hp[0] = 0.0
+        hs[0] = 0.0
+        for m in range(1, length):
+            h = hist[head + length - m + 1, 0]
+            hp[0] += kd[0, length - 1 - m] * h
+            hs[0] += kd[1, length - 1 - m] * h
+        return
+    yb = fdl[2]
+    block = yb.shape[0]
+    b = step % block
+    if b == 0:
+        index = step // block
+        _block_spectra(conv, fdl, hist, head, (index - 1) % conv[1].shape[0])
+        _block_products(conv, fdl, index)
+        _block_outputs(conv, fdl)
+    _recent(kd, yb, hist, head, b, hp, hs)
+
+
+@njit(cache=True, inline="always")
 def _sweep(fpar, inertia, r0, vp, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1):
     """One Gauss-Seidel sweep of the step's equations; returns (status, largest change of v1)."""
     n = v1.shape[0]
@@ -115,7 +230,7 @@ def _sweep(fpar, inertia, r0, vp, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1):
     return OK, change
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _sweeps(fpar, inertia, r0, vp, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1):
     """Gauss-Seidel sweeps until no end velocity changes (one flap: a single sweep, the closed form)."""
     n = v1.shape[0]
@@ -129,19 +244,39 @@ def _sweeps(fpar, inertia, r0, vp, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1)
 
 
 @njit(cache=True)
-def _linear_solve(fpar, inertia, r0, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1, m, y):
-    """The step's equations as one linear system (every PTO unsaturated, no drag): v1, th1, p1.
+def step_inverse(fpar, inertia, r0, c, kk):
+    """S^-1 (N, N) of the unsaturated step's linear system S v_(k+1) = rhs,
+    S = 2 M / dt + r0 + diag(c + (C_h + k) dt / 2), for one command set (c, k) per flap:
+    column by column, so that a run with fixed commands solves each step by one product."""
+    n = c.shape[0]
+    dt = fpar[0, P_DT]
+    s, m, sinv = np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
+    unit, x, y = np.zeros(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        for j in range(n):
+            s[i, j] = inertia[i, j] + r0[i, j]
+        s[i, i] += c[i] + (fpar[i, P_C] + kk[i]) * 0.5 * dt
+    for col in range(n):
+        unit[col] = 1.0
+        solve_small(s, unit, x, m, y)
+        unit[col] = 0.0
+        sinv[:, col] = x
+    return sinv
+
+
+@njit(cache=True, inline="always")
+def _linear_solve(fpar, sinv, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1):
+    """The step's equations as one linear system (every PTO unsaturated, no drag): v1 = S^-1 rhs, th1, p1.
     Returns whether that holds (else v1 is only a first guess for the sweeps)."""
     n = v1.shape[0]
     dt = fpar[0, P_DT]
-    s, rhs = m, th1  # th1 is free until the end: the right-hand side
+    rhs = th1  # th1 is free until the end: the right-hand side
     for i in range(n):
-        cst = fpar[i, P_C]
+        rhs[i] = f[i] + u0[i] - hp[i] + ivp[i] - (fpar[i, P_C] + kk[i]) * thh[i]
+    for i in range(n):
+        v1[i] = 0.0
         for j in range(n):
-            s[i, j] = inertia[i, j] + r0[i, j]
-        s[i, i] += c[i] + (cst + kk[i]) * 0.5 * dt
-        rhs[i] = f[i] + u0[i] - hp[i] + ivp[i] - (cst + kk[i]) * thh[i]
-    solve_small(s, rhs, v1, m, y)  # a and m alike: solve_small works on m in place
+            v1[i] += sinv[i, j] * rhs[j]
     linear = True
     for i in range(n):
         th1[i] = thh[i] + 0.5 * dt * v1[i]
@@ -150,11 +285,13 @@ def _linear_solve(fpar, inertia, r0, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p
     return linear
 
 
-@njit(cache=True)
-def solve_array_step(fpar, mass, mass_s, inertia, r0, r0s, st, ist, f, fs, c, kk, u0, lim, hp, hs, work, out):
+@njit(cache=True, inline="always")
+def solve_array_step(fpar, coupled, st, ist, f, fs, c, kk, u0, lim, sinv, hp, hs, work, out):
     """The coupled step t_k -> t_{k+1}. st[0..3] = theta, theta', theta'', PTO torque (rows, one
-    column per flap); ist = [k, ring head, failing flap]; inertia = 2 M / dt; work (9 + N, N)
-    scratch; out (N, n_fields). Returns a status."""
+    column per flap); ist = [k, ring head, failing flap]; coupled = (M, M^-1, surge A_inf, 2 M / dt,
+    r0, r0s) (N, N) each; sinv = :func:`step_inverse` of this command set; work (9 + N, N) scratch;
+    out (N, n_fields). Returns a status."""
+    mass, mass_inv, mass_s, inertia, r0, r0s = coupled
     n = f.shape[0]
     dt = fpar[0, P_DT]
     for i in range(n):
@@ -165,7 +302,13 @@ def solve_array_step(fpar, mass, mass_s, inertia, r0, r0s, st, ist, f, fs, c, kk
     dp, da, vp, thh, ivp, v1, th1, p1, a1 = work[0], work[1], work[2], work[3], work[4], work[5], work[6], work[7], work[8]
     for i in range(n):  # the new command acts from t_k on: theta'' jumps by M^-1 (its torque change)
         dp[i] = min(max(-(c[i] * v[i] + kk[i] * th[i]) + u0[i], -lim[i]), lim[i]) - st[3, i]
-    solve_small(mass, dp, da, work[9:9 + n], a1)
+    if n == 1:
+        da[0] = dp[0] / mass[0, 0]  # the single flap's division
+    else:
+        for i in range(n):
+            da[i] = 0.0
+            for j in range(n):
+                da[i] += mass_inv[i, j] * dp[j]
     for i in range(n):
         vp[i] = v[i] + 0.5 * dt * (st[2, i] + da[i])
         thh[i] = th[i] + 0.5 * dt * v[i]
@@ -173,8 +316,7 @@ def solve_array_step(fpar, mass, mass_s, inertia, r0, r0s, st, ist, f, fs, c, kk
         ivp[i] = 0.0
         for j in range(n):
             ivp[i] += inertia[i, j] * vp[j]
-    if n == 1 or not _linear_solve(fpar, inertia, r0, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1,
-                                   work[9:9 + n], a1):
+    if n == 1 or not _linear_solve(fpar, sinv, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1):
         if n == 1:
             v1[:] = vp  # else the linear solution is the first guess
         status = _sweeps(fpar, inertia, r0, vp, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1)
@@ -194,7 +336,7 @@ def solve_array_step(fpar, mass, mass_s, inertia, r0, r0s, st, ist, f, fs, c, kk
     return OK
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def write_rows(fpar, mass, mass_s, r0, r0s, t, st, f, fs, hp, hs, out):
     """Every flap's output row at time t [s]: the single flap's row plus the couplings."""
     n = f.shape[0]
@@ -215,19 +357,17 @@ def write_rows(fpar, mass, mass_s, r0, r0s, t, st, f, fs, hp, hs, out):
             row[_TOTAL_S] = row[12] + row[13] + row[14] + row[15] + row[16] + row[17]
 
 
-@njit(cache=True)
-def advance_array(fpar, mass, mass_s, inertia, kp, ks, kf, r0, r0s, hist, st, ist, f, fs, c, kk, u0, lim, work,
-                  out):
-    """One step with the convolution memory; the history takes the new rates on success.
+@njit(cache=True, inline="always")
+def advance_array(fpar, coupled, conv, fdl, hist, st, ist, f, fs, c, kk, u0, lim, sinv, work, out):
+    """One step with the convolution memory (:func:`memory`); the history takes the new rates on success.
     work: (11 + N, N) scratch (the step's, then the memory's two rows)."""
     n = f.shape[0]
     hp, hs = work[9 + n], work[10 + n]
     head = ist[1]
-    memory(kp, ks, kf, hist, head, hp, hs)
-    status = solve_array_step(fpar, mass, mass_s, inertia, r0, r0s, st, ist, f, fs, c, kk, u0, lim, hp, hs,
-                              work, out)
+    memory(conv, fdl, hist, head, ist[0] + 1, hp, hs)
+    status = solve_array_step(fpar, coupled, st, ist, f, fs, c, kk, u0, lim, sinv, hp, hs, work, out)
     if status == OK:
-        length = kp.shape[0]
+        length = hist.shape[0] // 2
         head = head + 1 if head + 1 < length else 0
         for j in range(n):
             hist[head, j] = st[1, j]
@@ -237,13 +377,14 @@ def advance_array(fpar, mass, mass_s, inertia, kp, ks, kf, r0, r0s, hist, st, is
 
 
 @njit(cache=True)
-def run_array(fpar, mass, mass_s, inertia, kp, ks, kf, r0, r0s, hist, st, ist, f, fs, offset, count, c, kk, u0, lim,
-              work, out):
+def run_array(fpar, coupled, conv, fdl, hist, st, ist, f, fs, offset, count, c, kk, u0, lim, work, out):
     """``count`` steps with fixed commands; excitation f[offset + i] (one value per flap) at the end of step i.
-    Returns (steps done, status of the failing step or 0)."""
+    The step API takes this with count 1: one set of operations for both. Returns (steps done,
+    status of the failing step or 0)."""
+    sinv = step_inverse(fpar, coupled[3], coupled[4], c, kk)
     for i in range(count):
-        status = advance_array(fpar, mass, mass_s, inertia, kp, ks, kf, r0, r0s, hist, st, ist, f[offset + i],
-                               fs[offset + i], c, kk, u0, lim, work, out[i])
+        status = advance_array(fpar, coupled, conv, fdl, hist, st, ist, f[offset + i], fs[offset + i], c, kk, u0,
+                               lim, sinv, work, out[i])
         if status != OK:
             return i, status
     return count, OK

@@ -29,7 +29,7 @@ from ..hydro.irf import radiation_irf
 from ..pto import ImpedanceCommand, PtoModel, fixed_command
 from ..waves import WaveField
 from .coefficients import ArrayHydro
-from .kernels import MAX_SWEEPS, NOT_CONVERGED, advance_array, run_array, solve_small, write_rows
+from .kernels import MAX_SWEEPS, NOT_CONVERGED, run_array, solve_small, write_rows
 
 _ARRAY_CAUSES = {**_CAUSES, NOT_CONVERGED: f"the coupled step did not converge in {MAX_SWEEPS} sweeps (command {{cmd}})"}
 
@@ -64,6 +64,9 @@ def array_radiation_kernel(hydro: ArrayHydro, dt: float, duration: float = 60.0,
     return ArrayKernel(dt=dt, pitch=kp[:length], surge=ks[:length])
 
 
+MEMORY_BLOCK = 64  # steps per block of the N-flap memory (oswec_ros.array.kernels.memory): the least work near 600 lags
+
+
 def memory_matrix(kp: np.ndarray, ks: np.ndarray) -> np.ndarray:
     """The kernels (L, N, N) ``[m, j, i]`` as the (2N, (L-1) N) matrix of :func:`oswec_ros.array.kernels.memory`:
     row i (pitch) or N + i (surge), column q N + j for lag m = L - 1 - q of flap j."""
@@ -71,6 +74,30 @@ def memory_matrix(kp: np.ndarray, ks: np.ndarray) -> np.ndarray:
     lags = np.arange(length - 1, 0, -1)
     both = np.concatenate([kp[lags], ks[lags]], axis=2)  # [q, j, output]
     return np.ascontiguousarray(both.reshape((length - 1) * n, 2 * n).T)
+
+
+def convolution_plan(kp: np.ndarray, ks: np.ndarray, block: int = MEMORY_BLOCK) -> tuple[np.ndarray, ...]:
+    """The memory's constant tables ``(kd, gr, gi, rev, twiddle)`` (:func:`oswec_ros.array.kernels.memory`)
+    from the kernels (L, N, N) ``[m, j, i]`` = dt K_ij(m dt) of pitch and surge.
+
+    kd: :func:`memory_matrix`. With B the block (a power of two <= L), segment d = 1 .. D of the
+    lags (d-1) B + 1 .. (d+1) B - 1 (those < L) meets the block d blocks back: its 2B-point
+    spectrum / 2B, bins 0 .. B, is (gr + i gi)[d-1, o, j] for output o (pitch 0..N-1, surge
+    N..2N-1) from flap j; rev and twiddle are the 2B-point FFT's tables."""
+    length, n = kp.shape[0], kp.shape[1]
+    both = np.concatenate([kp, ks], axis=2)  # [m, j, o]
+    b = min(block, 1 << int(math.log2(length)))
+    segments = (length - 2) // b + 1
+    seg = np.zeros((segments, 2 * b, n, 2 * n))
+    for d in range(segments):
+        lags = both[d * b + 1:min(d * b + 2 * b, length)]
+        seg[d, :lags.shape[0]] = lags
+    spectrum = (np.fft.rfft(seg, axis=1) / (2 * b)).transpose(0, 3, 2, 1)
+    bits = int(math.log2(2 * b))
+    rev = np.array([int(format(i, f"0{bits}b")[::-1], 2) for i in range(2 * b)], dtype=np.int64)
+    twiddle = np.exp(-2j * np.pi * np.arange(b) / (2 * b))
+    return (memory_matrix(kp, ks), np.ascontiguousarray(spectrum.real), np.ascontiguousarray(spectrum.imag), rev,
+            twiddle)
 
 
 def _per_flap(value, n: int, name: str) -> np.ndarray:
@@ -122,14 +149,13 @@ class ArraySimulator:
         self._fpar = np.array([self._flap_parameters(h, d, dt, max_pitch) for h, d in zip(self.flaps, drag)])
         self._mass = np.array(hydro.added_mass_inf, float)
         self._mass[np.diag_indices(n)] = self._fpar[:, 1]
-        self._mass_s = np.ascontiguousarray(hydro.added_mass_surge_inf, float)
-        self._inertia = 2.0 * self._mass / dt  # the single flap's 2 m / dt, element by element
         self._work = np.empty((11 + n, n))
-        self._kp = np.ascontiguousarray((kernel.pitch * kernel.dt).transpose(0, 2, 1))  # [m, j, i]
-        self._ks = np.ascontiguousarray((kernel.surge * kernel.dt).transpose(0, 2, 1))
-        self._kf = memory_matrix(self._kp, self._ks)
-        self._r0 = np.ascontiguousarray(0.5 * self._kp[0].T)
-        self._r0s = np.ascontiguousarray(0.5 * self._ks[0].T)
+        kp = (kernel.pitch * kernel.dt).transpose(0, 2, 1)  # [m, j, i]
+        ks = (kernel.surge * kernel.dt).transpose(0, 2, 1)
+        self._conv = convolution_plan(kp, ks)
+        # the single flap's 2 m / dt element by element; M^-1 once (each step's theta'' jump is a product)
+        self._coupled = (self._mass, np.linalg.inv(self._mass), np.ascontiguousarray(hydro.added_mass_surge_inf, float),
+                         2.0 * self._mass / dt, np.ascontiguousarray(0.5 * kp[0].T), np.ascontiguousarray(0.5 * ks[0].T))
         self._sources = [excitation_source(h, self._wave_of(wave, i), dt) for i, h in enumerate(self.flaps)]
         self._chunk_index, self._chunk = -1, None
         self._reset(pitch0, pitch_rate0)
@@ -150,8 +176,11 @@ class ArraySimulator:
 
     def _reset(self, pitch0, pitch_rate0):
         n = self.n_flaps
-        length = self._kp.shape[0]
+        length = self._conv[0].shape[1] // n + 1
         self._hist = np.zeros((2 * length, n))
+        segments, _, _, bins = self._conv[1].shape
+        self._fdl = (np.zeros((segments, n, bins)), np.zeros((segments, n, bins)), np.zeros((bins - 1, 2 * n)),
+                     np.empty((2 * n, bins)), np.empty((2 * n, bins)), np.empty(2 * (bins - 1), complex))
         self._hist[0] = self._hist[length] = 0.5 * pitch_rate0  # trapezoid end weight of the first sample
         self._ist = np.zeros(3, dtype=np.int64)
         f0, f0s = self._forcing(0)
@@ -161,7 +190,7 @@ class ArraySimulator:
         self._st = np.array([pitch0, pitch_rate0, a0, np.zeros(n)])
         self._rows = np.empty((n, len(OUTPUT_FIELDS)))
         zero = np.zeros((n, n))
-        write_rows(self._fpar, self._mass, self._mass_s, zero, zero, 0.0, self._st, f0, f0s, np.zeros(n),
+        write_rows(self._fpar, self._mass, self._coupled[2], zero, zero, 0.0, self._st, f0, f0s, np.zeros(n),
                    np.zeros(n), self._rows)  # t = 0: no memory yet, as the single flap
         self.initial_rows = self._rows.copy()
         self._output = self._as_outputs(self._rows, 0)
@@ -204,14 +233,8 @@ class ArraySimulator:
 
     def step(self, commands: Sequence[ImpedanceCommand]) -> tuple[StepOutput, ...]:
         """Advance one step with one command per flap -> one StepOutput per flap at t_{k+1}."""
-        c, kk, u0, lim = self._commands(commands)
         k = int(self._ist[0])
-        f, fs = self._forcing(k + 1)
-        status = advance_array(self._fpar, self._mass, self._mass_s, self._inertia, self._kp, self._ks, self._kf,
-                               self._r0, self._r0s, self._hist, self._st, self._ist, f, fs, c, kk, u0, lim,
-                               self._work, self._rows)
-        if status != OK:
-            self._fail(k + 1, status, commands)
+        self._advance(self._commands(commands), 1, self._rows[None], commands)
         self._output = self._as_outputs(self._rows, k + 1)
         return self._output
 
@@ -230,21 +253,13 @@ class ArraySimulator:
         rows = np.empty((n_steps, self.n_flaps, len(OUTPUT_FIELDS)))
         done = 0
         while done < n_steps:
-            k = int(self._ist[0]) + 1
-            c, offset = divmod(k, CHUNK)
-            count = min(n_steps - done, CHUNK - offset)
+            count = min(n_steps - done, CHUNK - (int(self._ist[0]) + 1) % CHUNK)
             if any(cmd is None for cmd in fixed):
                 for i in range(count):
                     self.step([m.command(s, sea_state) for m, s in zip(pto_models, self.state)])
                     rows[done + i] = self._rows
             else:
-                self._forcing(k)
-                f, fs = self._chunk
-                n_ok, status = run_array(self._fpar, self._mass, self._mass_s, self._inertia, self._kp, self._ks,
-                                         self._kf, self._r0, self._r0s, self._hist, self._st, self._ist, f, fs,
-                                         offset, count, *self._commands(fixed), self._work, rows[done:done + count])
-                if status != OK:
-                    self._fail(k + n_ok, status, fixed)
+                self._advance(self._commands(fixed), count, rows[done:done + count], fixed)
             done += count
             if progress is not None:
                 progress(done)
@@ -252,6 +267,16 @@ class ArraySimulator:
             self._rows[:] = rows[-1]
             self._output = self._as_outputs(self._rows, int(self._ist[0]))
         return rows
+
+    def _advance(self, command_arrays, count: int, out: np.ndarray, commands) -> None:
+        """``count`` steps (within one excitation chunk) with fixed commands, rows into ``out``
+        (count, N, fields): the compiled loop shared by step() and run()."""
+        k = int(self._ist[0]) + 1
+        self._forcing(k)
+        n_ok, status = run_array(self._fpar, self._coupled, self._conv, self._fdl, self._hist, self._st, self._ist,
+                                 *self._chunk, k % CHUNK, count, *command_arrays, self._work, out)
+        if status != OK:
+            self._fail(k + n_ok, status, commands)
 
     def _fail(self, step, status, commands):
         i = int(self._ist[2])
