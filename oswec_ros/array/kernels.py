@@ -26,6 +26,9 @@ from ..dynamics.kernels import (BAD_EXCITATION, BLOW_UP, NON_FINITE, OK, P_C, P_
                                 solve_speed, write_row)
 
 NOT_CONVERGED = 5
+# rows of the step's scratch (11, N): torque jump, predicted rate, half-step pitch, 2 M / dt times the
+# predicted rate, end rate / pitch / PTO torque / acceleration, the memory (pitch, surge)
+_DP, _VP, _THH, _IVP, _V1, _TH1, _P1, _A1, _HP, _HS = range(10)
 SWEEP_TOL = 1e-14
 MAX_SWEEPS = 100
 # output columns the couplings change (layout: OUTPUT_FIELDS)
@@ -143,8 +146,8 @@ def _block_outputs(conv, fdl):
 
 
 @njit(cache=True, fastmath={"reassoc"})
-def _recent(kd, yb, hist, head, b, hp, hs):
-    """hp, hs = yb[b] + the direct sum over the current block's b rates (lags 1 .. b); reassociated
+def _recent(kd, yb, hist, head, b, work):
+    """work[_HP], work[_HS] = yb[b] + the direct sum over the current block's b rates (lags 1 .. b); reassociated
     dot products over the contiguous window (vector code; a call of its own, so that the step API
     and the batch run share these operations)."""
     nf = hist.shape[1]
@@ -157,14 +160,15 @@ def _recent(kd, yb, hist, head, b, hp, hs):
         for p in range(window.shape[0]):
             s += row[p] * window[p]
         if o < nf:
-            hp[o] = yb[b, o] + s
+            work[_HP, o] = yb[b, o] + s
         else:
-            hs[o - nf] = yb[b, o] + s
+            work[_HS, o - nf] = yb[b, o] + s
 
 
 @njit(cache=True, inline="always")
-def memory(conv, fdl, hist, head, step, hp, hs):
-    """Radiation memory at t_step of the past steps m = 1 .. L-1 per flap (pitch hp, surge hs).
+def memory(conv, fdl, hist, head, step, work):
+    """Radiation memory at t_step of the past steps m = 1 .. L-1 per flap, into work[_HP] (pitch)
+    and work[_HS] (surge).
 
     ``hist`` (2L, N) holds each flap's past rates (trapezoid weights folded in) twice, at rows
     r and r + L, so the last L - 1 of them are one contiguous block ending at row head + L;
@@ -179,12 +183,13 @@ def memory(conv, fdl, hist, head, step, hp, hs):
     nf = hist.shape[1]
     if nf == 1:
         length = kd.shape[1] + 1
-        hp[0] = 0.0
-        hs[0] = 0.0
+        hp = 0.0
+        hs = 0.0
         for m in range(1, length):
             h = hist[head + length - m + 1, 0]
-            hp[0] += kd[0, length - 1 - m] * h
-            hs[0] += kd[1, length - 1 - m] * h
+            hp += kd[0, length - 1 - m] * h
+            hs += kd[1, length - 1 - m] * h
+        work[_HP, 0], work[_HS, 0] = hp, hs
         return
     yb = fdl[2]
     block = yb.shape[0]
@@ -194,13 +199,14 @@ def memory(conv, fdl, hist, head, step, hp, hs):
         _block_spectra(conv, fdl, hist, head, (index - 1) % conv[1].shape[0])
         _block_products(conv, fdl, index)
         _block_outputs(conv, fdl)
-    _recent(kd, yb, hist, head, b, hp, hs)
+    _recent(kd, yb, hist, head, b, work)
 
 
 @njit(cache=True, inline="always")
-def _sweep(fpar, inertia, r0, vp, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1):
-    """One Gauss-Seidel sweep of the step's equations; returns (status, largest change of v1)."""
-    n = v1.shape[0]
+def _sweep(fpar, inertia, r0, f, k, c, kk, u0, lim, w):
+    """One Gauss-Seidel sweep of the step's equations (w: the step's scratch rows, :data:`_V1` ...);
+    returns (status, largest change of v1)."""
+    n = c.shape[0]
     dt = fpar[0, P_DT]
     change = 0.0
     for i in range(n):
@@ -208,37 +214,42 @@ def _sweep(fpar, inertia, r0, vp, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1):
         cpl = 0.0
         for j in range(n):
             if j != i:
-                cpl += (inertia[i, j] + r0[i, j]) * v1[j]
+                cpl += (inertia[i, j] + r0[i, j]) * w[_V1, j]
         alpha = inertia[i, i] + r0[i, i] + c[i] + (cst + kk[i]) * 0.5 * dt
-        beta = f[i] + u0[i] - hp[i] + ivp[i] - (cst + kk[i]) * thh[i] - cpl
+        beta = f[k, i] + u0[i] - w[_HP, i] + w[_IVP, i] - (cst + kk[i]) * w[_THH, i] - cpl
         if not alpha > 0.0:
             return SINGULAR, change
         vi = solve_speed(alpha, beta, drag)
-        ti = thh[i] + 0.5 * dt * vi
+        ti = w[_THH, i] + 0.5 * dt * vi
         pi = -(c[i] * vi + kk[i] * ti) + u0[i]
         if pi > lim[i] or pi < -lim[i]:
             # saturated: a constant torque, the flap's residual is monotone, so this is its root
             pi = lim[i] if pi > lim[i] else -lim[i]
             alpha = inertia[i, i] + r0[i, i] + cst * 0.5 * dt
-            beta = f[i] + pi - hp[i] + ivp[i] - cst * thh[i] - cpl
+            beta = f[k, i] + pi - w[_HP, i] + w[_IVP, i] - cst * w[_THH, i] - cpl
             if not alpha > 0.0:
                 return SINGULAR, change
             vi = solve_speed(alpha, beta, drag)
-            ti = thh[i] + 0.5 * dt * vi
-        change = max(change, abs(vi - v1[i]))
-        v1[i], th1[i], p1[i] = vi, ti, pi
+            ti = w[_THH, i] + 0.5 * dt * vi
+        change = max(change, abs(vi - w[_V1, i]))
+        w[_V1, i], w[_TH1, i], w[_P1, i] = vi, ti, pi
     return OK, change
 
 
 @njit(cache=True, inline="always")
-def _sweeps(fpar, inertia, r0, vp, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1):
+def _sweeps(fpar, inertia, r0, f, k, c, kk, u0, lim, w):
     """Gauss-Seidel sweeps until no end velocity changes (one flap: a single sweep, the closed form)."""
-    n = v1.shape[0]
+    n = c.shape[0]
     for _ in range(MAX_SWEEPS):
-        status, change = _sweep(fpar, inertia, r0, vp, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1)
+        status, change = _sweep(fpar, inertia, r0, f, k, c, kk, u0, lim, w)
         if status != OK:
             return status
-        if n == 1 or change <= SWEEP_TOL * np.max(np.abs(v1)):
+        if n == 1:
+            return OK
+        largest = 0.0
+        for i in range(n):
+            largest = max(largest, abs(w[_V1, i]))
+        if change <= SWEEP_TOL * largest:
             return OK
     return NOT_CONVERGED
 
@@ -265,74 +276,75 @@ def step_inverse(fpar, inertia, r0, c, kk):
 
 
 @njit(cache=True, inline="always")
-def _linear_solve(fpar, sinv, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1):
+def _linear_solve(fpar, sinv, f, k, c, kk, u0, lim, w):
     """The step's equations as one linear system (every PTO unsaturated, no drag): v1 = S^-1 rhs, th1, p1.
     Returns whether that holds (else v1 is only a first guess for the sweeps)."""
-    n = v1.shape[0]
+    n = c.shape[0]
     dt = fpar[0, P_DT]
-    rhs = th1  # th1 is free until the end: the right-hand side
+    for i in range(n):  # the right-hand side in th1's row, free until the end
+        w[_TH1, i] = f[k, i] + u0[i] - w[_HP, i] + w[_IVP, i] - (fpar[i, P_C] + kk[i]) * w[_THH, i]
     for i in range(n):
-        rhs[i] = f[i] + u0[i] - hp[i] + ivp[i] - (fpar[i, P_C] + kk[i]) * thh[i]
-    for i in range(n):
-        v1[i] = 0.0
+        v = 0.0
         for j in range(n):
-            v1[i] += sinv[i, j] * rhs[j]
+            v += sinv[i, j] * w[_TH1, j]
+        w[_V1, i] = v
     linear = True
     for i in range(n):
-        th1[i] = thh[i] + 0.5 * dt * v1[i]
-        p1[i] = -(c[i] * v1[i] + kk[i] * th1[i]) + u0[i]
-        linear &= fpar[i, P_DRAG] == 0.0 and -lim[i] <= p1[i] <= lim[i]
+        w[_TH1, i] = w[_THH, i] + 0.5 * dt * w[_V1, i]
+        w[_P1, i] = -(c[i] * w[_V1, i] + kk[i] * w[_TH1, i]) + u0[i]
+        linear &= fpar[i, P_DRAG] == 0.0 and -lim[i] <= w[_P1, i] <= lim[i]
     return linear
 
 
 @njit(cache=True, inline="always")
-def solve_array_step(fpar, coupled, st, ist, f, fs, c, kk, u0, lim, sinv, hp, hs, work, out):
-    """The coupled step t_k -> t_{k+1}. st[0..3] = theta, theta', theta'', PTO torque (rows, one
-    column per flap); ist = [k, ring head, failing flap]; coupled = (M, M^-1, surge A_inf, 2 M / dt,
-    r0, r0s) (N, N) each; sinv = :func:`step_inverse` of this command set; work (9 + N, N) scratch;
-    out (N, n_fields). Returns a status."""
+def solve_array_step(fpar, coupled, st, ist, f, fs, k, c, kk, u0, lim, sinv, w, out):
+    """The coupled step t_k -> t_{k+1} with the excitation f[k], fs[k] (one value per flap) and the
+    memory in w[_HP], w[_HS]. st[0..3] = theta, theta', theta'', PTO torque (rows, one column per
+    flap); ist = [k, ring head, failing flap]; coupled = (M, M^-1, surge A_inf, 2 M / dt, r0, r0s)
+    (N, N) each; sinv = :func:`step_inverse` of this command set; w (11, N) scratch rows (indexed,
+    not sliced: no array views per step); out (N, n_fields). Returns a status."""
     mass, mass_inv, mass_s, inertia, r0, r0s = coupled
-    n = f.shape[0]
+    n = c.shape[0]
     dt = fpar[0, P_DT]
     for i in range(n):
-        if not (math.isfinite(f[i]) and math.isfinite(fs[i])):
+        if not (math.isfinite(f[k, i]) and math.isfinite(fs[k, i])):
             ist[2] = i
             return BAD_EXCITATION
-    th, v = st[0], st[1]
-    dp, da, vp, thh, ivp, v1, th1, p1, a1 = work[0], work[1], work[2], work[3], work[4], work[5], work[6], work[7], work[8]
     for i in range(n):  # the new command acts from t_k on: theta'' jumps by M^-1 (its torque change)
-        dp[i] = min(max(-(c[i] * v[i] + kk[i] * th[i]) + u0[i], -lim[i]), lim[i]) - st[3, i]
-    if n == 1:
-        da[0] = dp[0] / mass[0, 0]  # the single flap's division
-    else:
-        for i in range(n):
-            da[i] = 0.0
-            for j in range(n):
-                da[i] += mass_inv[i, j] * dp[j]
+        w[_DP, i] = min(max(-(c[i] * st[1, i] + kk[i] * st[0, i]) + u0[i], -lim[i]), lim[i]) - st[3, i]
     for i in range(n):
-        vp[i] = v[i] + 0.5 * dt * (st[2, i] + da[i])
-        thh[i] = th[i] + 0.5 * dt * v[i]
-    for i in range(n):
-        ivp[i] = 0.0
-        for j in range(n):
-            ivp[i] += inertia[i, j] * vp[j]
-    if n == 1 or not _linear_solve(fpar, sinv, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1):
         if n == 1:
-            v1[:] = vp  # else the linear solution is the first guess
-        status = _sweeps(fpar, inertia, r0, vp, thh, ivp, f, hp, c, kk, u0, lim, v1, th1, p1)
+            da = w[_DP, 0] / mass[0, 0]  # the single flap's division
+        else:
+            da = 0.0
+            for j in range(n):
+                da += mass_inv[i, j] * w[_DP, j]
+        w[_VP, i] = st[1, i] + 0.5 * dt * (st[2, i] + da)
+        w[_THH, i] = st[0, i] + 0.5 * dt * st[1, i]
+    for i in range(n):
+        ivp = 0.0
+        for j in range(n):
+            ivp += inertia[i, j] * w[_VP, j]
+        w[_IVP, i] = ivp
+    if n == 1 or not _linear_solve(fpar, sinv, f, k, c, kk, u0, lim, w):
+        if n == 1:
+            w[_V1, 0] = w[_VP, 0]  # else the linear solution is the first guess
+        status = _sweeps(fpar, inertia, r0, f, k, c, kk, u0, lim, w)
         if status != OK:
             return status
     for i in range(n):
-        a1[i] = (v1[i] - vp[i]) * 2.0 / dt
+        v1, th1 = w[_V1, i], w[_TH1, i]
+        a1 = (v1 - w[_VP, i]) * 2.0 / dt
         ist[2] = i
-        if not (math.isfinite(v1[i]) and math.isfinite(th1[i]) and math.isfinite(a1[i])):
+        if not (math.isfinite(v1) and math.isfinite(th1) and math.isfinite(a1)):
             return NON_FINITE
-        if abs(th1[i]) > fpar[i, P_MAX_PITCH]:
+        if abs(th1) > fpar[i, P_MAX_PITCH]:
             return BLOW_UP
+        w[_A1, i] = a1
     ist[0] += 1
     for i in range(n):
-        st[0, i], st[1, i], st[2, i], st[3, i] = th1[i], v1[i], a1[i], p1[i]
-    write_rows(fpar, mass, mass_s, r0, r0s, ist[0] * dt, st, f, fs, hp, hs, out)
+        st[0, i], st[1, i], st[2, i], st[3, i] = w[_TH1, i], w[_V1, i], w[_A1, i], w[_P1, i]
+    write_rows(fpar, mass, mass_s, r0, r0s, ist[0] * dt, st, f[k], fs[k], w[_HP], w[_HS], out)
     return OK
 
 
@@ -358,14 +370,13 @@ def write_rows(fpar, mass, mass_s, r0, r0s, t, st, f, fs, hp, hs, out):
 
 
 @njit(cache=True, inline="always")
-def advance_array(fpar, coupled, conv, fdl, hist, st, ist, f, fs, c, kk, u0, lim, sinv, work, out):
-    """One step with the convolution memory (:func:`memory`); the history takes the new rates on success.
-    work: (11 + N, N) scratch (the step's, then the memory's two rows)."""
-    n = f.shape[0]
-    hp, hs = work[9 + n], work[10 + n]
+def advance_array(fpar, coupled, conv, fdl, hist, st, ist, f, fs, k, c, kk, u0, lim, sinv, work, out):
+    """One step with the convolution memory (:func:`memory`, into work's memory rows) and the
+    excitation f[k], fs[k]; the history takes the new rates on success. work: (10, N) scratch."""
+    n = c.shape[0]
     head = ist[1]
-    memory(conv, fdl, hist, head, ist[0] + 1, hp, hs)
-    status = solve_array_step(fpar, coupled, st, ist, f, fs, c, kk, u0, lim, sinv, hp, hs, work, out)
+    memory(conv, fdl, hist, head, ist[0] + 1, work)
+    status = solve_array_step(fpar, coupled, st, ist, f, fs, k, c, kk, u0, lim, sinv, work, out)
     if status == OK:
         length = hist.shape[0] // 2
         head = head + 1 if head + 1 < length else 0
@@ -383,8 +394,8 @@ def run_array(fpar, coupled, conv, fdl, hist, st, ist, f, fs, offset, count, c, 
     status of the failing step or 0)."""
     sinv = step_inverse(fpar, coupled[3], coupled[4], c, kk)
     for i in range(count):
-        status = advance_array(fpar, coupled, conv, fdl, hist, st, ist, f[offset + i], fs[offset + i], c, kk, u0,
-                               lim, sinv, work, out[i])
+        status = advance_array(fpar, coupled, conv, fdl, hist, st, ist, f, fs, offset + i, c, kk, u0, lim, sinv,
+                               work, out[i])
         if status != OK:
             return i, status
     return count, OK

@@ -13,6 +13,7 @@ the outputs are the single flap's :class:`~oswec_ros.dynamics.StepOutput`, one p
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Callable, Sequence
@@ -21,13 +22,13 @@ import numpy as np
 
 from ..dynamics import OUTPUT_FIELDS, DivergenceError, ExcitationSeries, FlapMotion, StepOutput
 from ..dynamics.checks import check_hydro, check_wave_band
-from ..dynamics.excitation import CHUNK, excitation_source, pto_lever_arm
+from ..dynamics.excitation import CHUNK, component_sum, excitation_source, pto_lever_arm
 from ..dynamics.kernels import OK
 from ..dynamics.radiation import _significant_length, check_time_step
 from ..dynamics.simulator import _CAUSES
 from ..hydro.irf import radiation_irf
 from ..pto import ImpedanceCommand, PtoModel, fixed_command
-from ..waves import WaveField
+from ..waves import WaveField, ramp
 from .coefficients import ArrayHydro
 from .kernels import MAX_SWEEPS, NOT_CONVERGED, run_array, solve_small, write_rows
 
@@ -100,6 +101,32 @@ def convolution_plan(kp: np.ndarray, ks: np.ndarray, block: int = MEMORY_BLOCK) 
             twiddle)
 
 
+class _WaveExcitation:
+    """Every flap's excitation from one WaveField in one synthesis: the 2N phasor rows of
+    :func:`oswec_ros.dynamics.excitation.excitation_source` (each flap's own) through one
+    :func:`component_sum` (one chirp-z pass for the array; row by row the single flap's numbers)."""
+
+    def __init__(self, flaps, wave: WaveField, dt: float):
+        carrier = wave.amplitude * np.exp(1j * wave.phase)
+        self.wave, self.dt, self.n_flaps = wave, dt, len(flaps)
+        self.phasors = np.array([carrier * h.excitation_at(wave.omega, wave.direction, surge=surge)
+                                 for surge in (False, True) for h in flaps])
+
+    def series(self, k0: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """(pitch [N m], surge [N]) at steps k0 .. k0 + n - 1, each (n, N) C-contiguous."""
+        t0 = k0 * self.dt
+        both = component_sum(self.wave.omega, self.phasors, t0, self.dt, n)
+        both *= ramp(t0 + self.dt * np.arange(n), self.wave.ramp_time)
+        return np.ascontiguousarray(both[:self.n_flaps].T), np.ascontiguousarray(both[self.n_flaps:].T)
+
+
+def _stacked_series(sources, k0: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(pitch, surge) (n, N) from one excitation source per flap."""
+    parts = [s.series(k0, n) for s in sources]
+    return (np.ascontiguousarray(np.stack([p for p, _ in parts], axis=1)),
+            np.ascontiguousarray(np.stack([q for _, q in parts], axis=1)))
+
+
 def _per_flap(value, n: int, name: str) -> np.ndarray:
     out = np.broadcast_to(np.asarray(value, float), (n,)).copy() if np.ndim(value) == 0 else np.asarray(value, float)
     if out.shape != (n,):
@@ -149,14 +176,18 @@ class ArraySimulator:
         self._fpar = np.array([self._flap_parameters(h, d, dt, max_pitch) for h, d in zip(self.flaps, drag)])
         self._mass = np.array(hydro.added_mass_inf, float)
         self._mass[np.diag_indices(n)] = self._fpar[:, 1]
-        self._work = np.empty((11 + n, n))
+        self._work = np.empty((10, n))
         kp = (kernel.pitch * kernel.dt).transpose(0, 2, 1)  # [m, j, i]
         ks = (kernel.surge * kernel.dt).transpose(0, 2, 1)
         self._conv = convolution_plan(kp, ks)
         # the single flap's 2 m / dt element by element; M^-1 once (each step's theta'' jump is a product)
         self._coupled = (self._mass, np.linalg.inv(self._mass), np.ascontiguousarray(hydro.added_mass_surge_inf, float),
                          2.0 * self._mass / dt, np.ascontiguousarray(0.5 * kp[0].T), np.ascontiguousarray(0.5 * ks[0].T))
-        self._sources = [excitation_source(h, self._wave_of(wave, i), dt) for i, h in enumerate(self.flaps)]
+        if isinstance(wave, WaveField):
+            self._excitation = _WaveExcitation(self.flaps, wave, dt).series
+        else:
+            sources = [excitation_source(h, self._wave_of(wave, i), dt) for i, h in enumerate(self.flaps)]
+            self._excitation = functools.partial(_stacked_series, sources)
         self._chunk_index, self._chunk = -1, None
         self._reset(pitch0, pitch_rate0)
 
@@ -198,10 +229,8 @@ class ArraySimulator:
     def _forcing(self, k: int):
         c, i = divmod(k, CHUNK)
         if c != self._chunk_index:
-            parts = [s.series(c * CHUNK, CHUNK) for s in self._sources]
             self._chunk_index = c
-            self._chunk = (np.ascontiguousarray(np.stack([p for p, _ in parts], axis=1)),
-                           np.ascontiguousarray(np.stack([s for _, s in parts], axis=1)))
+            self._chunk = self._excitation(c * CHUNK, CHUNK)
         return self._chunk[0][i], self._chunk[1][i]
 
     @staticmethod
