@@ -138,3 +138,18 @@ def test_step_api_with_drag_and_changing_commands(run):
     plain = plain_radiation_torque(stepper.kernel, rows[:, :, COL["pitch_rate"]])
     np.testing.assert_array_less(np.max(np.abs(rows[:, :, COL["torque_radiation"]] - plain), axis=0),
                                  1e-10 * np.max(np.abs(plain)))
+
+
+@pytest.mark.parametrize("length", [2, 3, 50, 64, 65, 129])
+def test_short_kernels_against_the_plain_convolution(length):
+    """Kernels shorter than, equal to and just past the memory's block (a block of its own length, one
+    or two segments): still the plain trapezoid convolution."""
+    h = coupled_row(3)
+    wave = irregular_wave(2.0, 8.0, seed=4, water_depth=h.water_depth, ramp_time=20.0)
+    full = ArraySimulator(h, None, 0.1).kernel
+    kernel = dataclasses.replace(full, pitch=full.pitch[:length], surge=full.surge[:length])
+    sim = ArraySimulator(h, wave, 0.1, kernel=kernel, pitch_rate0=0.01)
+    rows = np.concatenate([sim.initial_rows[None], sim.run(laws(3), 700)])
+    plain = plain_radiation_torque(kernel, rows[:, :, COL["pitch_rate"]])
+    np.testing.assert_array_less(np.max(np.abs(rows[:, :, COL["torque_radiation"]] - plain), axis=0),
+                                 1e-10 * np.max(np.abs(plain)))

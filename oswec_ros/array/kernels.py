@@ -4,13 +4,16 @@ The single flap's scheme (:mod:`oswec_ros.dynamics.kernels`), with matrices wher
 scalars: the inertia ``M = diag(I_h) + A_inf`` (N x N), the radiation kernels
 ``kp[m, j, i] = dt K_ij(m dt)`` (moment on flap i from the pitch rate of flap j) and their
 surge-force twins ``ks``. Each flap keeps its own PTO command, torque limit and drag. The
-step's equations are one linear system while no PTO saturates and no flap has drag (solved
-directly); otherwise they are solved flap by flap, each with the single flap's closed form
+step's equations are one linear system while no PTO saturates and no flap has drag (one
+product with its inverse, :func:`step_inverse`, computed once per command set); otherwise they
+are solved flap by flap, each with the single flap's closed form
 (its saturation and drag included) given the others' end velocities, sweeping until no end
 velocity changes by more than :data:`SWEEP_TOL` of the largest (non-linear Gauss-Seidel from
 the linear solution; the step matrix is dominated by ``2 M / dt``, so a few sweeps do). One
 flap takes one sweep and the single flap's operations in the same order: N = 1 is today's
-flap bit for bit.
+flap bit for bit. The radiation memory of N > 1 flaps is summed by blocks (:func:`memory`).
+The step API and the batch run share :func:`run_array` (the step API with one step), so they
+give the same numbers.
 Output rows per flap follow :data:`oswec_ros.dynamics.simulator.OUTPUT_FIELDS`; the other
 flaps' infinite-frequency added mass enters the added-mass torque and surge force.
 """
@@ -26,7 +29,7 @@ from ..dynamics.kernels import (BAD_EXCITATION, BLOW_UP, NON_FINITE, OK, P_C, P_
                                 solve_speed, write_row)
 
 NOT_CONVERGED = 5
-# rows of the step's scratch (11, N): torque jump, predicted rate, half-step pitch, 2 M / dt times the
+# rows of the step's scratch (10, N): torque jump, predicted rate, half-step pitch, 2 M / dt times the
 # predicted rate, end rate / pitch / PTO torque / acceleration, the memory (pitch, surge)
 _DP, _VP, _THH, _IVP, _V1, _TH1, _P1, _A1, _HP, _HS = range(10)
 SWEEP_TOL = 1e-14
@@ -177,7 +180,7 @@ def memory(conv, fdl, hist, head, step, work):
     One flap sums them directly in the single flap's order (bit for bit). More flaps split the
     steps into blocks of B: the rates of the current block are summed directly (lags < B), the
     older blocks' once per block by FFT (uniformly partitioned overlap-save: the spectra of the
-    last D blocks in a ring, ``fdl`` = (xr, xi, yb, zr, zi, buf)), ~10x fewer operations than the
+    last D blocks in a ring, ``fdl`` = (xr, xi, yb, zr, zi, buf)), ~8x fewer multiply-adds than the
     direct sum for 5 flaps and 600 lags."""
     kd = conv[0]
     nf = hist.shape[1]
@@ -301,7 +304,7 @@ def solve_array_step(fpar, coupled, st, ist, f, fs, k, c, kk, u0, lim, sinv, w, 
     """The coupled step t_k -> t_{k+1} with the excitation f[k], fs[k] (one value per flap) and the
     memory in w[_HP], w[_HS]. st[0..3] = theta, theta', theta'', PTO torque (rows, one column per
     flap); ist = [k, ring head, failing flap]; coupled = (M, M^-1, surge A_inf, 2 M / dt, r0, r0s)
-    (N, N) each; sinv = :func:`step_inverse` of this command set; w (11, N) scratch rows (indexed,
+    (N, N) each; sinv = :func:`step_inverse` of this command set; w (10, N) scratch rows (indexed,
     not sliced: no array views per step); out (N, n_fields). Returns a status."""
     mass, mass_inv, mass_s, inertia, r0, r0s = coupled
     n = c.shape[0]
