@@ -6,8 +6,9 @@
    and the hinges radiated (the database's problems), 30 frequencies + infinite frequency:
    the time per frequency (target: report it).
 2. A 5-flap row (1.5 m panels, 30 frequencies, cached), 4000 steps at 0.1 s in a PM sea of 500
-   components, one damper per flap: the batch run (setup outside the timing, as
-   bench_dynamics.py; target <= 20 ms), the step API per step, and the single flap beside it.
+   components, one damper per flap: the batch run (median of --repeat runs, setup outside the
+   timing, as bench_dynamics.py; target <= 20 ms, printed with the load average when measured),
+   the step API per step, and the single flap beside it.
 The machine's load average is printed first: the figures scale with it on shared machines.
 """
 
@@ -29,6 +30,7 @@ from oswec_ros.waves import irregular_wave
 
 DEVICE = CONFIG_DIR / "devices" / "wecsim_oswec.yaml"
 N_STEPS, DT, DAMPING = 4000, 0.1, 1.2e7
+TARGET_MS = 20.0  # issue 18: the 5-flap, 4000-step batch run
 
 
 def device(**hydro):
@@ -40,15 +42,19 @@ def row(dev, count, gap=10.0):
     return FlapArray(f"bench_row{count}", dev, row_positions(dev, count, gap), (dev.pto,) * count)
 
 
-def median_time(make, run, repeat):
-    """Median wall time [s] of ``run(obj)`` over objects made by ``make()`` outside the timing."""
+def wall_times(make, run, repeat):
+    """Wall times [s] of ``run(obj)`` over objects made by ``make()`` outside the timing."""
     objs = [make() for _ in range(repeat)]
     times = []
     for obj in objs:
         t0 = time.perf_counter()
         run(obj)
         times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+    return times
+
+
+def median_time(make, run, repeat):
+    return statistics.median(wall_times(make, run, repeat))
 
 
 def bench_bem(panel_size: float, n_omega: int) -> None:
@@ -73,7 +79,9 @@ def bench_time_domain(repeat: int) -> None:
     first.run(ptos, 10)
     jit = time.perf_counter() - t0
     kernel = first.kernel
-    t_run = median_time(lambda: ArraySimulator(hydro, wave, DT, kernel=kernel), lambda s: s.run(ptos, N_STEPS), repeat)
+    load = os.getloadavg()[0]
+    runs = wall_times(lambda: ArraySimulator(hydro, wave, DT, kernel=kernel), lambda s: s.run(ptos, N_STEPS), repeat)
+    t_run = statistics.median(runs)
     t_setup = median_time(lambda: None, lambda _: ArraySimulator(hydro, wave, DT, kernel=kernel), repeat)
     sim = ArraySimulator(hydro, wave, DT, kernel=kernel)
     cmds = [ImpedanceCommand(damping=DAMPING)] * 5
@@ -86,7 +94,9 @@ def bench_time_domain(repeat: int) -> None:
                            repeat)
     print(f"5-flap row, {N_STEPS} steps at {DT} s, {wave.omega.size} components, kernel "
           f"{kernel.pitch.shape[0]} samples x 5 x 5:")
-    print(f"  batch run {1e3 * t_run:.1f} ms ({1e6 * t_run / N_STEPS:.2f} us/step; target <= 20 ms)")
+    print(f"  batch run {1e3 * t_run:.1f} ms median of {repeat} (min {1e3 * min(runs):.1f} ms; "
+          f"{1e6 * t_run / N_STEPS:.2f} us/step) at load {load:.2f}: target <= {TARGET_MS:.0f} ms "
+          + ("met" if 1e3 * t_run <= TARGET_MS else "NOT met"))
     print(f"  step API {us_step:.1f} us/step ({1e6 / us_step:.0f} steps/s), setup with a given kernel "
           f"{1e3 * t_setup:.0f} ms, first run in this process {1e3 * jit:.0f} ms")
     print(f"  one flap (FlapSimulator, same kernel length): {1e3 * t_single:.1f} ms")
