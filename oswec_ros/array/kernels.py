@@ -264,6 +264,8 @@ def step_inverse(fpar, inertia, r0, c, kk):
     column by column, so that a run with fixed commands solves each step by one product."""
     n = c.shape[0]
     dt = fpar[0, P_DT]
+    if n == 1:  # one flap takes the closed form (its own SINGULAR check), never this
+        return np.full((1, 1), np.nan)
     s, m, sinv = np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
     unit, x, y = np.zeros(n), np.empty(n), np.empty(n)
     for i in range(n):
