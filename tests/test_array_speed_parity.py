@@ -11,6 +11,8 @@ speed-up (the direct memory sum and per-step eliminations) to 1e-10 relative.
 from __future__ import annotations
 
 import dataclasses
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,25 +28,22 @@ from oswec_ros.waves import irregular_wave
 COL = {name: i for i, name in enumerate(OUTPUT_FIELDS)}
 N_STEPS = 1500
 PINNED_STEPS = (200, 700, 1499)
+_NO_USER_CACHE = Path(tempfile.mkdtemp(prefix="oswec-no-cache-"))
 # pitch [rad] at PINNED_STEPS and mean absorbed power [W] per flap, from the code before the speed-up
+# on the shipped database
 PINNED = {
-    3: {"pitch": [[-0.06545927460530919, -0.05248672017316338, 0.06288173231831604],
-                  [-0.19236734883781278, 0.1475868189914436, 0.1933983720141166],
-                  [0.006999960758694371, 0.23490682145239777, 0.11158353911437147]],
-        "power": [55576.699844009745, 83957.12255386567, 108284.43073554391]},
-    5: {"pitch": [[-0.06637706846138546, -0.054288456958076846, 0.03956379078981779, 0.0961618167288571,
-                   -0.05364665035809791],
-                  [-0.19275093762037013, 0.1481461008930533, 0.18432748466194407, 0.06111948562519241,
-                   -0.1351300998057279],
-                  [0.007959762487124683, 0.23416001929222144, 0.09500403818609837, 0.011997250614696645,
-                   0.03434672636228495]],
-        "power": [55544.86443770831, 85582.05100340315, 90514.95457694662, 98391.61562518515, 137609.99936677373]},
+    3: {"pitch": [[-0.0654603073618253, -0.052486634781131664, 0.06288170762480573], [-0.19237051457425688, 0.14758492176191157, 0.19340007035333998], [0.006998425969972931, 0.23490776965094906, 0.11158532258997556]],
+        "power": [55577.44295175333, 83957.67494649849, 108285.78325455039]},
+    5: {"pitch": [[-0.0663781110753477, -0.054288341693416675, 0.039563882815640966, 0.09616213199459504, -0.05364688698705638], [-0.1927541567443118, 0.1481442304666397, 0.18432878531294883, 0.06112032876089955, -0.1351306237520627], [0.007958231472336666, 0.23416085302397988, 0.09500551188898346, 0.011997994737476293, 0.03434739125290738]],
+        "power": [55545.6068780231, 85582.6311854058, 90515.95808928976, 98392.63602726391, 137611.4867647013]},
 }
 
 
 def coupled_row(n: int, ratio: float = 0.35, spacing: float = 12.0) -> ArrayHydro:
     """n copies of the shipped WEC-Sim flap along the wave direction, coupled by ratio^|i-j|."""
-    single = ArrayHydro.from_hinge(get_hydro(load_device(CONFIG_DIR / "devices" / "wecsim_oswec.yaml")))
+    # the shipped database, never a user's own BEM of it (a re-run differs by ~1e-5: threaded round-off)
+    single = ArrayHydro.from_hinge(get_hydro(load_device(CONFIG_DIR / "devices" / "wecsim_oswec.yaml"),
+                                             cache_dir=_NO_USER_CACHE))
     i = np.arange(n)
     coupling = ratio ** np.abs(i[:, None] - i[None, :])
     x = spacing * i
