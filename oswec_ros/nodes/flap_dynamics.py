@@ -170,8 +170,10 @@ class FlapDynamicsNode(TwinNode):
                 self.done = True
 
     def on_timer(self) -> None:
+        if self.done:  # finished or gave up; in one process a tick queued before the node was
+            return None  # taken down may still run, on a node whose handle is gone
         if self.policy is None:
-            return None if self.done else self.try_start()  # done: gave up waiting
+            return self.try_start()
         for _ in range(self.policy.steps_per_tick):
             connected = [self.count_publishers(flap_topic(PTO_TOPIC, f)) > 0 for f in self.flaps]
             if not self.apply(self.policy.on_tick(time.monotonic(), connected)):
