@@ -27,23 +27,20 @@ def solve_speed(alpha, beta, drag):
 
 
 @njit(cache=True, fastmath={"reassoc"})
-def memory(kr, ksr, window):
-    """Radiation memory of the past steps: (sum kr * window, sum ksr * window), contiguous.
+def memory(kernel, window):
+    """Radiation memory of the past steps, sum kernel * window (contiguous, equal lengths).
 
-    Reassociation lets the two dot products compile to vector code; the sums differ
-    from the sequential ones by round-off only (the order is fixed by the kernel length).
+    Reassociation lets the dot product compile to vector code; the sum differs from the
+    sequential one by round-off only (the order is fixed by the kernel length).
     """
-    hp = 0.0
-    hs = 0.0
+    h = 0.0
     for i in range(window.shape[0]):
-        v = window[i]
-        hp += kr[i] * v
-        hs += ksr[i] * v
-    return hp, hs
+        h += kernel[i] * window[i]
+    return h
 
 
 @njit(cache=True, inline="always")
-def advance(par, kr, ksr, k0, hist, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
+def advance(par, kr, ksr, k0, hist, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out, surge_memory=True):
     """Advance one step t_k -> t_{k+1} (convolution radiation); write the end-of-step row.
 
     st = [theta, theta', theta'', torque_pto] at t_k (the acceleration includes
@@ -51,11 +48,15 @@ def advance(par, kr, ksr, k0, hist, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out
     order, contiguous (trapezoid weights folded in); kr, ksr = dt * K(m dt) for pitch
     and surge, m = N-1 .. 1 (reversed, to meet the history in time order);
     k0 = dt * K(0) / 2 for (pitch, surge), the implicit terms; f_exc, f_exc_s =
-    excitation at t_{k+1}; (c, kk, u0, lim) = the PTO command.
+    excitation at t_{k+1}; (c, kk, u0, lim) = the PTO command. ``surge_memory`` False
+    leaves the past steps' part of the surge memory out of the row (the surge force does
+    not act on the pitch: a batch run adds it afterwards, :func:`add_surge_memory`).
     Returns a status code (0 = ok); the state is left untouched on failure.
     """
     n, pos = kr.shape[0], ist[1]
-    hp, hs = memory(kr, ksr, hist[pos + 1 - n:pos + 1])
+    window = hist[pos + 1 - n:pos + 1]
+    hp = memory(kr, window)
+    hs = memory(ksr, window) if surge_memory else 0.0
     status = solve_step(par, st, ist, f_exc, f_exc_s, c, kk, u0, lim, hp, hs, k0[0], k0[1], out)
     if status == OK:
         if pos + 1 == hist.shape[0]:  # full: the last n - 1 samples move to the front
@@ -168,13 +169,24 @@ def write_row(par, t, th, v, a, f_exc, memory, f_exc_s, memory_s, p, out):
 def run_convolution(par, kr, ksr, k0, hist, st, ist, f_exc, f_exc_s, offset, count, c, kk, u0, lim, out):
     """``count`` steps with a fixed command; excitation f_exc[offset + i] at the end of step i.
 
+    The rows leave out the past steps' surge memory (the caller adds it, :func:`add_surge_memory`).
     Returns (steps done, status of the failing step or 0)."""
     for i in range(count):
         status = advance(par, kr, ksr, k0, hist, st, ist, f_exc[offset + i], f_exc_s[offset + i],
-                         c, kk, u0, lim, out[i])
+                         c, kk, u0, lim, out[i], False)
         if status != OK:
             return i, status
     return count, OK
+
+
+@njit(cache=True)
+def add_surge_memory(hs, out):
+    """Add the past steps' surge memory ``hs`` [N] to rows written without it (:func:`run_convolution`):
+    the radiation surge force and the surge total (the row's own summation order)."""
+    for i in range(hs.shape[0]):
+        row = out[i]
+        row[13] -= hs[i]  # -(implicit + past) == -implicit - past, exactly
+        row[18] = row[12] + row[13] + row[14] + row[15] + row[16] + row[17]
 
 
 @njit(cache=True)
