@@ -27,44 +27,35 @@ def solve_speed(alpha, beta, drag):
 
 
 @njit(cache=True, fastmath={"reassoc"})
-def memory(kernel, window):
-    """Radiation memory of the past steps, sum kernel * window (contiguous, equal lengths).
-
-    Reassociation lets the dot product compile to vector code; the sum differs from the
-    sequential one by round-off only (the order is fixed by the kernel length).
-    """
+def dot(a, b):
+    """sum a * b (equal lengths); reassociation lets it compile to vector code (the order is
+    fixed by the length, the sum differs from the sequential one by round-off only)."""
     h = 0.0
-    for i in range(window.shape[0]):
-        h += kernel[i] * window[i]
+    for i in range(b.shape[0]):
+        h += a[i] * b[i]
     return h
 
 
 @njit(cache=True, inline="always")
-def advance(par, kr, ksr, k0, hist, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out, surge_memory=True):
-    """Advance one step t_k -> t_{k+1} (convolution radiation); write the end-of-step row.
+def older_memory(kr, hist, newest):
+    """The pitch memory of the step from the velocity hist[newest] without that velocity's term."""
+    n = kr.shape[0]
+    return dot(kr[:n - 1], hist[newest + 1 - n:newest])
 
-    st = [theta, theta', theta'', torque_pto] at t_k (the acceleration includes
-    that torque); ist = [k, index of theta'_k in hist]; hist = past theta' in time
-    order, contiguous (trapezoid weights folded in); kr, ksr = dt * K(m dt) for pitch
-    and surge, m = N-1 .. 1 (reversed, to meet the history in time order);
-    k0 = dt * K(0) / 2 for (pitch, surge), the implicit terms; f_exc, f_exc_s =
-    excitation at t_{k+1}; (c, kk, u0, lim) = the PTO command. ``surge_memory`` False
-    leaves the past steps' part of the surge memory out of the row (the surge force does
-    not act on the pitch: a batch run adds it afterwards, :func:`add_surge_memory`).
-    Returns a status code (0 = ok); the state is left untouched on failure.
-    """
+
+@njit(cache=True)
+def step_convolution(par, kr, ksr, k0, hist, older, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
+    """One step of the step API (excitation f_exc, f_exc_s at t_{k+1}; out: one row): the batch
+    loop :func:`run_convolution` for one step, then the surge memory of the past steps summed
+    directly (ksr = dt * K_surge(m dt), m = N-1 .. 1). Returns (status, the next step's older)."""
     n, pos = kr.shape[0], ist[1]
-    window = hist[pos + 1 - n:pos + 1]
-    hp = memory(kr, window)
-    hs = memory(ksr, window) if surge_memory else 0.0
-    status = solve_step(par, st, ist, f_exc, f_exc_s, c, kk, u0, lim, hp, hs, k0[0], k0[1], out)
-    if status == OK:
-        if pos + 1 == hist.shape[0]:  # full: the last n - 1 samples move to the front
-            hist[:n - 1] = hist[pos + 2 - n:pos + 1]
-            pos = n - 2
-        hist[pos + 1] = st[1]
-        ist[1] = pos + 1
-    return status
+    hs = dot(ksr, hist[pos + 1 - n:pos + 1])
+    rows = out.reshape((1, out.shape[0]))
+    done, status, older = run_convolution(par, kr, k0, hist, older, st, ist, np.full(1, f_exc), np.full(1, f_exc_s),
+                                          0, 1, c, kk, u0, lim, rows)
+    if done:
+        add_surge_memory(np.full(1, hs), rows)
+    return status, older
 
 
 @njit(cache=True, inline="always")
@@ -166,17 +157,37 @@ def write_row(par, t, th, v, a, f_exc, memory, f_exc_s, memory_s, p, out):
 
 
 @njit(cache=True)
-def run_convolution(par, kr, ksr, k0, hist, st, ist, f_exc, f_exc_s, offset, count, c, kk, u0, lim, out):
-    """``count`` steps with a fixed command; excitation f_exc[offset + i] at the end of step i.
+def run_convolution(par, kr, k0, hist, older, st, ist, f_exc, f_exc_s, offset, count, c, kk, u0, lim, out):
+    """``count`` steps t_k -> t_{k+1} (convolution radiation) with a fixed command; excitation
+    f_exc[offset + i], f_exc_s[offset + i] at the end of step i; row i of ``out`` at its end.
 
-    The rows leave out the past steps' surge memory (the caller adds it, :func:`add_surge_memory`).
-    Returns (steps done, status of the failing step or 0)."""
+    st = [theta, theta', theta'', torque_pto] at t_k (the acceleration includes
+    that torque); ist = [k, index of theta'_k in hist]; hist = past theta' in time
+    order, contiguous (trapezoid weights folded in); kr = dt * K(m dt) for pitch,
+    m = N-1 .. 1 (reversed, to meet the history in time order); k0 = dt * K(0) / 2 for
+    (pitch, surge), the implicit terms; older = the pitch memory of step k without
+    theta'_k (:func:`older_memory`); (c, kk, u0, lim) = the PTO command. The rows leave out
+    the past steps' surge memory: the surge force does not act on the pitch, the caller
+    adds it (:func:`add_surge_memory`). Returns (steps done, status of the failing step or 0,
+    the next step's ``older``); a failing step leaves the state untouched.
+    """
+    n = kr.shape[0]
     for i in range(count):
-        status = advance(par, kr, ksr, k0, hist, st, ist, f_exc[offset + i], f_exc_s[offset + i],
-                         c, kk, u0, lim, out[i], False)
+        pos = ist[1]
+        hp = older + kr[n - 1] * hist[pos]
+        status = solve_step(par, st, ist, f_exc[offset + i], f_exc_s[offset + i], c, kk, u0, lim, hp, 0.0,
+                            k0[0], k0[1], out[i])
         if status != OK:
-            return i, status
-    return count, OK
+            return i, status, older
+        if pos + 1 == hist.shape[0]:  # full: the last n - 1 samples move to the front
+            hist[:n - 1] = hist[pos + 2 - n:pos + 1]
+            pos = n - 2
+        # the next step's memory but for the velocity just solved: it needs none of this step's
+        # results, so the processor sums it while the step's solve waits on its divisions
+        older = older_memory(kr, hist, pos + 1)
+        hist[pos + 1] = st[1]
+        ist[1] = pos + 1
+    return count, OK, older
 
 
 @njit(cache=True)

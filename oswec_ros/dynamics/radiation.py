@@ -17,7 +17,7 @@ from scipy.linalg import block_diag
 from ..hydro.coefficients import HingeHydro
 from ..hydro.irf import fine_damping, fit_state_space, radiation_irf
 from ..waves import WaveField
-from .kernels import add_surge_memory, advance, advance_ss, run_convolution, run_state_space
+from .kernels import add_surge_memory, advance_ss, older_memory, run_convolution, run_state_space, step_convolution
 
 HISTORY_ROOM = 4096  # [steps] free room of the convolution history between moves
 
@@ -126,6 +126,7 @@ class ConvolutionRadiation:
         self.hist = np.zeros(self.kr.size + HISTORY_ROOM)
         self.hist[self.kr.size - 1] = 0.5 * pitch_rate0  # trapezoid end weight of the first sample
         self.start = self.kr.size - 1  # index of the newest velocity, for ist[1]
+        self.older = older_memory(self.kr, self.hist, self.start)  # the first step's, see kernels.advance
         self._surge_spectra = {}  # FFT length -> spectrum of dt K_surge(m dt), m = 1 .. N-1
 
     def reserve(self, ist, steps: int) -> None:
@@ -137,13 +138,15 @@ class ConvolutionRadiation:
             self.hist, ist[1] = grown, n - 1
 
     def advance(self, par, st, ist, f, fs, c, kk, u0, lim, out):
-        return advance(par, self.kr, self.ksr, self.k0, self.hist, st, ist, f, fs, c, kk, u0, lim, out)
+        status, self.older = step_convolution(par, self.kr, self.ksr, self.k0, self.hist, self.older, st, ist,
+                                              f, fs, c, kk, u0, lim, out)
+        return status
 
     def run(self, par, st, ist, f, fs, offset, count, c, kk, u0, lim, out):
         self.reserve(ist, count)  # the steps' velocities stay in place for the surge pass
         newest = int(ist[1])
-        done, status = run_convolution(par, self.kr, self.ksr, self.k0, self.hist, st, ist, f, fs, offset, count,
-                                       c, kk, u0, lim, out)
+        done, status, self.older = run_convolution(par, self.kr, self.k0, self.hist, self.older, st, ist,
+                                                   f, fs, offset, count, c, kk, u0, lim, out)
         if done:
             add_surge_memory(self.surge_memory(newest, done), out)
         return done, status
