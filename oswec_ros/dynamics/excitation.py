@@ -171,9 +171,12 @@ class _ComponentExcitation:
 
     def series(self, k0: int, n: int):
         t0 = k0 * self.dt
-        pitch, surge = component_sum(self.wave.omega, self.phasors, t0, self.dt, n)
-        r = ramp(t0 + self.dt * np.arange(n), self.wave.ramp_time)
-        return r * pitch, r * surge
+        loads = component_sum(self.wave.omega, self.phasors, t0, self.dt, n)
+        # the ramp is exactly 1 from its end on (cos(pi) = -1): only the steps before it are scaled
+        ramped = min(n, max(0, math.ceil((self.wave.ramp_time - t0) / self.dt) + 1))
+        if ramped:
+            loads[:, :ramped] *= ramp(t0 + self.dt * np.arange(ramped), self.wave.ramp_time)
+        return loads[0], loads[1]
 
 
 class _SeriesExcitation:
