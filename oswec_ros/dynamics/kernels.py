@@ -27,35 +27,35 @@ def solve_speed(alpha, beta, drag):
 
 
 @njit(cache=True, fastmath={"reassoc"})
-def dot(a, b):
-    """sum a * b (equal lengths); reassociation lets it compile to vector code (the order is
-    fixed by the length, the sum differs from the sequential one by round-off only)."""
-    h = 0.0
-    for i in range(b.shape[0]):
-        h += a[i] * b[i]
-    return h
+def memory(kr, ksr, window):
+    """Radiation memory of the past steps: (sum kr * window, sum ksr * window), contiguous.
+
+    Reassociation lets the two dot products compile to vector code; the sums differ
+    from the sequential ones by round-off only (the order is fixed by the kernel length).
+    """
+    hp = 0.0
+    hs = 0.0
+    for i in range(window.shape[0]):
+        v = window[i]
+        hp += kr[i] * v
+        hs += ksr[i] * v
+    return hp, hs
 
 
 @njit(cache=True, inline="always")
-def older_memory(kr, hist, newest):
-    """The pitch memory of the step from the velocity hist[newest] without that velocity's term."""
+def older_memory(kr, ksr, hist, newest):
+    """The (pitch, surge) memory of the step from the velocity hist[newest], without that velocity's terms."""
     n = kr.shape[0]
-    return dot(kr[:n - 1], hist[newest + 1 - n:newest])
+    return memory(kr[:n - 1], ksr[:n - 1], hist[newest + 1 - n:newest])
 
 
 @njit(cache=True)
 def step_convolution(par, kr, ksr, k0, hist, older, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
     """One step of the step API (excitation f_exc, f_exc_s at t_{k+1}; out: one row): the batch
-    loop :func:`run_convolution` for one step, then the surge memory of the past steps summed
-    directly (ksr = dt * K_surge(m dt), m = N-1 .. 1). Returns (status, the next step's older)."""
-    n, pos = kr.shape[0], ist[1]
-    hs = dot(ksr, hist[pos + 1 - n:pos + 1])
+    loop :func:`run_convolution` for one step. Returns the status."""
     rows = out.reshape((1, out.shape[0]))
-    done, status, older = run_convolution(par, kr, k0, hist, older, st, ist, np.full(1, f_exc), np.full(1, f_exc_s),
-                                          0, 1, c, kk, u0, lim, rows)
-    if done:
-        add_surge_memory(np.full(1, hs), rows)
-    return status, older
+    return run_convolution(par, kr, ksr, k0, hist, older, st, ist, np.full(1, f_exc), np.full(1, f_exc_s),
+                           0, 1, c, kk, u0, lim, rows)[1]
 
 
 @njit(cache=True, inline="always")
@@ -157,47 +157,40 @@ def write_row(par, t, th, v, a, f_exc, memory, f_exc_s, memory_s, p, out):
 
 
 @njit(cache=True)
-def run_convolution(par, kr, k0, hist, older, st, ist, f_exc, f_exc_s, offset, count, c, kk, u0, lim, out):
+def run_convolution(par, kr, ksr, k0, hist, older, st, ist, f_exc, f_exc_s, offset, count, c, kk, u0, lim, out):
     """``count`` steps t_k -> t_{k+1} (convolution radiation) with a fixed command; excitation
     f_exc[offset + i], f_exc_s[offset + i] at the end of step i; row i of ``out`` at its end.
 
     st = [theta, theta', theta'', torque_pto] at t_k (the acceleration includes
     that torque); ist = [k, index of theta'_k in hist]; hist = past theta' in time
-    order, contiguous (trapezoid weights folded in); kr = dt * K(m dt) for pitch,
-    m = N-1 .. 1 (reversed, to meet the history in time order); k0 = dt * K(0) / 2 for
-    (pitch, surge), the implicit terms; older = the pitch memory of step k without
-    theta'_k (:func:`older_memory`); (c, kk, u0, lim) = the PTO command. The rows leave out
-    the past steps' surge memory: the surge force does not act on the pitch, the caller
-    adds it (:func:`add_surge_memory`). Returns (steps done, status of the failing step or 0,
-    the next step's ``older``); a failing step leaves the state untouched.
+    order, contiguous (trapezoid weights folded in); kr, ksr = dt * K(m dt) for pitch
+    and surge, m = N-1 .. 1 (reversed, to meet the history in time order);
+    k0 = dt * K(0) / 2 for (pitch, surge), the implicit terms; older = the (pitch, surge)
+    memory of step k without theta'_k (:func:`older_memory`), updated; (c, kk, u0, lim) =
+    the PTO command. Returns (steps done, status of the failing step or 0); a failing
+    step leaves the state untouched.
     """
     n = kr.shape[0]
+    older_p, older_s = older[0], older[1]
+    done, status = count, OK
     for i in range(count):
         pos = ist[1]
-        hp = older + kr[n - 1] * hist[pos]
-        status = solve_step(par, st, ist, f_exc[offset + i], f_exc_s[offset + i], c, kk, u0, lim, hp, 0.0,
-                            k0[0], k0[1], out[i])
+        v = hist[pos]
+        status = solve_step(par, st, ist, f_exc[offset + i], f_exc_s[offset + i], c, kk, u0, lim,
+                            older_p + kr[n - 1] * v, older_s + ksr[n - 1] * v, k0[0], k0[1], out[i])
         if status != OK:
-            return i, status, older
+            done = i
+            break
         if pos + 1 == hist.shape[0]:  # full: the last n - 1 samples move to the front
             hist[:n - 1] = hist[pos + 2 - n:pos + 1]
             pos = n - 2
         # the next step's memory but for the velocity just solved: it needs none of this step's
         # results, so the processor sums it while the step's solve waits on its divisions
-        older = older_memory(kr, hist, pos + 1)
+        older_p, older_s = older_memory(kr, ksr, hist, pos + 1)
         hist[pos + 1] = st[1]
         ist[1] = pos + 1
-    return count, OK, older
-
-
-@njit(cache=True)
-def add_surge_memory(hs, out):
-    """Add the past steps' surge memory ``hs`` [N] to rows written without it (:func:`run_convolution`):
-    the radiation surge force and the surge total (the row's own summation order)."""
-    for i in range(hs.shape[0]):
-        row = out[i]
-        row[13] -= hs[i]  # -(implicit + past) == -implicit - past, exactly
-        row[18] = row[12] + row[13] + row[14] + row[15] + row[16] + row[17]
+    older[0], older[1] = older_p, older_s
+    return done, status
 
 
 @njit(cache=True)

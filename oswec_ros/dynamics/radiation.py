@@ -11,13 +11,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import fft as sp_fft
 from scipy.linalg import block_diag
 
 from ..hydro.coefficients import HingeHydro
 from ..hydro.irf import fine_damping, fit_state_space, radiation_irf
 from ..waves import WaveField
-from .kernels import add_surge_memory, advance_ss, older_memory, run_convolution, run_state_space, step_convolution
+from .kernels import advance_ss, older_memory, run_convolution, run_state_space, step_convolution
 
 HISTORY_ROOM = 4096  # [steps] free room of the convolution history between moves
 
@@ -113,9 +112,8 @@ class ConvolutionRadiation:
     The history keeps the last N - 1 velocities in time order followed by free room;
     when the room is used up they move to the front (once per :data:`HISTORY_ROOM`
     steps), and a batch run reserves room for all its steps, so the memory sum is one
-    contiguous dot product (vector code) and never wraps. The surge force does not act
-    on the pitch, so a batch run steps with the pitch memory only and adds the surge
-    memory of its steps afterwards, as one FFT convolution over their velocities.
+    contiguous dot product (vector code) and never wraps. ``older`` carries the coming
+    step's memory of all but the newest velocity, summed during the previous step.
     """
 
     def __init__(self, kernel: RadiationKernel, pitch_rate0: float):
@@ -126,8 +124,7 @@ class ConvolutionRadiation:
         self.hist = np.zeros(self.kr.size + HISTORY_ROOM)
         self.hist[self.kr.size - 1] = 0.5 * pitch_rate0  # trapezoid end weight of the first sample
         self.start = self.kr.size - 1  # index of the newest velocity, for ist[1]
-        self.older = older_memory(self.kr, self.hist, self.start)  # the first step's, see kernels.advance
-        self._surge_spectra = {}  # FFT length -> spectrum of dt K_surge(m dt), m = 1 .. N-1
+        self.older = np.array(older_memory(self.kr, self.ksr, self.hist, self.start))
 
     def reserve(self, ist, steps: int) -> None:
         """Room for ``steps`` more velocities after the newest (ist[1]) without a move."""
@@ -138,29 +135,12 @@ class ConvolutionRadiation:
             self.hist, ist[1] = grown, n - 1
 
     def advance(self, par, st, ist, f, fs, c, kk, u0, lim, out):
-        status, self.older = step_convolution(par, self.kr, self.ksr, self.k0, self.hist, self.older, st, ist,
-                                              f, fs, c, kk, u0, lim, out)
-        return status
+        return step_convolution(par, self.kr, self.ksr, self.k0, self.hist, self.older, st, ist, f, fs,
+                                c, kk, u0, lim, out)
 
     def run(self, par, st, ist, f, fs, offset, count, c, kk, u0, lim, out):
-        self.reserve(ist, count)  # the steps' velocities stay in place for the surge pass
-        newest = int(ist[1])
-        done, status, self.older = run_convolution(par, self.kr, self.k0, self.hist, self.older, st, ist,
-                                                   f, fs, offset, count, c, kk, u0, lim, out)
-        if done:
-            add_surge_memory(self.surge_memory(newest, done), out)
-        return done, status
-
-    def surge_memory(self, newest: int, steps: int) -> np.ndarray:
-        """The past-steps surge memory [N] of ``steps`` consecutive steps, the first from the velocity
-        hist[newest]: sum ksr * window for each step's window, by FFT (round-off of the direct sum)."""
-        n = self.kr.size
-        velocities = self.hist[newest + 1 - n:newest + steps]
-        length = sp_fft.next_fast_len(velocities.size, real=True)  # circular wrap stays out of the kept part
-        spectrum = self._surge_spectra.get(length)
-        if spectrum is None:
-            spectrum = self._surge_spectra[length] = sp_fft.rfft(self.ksr[::-1], length)
-        return sp_fft.irfft(sp_fft.rfft(velocities, length) * spectrum, length)[n - 1:n - 1 + steps]
+        return run_convolution(par, self.kr, self.ksr, self.k0, self.hist, self.older, st, ist, f, fs, offset,
+                               count, c, kk, u0, lim, out)
 
 
 class StateSpaceRadiation:
