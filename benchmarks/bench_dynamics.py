@@ -43,6 +43,7 @@ N_STEPS, DT = 4000, 0.1
 ANALYTIC = dict(inertia=5.0e6, added_mass_inf=17.0e6, stiffness=6.44e6, radiation_gain=40.0e6,
                 radiation_frequency=1.0, radiation_decay=0.8)
 ANALYTIC_DAMPING = 8.0e6
+TARGET_MARGINAL, TARGET_RATIO = 1e-3, 10.0  # [s] per 4000 steps, [-] vs the numpy loop (issue 19)
 
 
 def alternating(contenders: dict, repeat: int) -> dict:
@@ -54,6 +55,10 @@ def alternating(contenders: dict, repeat: int) -> dict:
             fn()
             times[name].append(time.perf_counter() - t0)
     return {name: (statistics.median(t), min(t), max(t), t) for name, t in times.items()}
+
+
+def verdict(met: bool) -> str:
+    return "met" if met else "NOT met"
 
 
 def numpy_cummins(hydro, kernel, excitation, damping, n_steps):
@@ -101,6 +106,8 @@ def solve_ivp_run(hydro, wave, rtol):
 def step_api_rate(hydro, wave, law, kernel, n=2000) -> float:
     """Steps/s of FlapSimulator.step with law.command() per step (the twin's path)."""
     sim = FlapSimulator(hydro, wave, DT, kernel=kernel)
+    for _ in range(2):  # load the compiled step
+        sim.step(law.command(sim.state, wave))
     t0 = time.perf_counter()
     for _ in range(n):
         sim.step(law.command(sim.state, wave))
@@ -166,10 +173,11 @@ def main(repeat: int) -> None:
     print(f"  -> core vs numpy loop:                      {t['numpy'][0] / t['core'][0]:.1f}x faster")
     print(f"  chain.simulate 400 s end to end:            {ms(t['simulate_400'])} "
           f"(summary; the Dataset on first use: {1e3 * (t['dataset'][0] - t['simulate_400'][0]):.2f} ms more)")
+    ratio = t["numpy"][0] / marginal
     print(f"  chain.simulate marginal per 4000 steps:     {1e3 * marginal:.2f} ms (median of 800 s minus 400 s per repeat)   "
-          f"target <= 1 ms")
-    print(f"  -> end to end (marginal) vs numpy loop:     {t['numpy'][0] / marginal:.1f}x faster   target >= 10x;"
-          f" whole 400 s call {t['numpy'][0] / t['simulate_400'][0]:.1f}x")
+          f"target <= {1e3 * TARGET_MARGINAL:g} ms: {verdict(marginal <= TARGET_MARGINAL)}")
+    print(f"  -> end to end (marginal) vs numpy loop:     {ratio:.1f}x faster   target >= {TARGET_RATIO:g}x: "
+          f"{verdict(ratio >= TARGET_RATIO)}; whole 400 s call {t['numpy'][0] / t['simulate_400'][0]:.1f}x")
     print(f"  closed-form flap: FlapSimulator.run {ms(ta['core'])}, solve_ivp RK45 rtol 1e-8 {ms(ta['ivp'])} "
           f"-> {ta['ivp'][0] / ta['core'][0]:.0f}x; max |pitch - solve_ivp| / max |pitch| = {100 * accuracy:.3f} %")
     print(f"  step API + law.command() per step:          {step_api_rate(hydro, wave, law, kernel):.0f} steps/s")
