@@ -43,27 +43,19 @@ def memory(kr, ksr, window):
 
 
 @njit(cache=True, inline="always")
-def advance(par, kr, ksr, k0, hist, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
-    """Advance one step t_k -> t_{k+1} (convolution radiation); write the end-of-step row.
+def older_memory(kr, ksr, hist, newest):
+    """The (pitch, surge) memory of the step from the velocity hist[newest], without that velocity's terms."""
+    n = kr.shape[0]
+    return memory(kr[:n - 1], ksr[:n - 1], hist[newest + 1 - n:newest])
 
-    st = [theta, theta', theta'', torque_pto] at t_k (the acceleration includes
-    that torque); ist = [k, index of theta'_k in hist]; hist = past theta' in time
-    order, contiguous (trapezoid weights folded in); kr, ksr = dt * K(m dt) for pitch
-    and surge, m = N-1 .. 1 (reversed, to meet the history in time order);
-    k0 = dt * K(0) / 2 for (pitch, surge), the implicit terms; f_exc, f_exc_s =
-    excitation at t_{k+1}; (c, kk, u0, lim) = the PTO command.
-    Returns a status code (0 = ok); the state is left untouched on failure.
-    """
-    n, pos = kr.shape[0], ist[1]
-    hp, hs = memory(kr, ksr, hist[pos + 1 - n:pos + 1])
-    status = solve_step(par, st, ist, f_exc, f_exc_s, c, kk, u0, lim, hp, hs, k0[0], k0[1], out)
-    if status == OK:
-        if pos + 1 == hist.shape[0]:  # full: the last n - 1 samples move to the front
-            hist[:n - 1] = hist[pos + 2 - n:pos + 1]
-            pos = n - 2
-        hist[pos + 1] = st[1]
-        ist[1] = pos + 1
-    return status
+
+@njit(cache=True)
+def step_convolution(par, kr, ksr, k0, hist, older, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
+    """One step of the step API (excitation f_exc, f_exc_s at t_{k+1}; out: one row): the batch
+    loop :func:`run_convolution` for one step. Returns the status."""
+    rows = out.reshape((1, out.shape[0]))
+    return run_convolution(par, kr, ksr, k0, hist, older, st, ist, np.full(1, f_exc), np.full(1, f_exc_s),
+                           0, 1, c, kk, u0, lim, rows)[1]
 
 
 @njit(cache=True, inline="always")
@@ -165,16 +157,40 @@ def write_row(par, t, th, v, a, f_exc, memory, f_exc_s, memory_s, p, out):
 
 
 @njit(cache=True)
-def run_convolution(par, kr, ksr, k0, hist, st, ist, f_exc, f_exc_s, offset, count, c, kk, u0, lim, out):
-    """``count`` steps with a fixed command; excitation f_exc[offset + i] at the end of step i.
+def run_convolution(par, kr, ksr, k0, hist, older, st, ist, f_exc, f_exc_s, offset, count, c, kk, u0, lim, out):
+    """``count`` steps t_k -> t_{k+1} (convolution radiation) with a fixed command; excitation
+    f_exc[offset + i], f_exc_s[offset + i] at the end of step i; row i of ``out`` at its end.
 
-    Returns (steps done, status of the failing step or 0)."""
+    st = [theta, theta', theta'', torque_pto] at t_k (the acceleration includes
+    that torque); ist = [k, index of theta'_k in hist]; hist = past theta' in time
+    order, contiguous (trapezoid weights folded in); kr, ksr = dt * K(m dt) for pitch
+    and surge, m = N-1 .. 1 (reversed, to meet the history in time order);
+    k0 = dt * K(0) / 2 for (pitch, surge), the implicit terms; older = the (pitch, surge)
+    memory of step k without theta'_k (:func:`older_memory`), updated; (c, kk, u0, lim) =
+    the PTO command. Returns (steps done, status of the failing step or 0); a failing
+    step leaves the state untouched.
+    """
+    n = kr.shape[0]
+    older_p, older_s = older[0], older[1]
+    done, status = count, OK
     for i in range(count):
-        status = advance(par, kr, ksr, k0, hist, st, ist, f_exc[offset + i], f_exc_s[offset + i],
-                         c, kk, u0, lim, out[i])
+        pos = ist[1]
+        v = hist[pos]
+        status = solve_step(par, st, ist, f_exc[offset + i], f_exc_s[offset + i], c, kk, u0, lim,
+                            older_p + kr[n - 1] * v, older_s + ksr[n - 1] * v, k0[0], k0[1], out[i])
         if status != OK:
-            return i, status
-    return count, OK
+            done = i
+            break
+        if pos + 1 == hist.shape[0]:  # full: the last n - 1 samples move to the front
+            hist[:n - 1] = hist[pos + 2 - n:pos + 1]
+            pos = n - 2
+        # the next step's memory but for the velocity just solved: it needs none of this step's
+        # results, so the processor sums it while the step's solve waits on its divisions
+        older_p, older_s = older_memory(kr, ksr, hist, pos + 1)
+        hist[pos + 1] = st[1]
+        ist[1] = pos + 1
+    older[0], older[1] = older_p, older_s
+    return done, status
 
 
 @njit(cache=True)

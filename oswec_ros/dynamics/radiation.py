@@ -16,7 +16,7 @@ from scipy.linalg import block_diag
 from ..hydro.coefficients import HingeHydro
 from ..hydro.irf import fine_damping, fit_state_space, radiation_irf
 from ..waves import WaveField
-from .kernels import advance, advance_ss, run_convolution, run_state_space
+from .kernels import advance_ss, older_memory, run_convolution, run_state_space, step_convolution
 
 HISTORY_ROOM = 4096  # [steps] free room of the convolution history between moves
 
@@ -112,7 +112,8 @@ class ConvolutionRadiation:
     The history keeps the last N - 1 velocities in time order followed by free room;
     when the room is used up they move to the front (once per :data:`HISTORY_ROOM`
     steps), and a batch run reserves room for all its steps, so the memory sum is one
-    contiguous dot product (vector code) and never wraps.
+    contiguous dot product (vector code) and never wraps. ``older`` carries the coming
+    step's memory of all but the newest velocity, summed during the previous step.
     """
 
     def __init__(self, kernel: RadiationKernel, pitch_rate0: float):
@@ -123,6 +124,7 @@ class ConvolutionRadiation:
         self.hist = np.zeros(self.kr.size + HISTORY_ROOM)
         self.hist[self.kr.size - 1] = 0.5 * pitch_rate0  # trapezoid end weight of the first sample
         self.start = self.kr.size - 1  # index of the newest velocity, for ist[1]
+        self.older = np.array(older_memory(self.kr, self.ksr, self.hist, self.start))
 
     def reserve(self, ist, steps: int) -> None:
         """Room for ``steps`` more velocities after the newest (ist[1]) without a move."""
@@ -133,11 +135,12 @@ class ConvolutionRadiation:
             self.hist, ist[1] = grown, n - 1
 
     def advance(self, par, st, ist, f, fs, c, kk, u0, lim, out):
-        return advance(par, self.kr, self.ksr, self.k0, self.hist, st, ist, f, fs, c, kk, u0, lim, out)
+        return step_convolution(par, self.kr, self.ksr, self.k0, self.hist, self.older, st, ist, f, fs,
+                                c, kk, u0, lim, out)
 
     def run(self, par, st, ist, f, fs, offset, count, c, kk, u0, lim, out):
-        return run_convolution(par, self.kr, self.ksr, self.k0, self.hist, st, ist, f, fs, offset, count,
-                               c, kk, u0, lim, out)
+        return run_convolution(par, self.kr, self.ksr, self.k0, self.hist, self.older, st, ist, f, fs, offset,
+                               count, c, kk, u0, lim, out)
 
 
 class StateSpaceRadiation:
