@@ -19,8 +19,8 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from ..config import SpectrumKind, WaveSpec
-from .simulate import WaveKind, field_help
+from ..config import SpectrumKind
+from .simulate import WAVE_OPTIONS, WaveKind
 
 ARRAY_OPTION = typer.Option(..., "--array", "-a", help="array file, e.g. config/devices/arrays/wecsim_oswec_row3.yaml")
 CACHE_OPTION = typer.Option(None, "--cache-dir", help="hydro cache folder (default $OSWEC_HYDRO_CACHE)")
@@ -101,16 +101,16 @@ def hydro_command(array_file: Path = ARRAY_OPTION, force: bool = typer.Option(Fa
 
 def simulate_command(
     array_file: Path = ARRAY_OPTION,
-    wave: WaveKind = typer.Option("regular", "--wave", help="regular or irregular waves"),
-    height: Optional[float] = typer.Option(None, "--height", help=field_help(WaveSpec, "height", "needed by --wave regular")),
-    period: Optional[float] = typer.Option(None, "--period", help=field_help(WaveSpec, "period", "needed by --wave regular")),
-    hs: Optional[float] = typer.Option(None, "--hs", help=field_help(WaveSpec, "hs", "needed by --wave irregular")),
-    tp: Optional[float] = typer.Option(None, "--tp", help=field_help(WaveSpec, "tp", "needed by --wave irregular")),
-    spectrum: Optional[SpectrumKind] = typer.Option(None, "--spectrum", help=field_help(WaveSpec, "spectrum")),
-    seed: Optional[int] = typer.Option(None, "--seed", help=field_help(WaveSpec, "seed")),
-    n_components: Optional[int] = typer.Option(None, "--n-components", help=field_help(WaveSpec, "n_components")),
-    ramp: Optional[float] = typer.Option(None, "--ramp", help=field_help(WaveSpec, "ramp_time", "power is averaged after it")),
-    direction: Optional[float] = typer.Option(None, "--direction", help=field_help(WaveSpec, "direction", "one of the BEM's")),
+    wave: WaveKind = WAVE_OPTIONS["wave"],
+    height: Optional[float] = WAVE_OPTIONS["height"],
+    period: Optional[float] = WAVE_OPTIONS["period"],
+    hs: Optional[float] = WAVE_OPTIONS["hs"],
+    tp: Optional[float] = WAVE_OPTIONS["tp"],
+    spectrum: Optional[SpectrumKind] = WAVE_OPTIONS["spectrum"],
+    seed: Optional[int] = WAVE_OPTIONS["seed"],
+    n_components: Optional[int] = WAVE_OPTIONS["n_components"],
+    ramp: Optional[float] = WAVE_OPTIONS["ramp"],
+    direction: Optional[float] = WAVE_OPTIONS["direction"],
     duration: float = typer.Option(400.0, "--duration", help="simulated time [s]"),
     dt: float = typer.Option(0.1, "--dt", help="time step [s]"),
     json_out: Optional[Path] = typer.Option(None, "--json", help="write the summary as JSON"),

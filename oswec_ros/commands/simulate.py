@@ -80,6 +80,24 @@ def field_help(model, field: str, default: str = "") -> str:
     return f"{f.description}{off} ({default or f'default: {f.default!r}'})"
 
 
+# The sea-state options: one definition for every command that builds a WaveSpec (oswec simulate,
+# oswec array simulate), as the twin's sea_state node has one parameter per field.
+WAVE_OPTIONS = {
+    "wave": typer.Option("regular", "--wave", help="regular or irregular waves"),
+    "height": typer.Option(None, "--height", help=field_help(WaveSpec, "height", "needed by --wave regular")),
+    "period": typer.Option(None, "--period", help=field_help(WaveSpec, "period", "needed by --wave regular")),
+    "hs": typer.Option(None, "--hs", help=field_help(WaveSpec, "hs", "needed by --wave irregular")),
+    "tp": typer.Option(None, "--tp", help=field_help(WaveSpec, "tp", "needed by --wave irregular")),
+    "spectrum": typer.Option(None, "--spectrum", help=field_help(WaveSpec, "spectrum")),
+    "gamma": typer.Option(None, "--gamma", help=field_help(WaveSpec, "gamma")),
+    "seed": typer.Option(None, "--seed", help=field_help(WaveSpec, "seed")),
+    "n_components": typer.Option(None, "--n-components", help=field_help(WaveSpec, "n_components")),
+    "discretisation": typer.Option(None, "--discretisation", help=field_help(WaveSpec, "discretisation")),
+    "ramp": typer.Option(None, "--ramp", help=field_help(WaveSpec, "ramp_time") + "; the power window starts there"),
+    "direction": typer.Option(None, "--direction", help=field_help(WaveSpec, "direction")),
+}
+
+
 def _check_time(option: str, value: float) -> None:
     """A duration or step: finite and > 0 (0, inf or NaN would divide by zero or never end)."""
     if not (math.isfinite(value) and value > 0):
@@ -181,20 +199,18 @@ def run(device: Path, *, wave: str = "regular", height=None, period=None, hs=Non
 
 def command(
     device: Path = typer.Option(..., "--device", "-d", help="device YAML, e.g. config/devices/wecsim_oswec.yaml"),
-    wave: WaveKind = typer.Option("regular", "--wave", help="regular or irregular waves"),
-    height: Optional[float] = typer.Option(None, "--height", help=field_help(WaveSpec, "height", "needed by --wave regular")),
-    period: Optional[float] = typer.Option(None, "--period", help=field_help(WaveSpec, "period", "needed by --wave regular")),
-    hs: Optional[float] = typer.Option(None, "--hs", help=field_help(WaveSpec, "hs", "needed by --wave irregular")),
-    tp: Optional[float] = typer.Option(None, "--tp", help=field_help(WaveSpec, "tp", "needed by --wave irregular")),
-    spectrum: Optional[SpectrumKind] = typer.Option(None, "--spectrum", help=field_help(WaveSpec, "spectrum")),
-    gamma: Optional[float] = typer.Option(None, "--gamma", help=field_help(WaveSpec, "gamma")),
-    seed: Optional[int] = typer.Option(None, "--seed", help=field_help(WaveSpec, "seed")),
-    n_components: Optional[int] = typer.Option(None, "--n-components", help=field_help(WaveSpec, "n_components")),
-    discretisation: Optional[DiscretisationKind] = typer.Option(None, "--discretisation",
-                                                                help=field_help(WaveSpec, "discretisation")),
-    ramp: Optional[float] = typer.Option(None, "--ramp", help=field_help(WaveSpec, "ramp_time")
-                                         + "; the power window starts there"),
-    direction: Optional[float] = typer.Option(None, "--direction", help=field_help(WaveSpec, "direction")),
+    wave: WaveKind = WAVE_OPTIONS["wave"],
+    height: Optional[float] = WAVE_OPTIONS["height"],
+    period: Optional[float] = WAVE_OPTIONS["period"],
+    hs: Optional[float] = WAVE_OPTIONS["hs"],
+    tp: Optional[float] = WAVE_OPTIONS["tp"],
+    spectrum: Optional[SpectrumKind] = WAVE_OPTIONS["spectrum"],
+    gamma: Optional[float] = WAVE_OPTIONS["gamma"],
+    seed: Optional[int] = WAVE_OPTIONS["seed"],
+    n_components: Optional[int] = WAVE_OPTIONS["n_components"],
+    discretisation: Optional[DiscretisationKind] = WAVE_OPTIONS["discretisation"],
+    ramp: Optional[float] = WAVE_OPTIONS["ramp"],
+    direction: Optional[float] = WAVE_OPTIONS["direction"],
     duration: float = typer.Option(400.0, "--duration", help="simulated time [s]"),
     dt: float = typer.Option(0.1, "--dt", help="time step [s]"),
     pto: Optional[PtoKind] = typer.Option(None, "--pto", help=field_help(PtoConfig, "kind", "default: the device's pto.kind")),
