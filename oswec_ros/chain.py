@@ -79,15 +79,26 @@ class SimulationResult:
     """Time series (``dataset``, dim ``time``) and ``summary`` of one run.
 
     ``rows`` are the run's output rows (columns ``OUTPUT_FIELDS``, first row t = 0); the
-    Dataset is built from them on first use, without copying them (a caller that needs
-    only the summary, e.g. a sweep, never pays for it).
+    Dataset is built from them on first use, without copying them, and so are the surge
+    forces a batch run left out (``complete_rows``, e.g. :meth:`DeferredSurge.fill`): a caller
+    that needs only the summary, e.g. a sweep, never pays for them.
     """
 
-    def __init__(self, rows: np.ndarray, summary: RunSummary, build_dataset: Callable[[], xr.Dataset]):
-        self.rows, self.summary, self._build_dataset = rows, summary, build_dataset
+    def __init__(self, rows: np.ndarray, summary: RunSummary, build_dataset: Callable[[], xr.Dataset],
+                 complete_rows: Callable[[], None] | None = None):
+        self._rows, self.summary, self._build_dataset = rows, summary, build_dataset
+        self._complete_rows = complete_rows
+
+    @property
+    def rows(self) -> np.ndarray:
+        if self._complete_rows is not None:
+            self._complete_rows()
+            self._complete_rows = None
+        return self._rows
 
     @cached_property
     def dataset(self) -> xr.Dataset:
+        self.rows  # complete first: the Dataset shares them
         return self._build_dataset()
 
     def to_netcdf(self, path: str | Path) -> None:
@@ -151,18 +162,22 @@ def simulate(hydro: HingeHydro, wave: WaveField | ExcitationSeries | None, pto_m
     rows[0] = sim.initial_row
     _run(sim, pto_model, n_steps, progress, rows[1:])
     return result_from_rows(rows, hydro, wave, dt, pto_name=pto_model.name, pto_gains=pto_model.gains,
-                            window_start=window_start, rho=rho, g=g, radiation=radiation)
+                            window_start=window_start, rho=rho, g=g, radiation=radiation,
+                            complete_rows=sim.deferred_surge and sim.deferred_surge.fill)
 
 
 def result_from_rows(rows: np.ndarray, hydro: HingeHydro, wave: WaveField | ExcitationSeries | None,
                      dt: float, *, pto_name: str, pto_gains: dict, window_start: float | None = None,
                      rho: float | None = None, g: float | None = None,
-                     radiation: str = "convolution") -> SimulationResult:
+                     radiation: str = "convolution",
+                     complete_rows: Callable[[], None] | None = None) -> SimulationResult:
     """The result of a run from its output rows (columns ``OUTPUT_FIELDS``, first row t = 0).
 
     Shared by :func:`simulate` and the ROS twin's run record, so both report the
     same figures. Defaults as in :func:`simulate`; ``window_start`` defaults to the
     ramp time, or half the run when the run is shorter than twice the ramp.
+    ``complete_rows``: fills the columns the summary does not read and the run left out
+    (:attr:`SimulationResult.rows`).
     """
     rho = hydro.rho if rho is None else rho
     g = hydro.g if g is None else g
@@ -182,7 +197,8 @@ def result_from_rows(rows: np.ndarray, hydro: HingeHydro, wave: WaveField | Exci
         flap_width=hydro.flap_width, rho=rho, g=g,
         optimal_passive_capture_factor=optimal_passive_capture_factor(hydro, wave, flux),
     )
-    return SimulationResult(rows, summary, partial(_dataset, rows, wave, dt, summary, hydro, radiation))
+    return SimulationResult(rows, summary, partial(_dataset, rows, wave, dt, summary, hydro, radiation),
+                            complete_rows)
 
 
 def _col(name: str) -> int:
@@ -191,10 +207,11 @@ def _col(name: str) -> int:
 
 def _run(sim: FlapSimulator, pto_model, n_steps: int, progress: Progress | None, out: np.ndarray) -> None:
     if progress is None:
-        sim.run(pto_model, n_steps, out=out)
+        sim.run(pto_model, n_steps, out=out, surge=False)
         return
     progress(0, n_steps, "time stepping")
-    sim.run(pto_model, n_steps, progress=lambda done: progress(done, n_steps, "time stepping"), out=out)
+    sim.run(pto_model, n_steps, progress=lambda done: progress(done, n_steps, "time stepping"), out=out,
+            surge=False)
 
 
 def _dataset(rows, wave, dt: float, summary: RunSummary, hydro: HingeHydro, radiation: str) -> xr.Dataset:

@@ -14,6 +14,7 @@ import pytest
 
 from oswec_ros.config import CONFIG_DIR, load_device
 from oswec_ros.dynamics import OUTPUT_FIELDS, ExcitationSeries, FlapSimulator, radiation_kernel
+from oswec_ros.dynamics.simulator import DEFERRED_SURGE_FIELDS
 from oswec_ros.dynamics.excitation import component_sum, excitation_source
 from oswec_ros.dynamics.radiation import HISTORY_ROOM
 from oswec_ros.hydro import get_hydro
@@ -86,3 +87,60 @@ def test_the_excitation_ramp_is_the_full_product(case, k0):
     pitch, surge = source.series(k0, n)
     np.testing.assert_array_equal(pitch, full[0])
     np.testing.assert_array_equal(surge, full[1])
+
+
+def _wave_simulator(case, **kwargs):
+    hydro, wave, _, kernel = case
+    return FlapSimulator(hydro, wave, DT, kernel=kernel, **kwargs)
+
+
+@pytest.mark.parametrize("source", ["wave", "series"])
+def test_a_run_without_the_surge_memory_fills_the_same_surge_forces_later(case, source):
+    """run(surge=False): the pitch columns bitwise, the surge columns NaN (but the last row) until
+    DeferredSurge.fill, then the step loop's to 1e-12 of their largest value (FFT vs direct sum)."""
+    make = _wave_simulator if source == "wave" else simulator
+    full = make(case, pitch_rate0=0.02).run(LinearDamper(CMD.damping), 3000)
+    sim = make(case, pitch_rate0=0.02)
+    rows = sim.run(LinearDamper(CMD.damping), 3000, surge=False)
+    deferred = [COL[n] for n in DEFERRED_SURGE_FIELDS]
+    others = [i for i in range(len(OUTPUT_FIELDS)) if i not in deferred]
+    np.testing.assert_array_equal(rows[:, others], full[:, others])
+    assert np.isnan(rows[:-1, deferred]).all() and np.isfinite(rows[-1]).all()
+    total = COL["force_surge_total"]  # the simulator's own state (the last row): complete at once
+    assert abs(sim.output.force_surge_total - full[-1, total]) <= 1e-12 * np.max(np.abs(full[:, total]))
+    sim.deferred_surge.fill()
+    for i in deferred:
+        assert np.max(np.abs(rows[:, i] - full[:, i])) <= 1e-12 * np.max(np.abs(full[:, i])), OUTPUT_FIELDS[i]
+
+
+def test_steps_after_a_run_without_the_surge_memory_are_the_same_to_the_bit(case):
+    """The carried surge memory is rebuilt at the end of a surge=False run: what follows (a run,
+    the step API) is exactly what follows a full run."""
+    law = LinearDamper(CMD.damping)
+    after_full, after_deferred = _wave_simulator(case), _wave_simulator(case)
+    after_full.run(law, 1000)
+    after_deferred.run(law, 1000, surge=False)
+    np.testing.assert_array_equal(after_deferred.run(law, 700), after_full.run(law, 700))
+    assert [after_deferred.step(CMD) for _ in range(50)] == [after_full.step(CMD) for _ in range(50)]
+
+
+def test_simulate_leaves_the_surge_forces_to_the_rows_and_dataset_that_read_them(case):
+    """chain.simulate computes the summary without the surge memory; .rows and .dataset fill it."""
+    from oswec_ros.chain import simulate
+
+    hydro, wave, _, kernel = case
+    law = LinearDamper(CMD.damping)
+    full = FlapSimulator(hydro, wave, DT, kernel=kernel).run(law, 2000)
+    result = simulate(hydro, wave, law, 200.0, DT, kernel=kernel)
+    rate = COL["force_surge_radiation"]
+    assert np.isnan(result._rows[1:-1, rate]).all()  # not summed yet: the summary did not need it
+    surge = result.dataset["force_surge_radiation"].values[1:]
+    assert np.max(np.abs(surge - full[:, rate])) <= 1e-12 * np.max(np.abs(full[:, rate]))
+    assert np.isfinite(result.rows).all()
+
+
+def test_the_state_space_model_always_gives_complete_rows(case):
+    hydro, wave, _, kernel = case
+    sim = FlapSimulator(hydro, wave, DT, kernel=kernel, radiation="state_space")
+    rows = sim.run(LinearDamper(CMD.damping), 500, surge=False)
+    assert sim.deferred_surge is None and np.isfinite(rows).all()

@@ -207,18 +207,18 @@ def test_node_handlers_survive_nan_inf_huge_and_negative_fields_and_count_them(t
         @settings(max_examples=60, deadline=None)
         @given(st.lists(finite_or_not, max_size=5))
         def times(ts):
-            published, invalid = sea.published, sea.gate.invalid.get("/flap_state", 0)
+            published, invalid = sea.published, sea.gate.invalid.get("/power", 0)  # (the steps' topic)
             sea.on_times(ts)
             good = sum(1 for t in ts if 0 <= t < 2.0**31)
             assert sea.published - published == good
-            assert sea.gate.invalid.get("/flap_state", 0) - invalid == len(ts) - good
+            assert sea.gate.invalid.get("/power", 0) - invalid == len(ts) - good
 
         @settings(max_examples=60, deadline=None)
         @given(st.binary(max_size=40))
         def garbage(data):
-            before = sea.gate.invalid.get("/flap_state", 0) + sum(sea.gate.foreign.values()) + sea.published
-            sea.on_flap_states([data])  # a malformed payload: counted, never a crash
-            assert sea.gate.invalid.get("/flap_state", 0) + sum(sea.gate.foreign.values()) + sea.published \
+            before = sea.gate.invalid.get("/power", 0) + sum(sea.gate.foreign.values()) + sea.published
+            sea.on_step_reports([data])  # a malformed payload: counted, never a crash
+            assert sea.gate.invalid.get("/power", 0) + sum(sea.gate.foreign.values()) + sea.published \
                 == before + 1
 
         flap_states()

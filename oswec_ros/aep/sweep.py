@@ -241,7 +241,7 @@ def simulate_run(model: DesignModel, hm0: float, tp: float, seed: int, damping: 
     sim = FlapSimulator(h, sea, settings.dt, kernel=model.kernel)
     rows[0] = sim.initial_row
     try:
-        sim.run(LinearDamper(fig.damping), settings.n_steps, out=rows[1:])
+        sim.run(LinearDamper(fig.damping), settings.n_steps, out=rows[1:], surge=False)  # power only
     except DivergenceError:
         return np.array([math.nan, fig.flux, math.nan, fig.in_band, math.nan, math.nan, fig.damping,
                          fig.fd_power, 1.0])

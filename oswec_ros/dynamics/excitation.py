@@ -170,13 +170,23 @@ class _ComponentExcitation:
                                  carrier * hydro.excitation_at(wave.omega, wave.direction, surge=True)])
 
     def series(self, k0: int, n: int):
+        loads = self._loads(k0, n, self.phasors)
+        return loads[0], loads[1]
+
+    def pitch_series(self, k0: int, n: int) -> np.ndarray:
+        return self._loads(k0, n, self.phasors[:1])[0]
+
+    def surge_series(self, k0: int, n: int) -> np.ndarray:
+        return self._loads(k0, n, self.phasors[1:])[0]
+
+    def _loads(self, k0: int, n: int, phasors) -> np.ndarray:
         t0 = k0 * self.dt
-        loads = component_sum(self.wave.omega, self.phasors, t0, self.dt, n)
+        loads = component_sum(self.wave.omega, phasors, t0, self.dt, n)
         # the ramp is exactly 1 from its end on (cos(pi) = -1): only the steps before it are scaled
         ramped = min(n, max(0, math.ceil((self.wave.ramp_time - t0) / self.dt) + 1))
         if ramped:
             loads[:, :ramped] *= ramp(t0 + self.dt * np.arange(ramped), self.wave.ramp_time)
-        return loads[0], loads[1]
+        return loads
 
 
 class _SeriesExcitation:
@@ -191,14 +201,26 @@ class _SeriesExcitation:
             pitch, surge = np.concatenate([pitch, pad]), np.concatenate([surge, pad])
         return pitch, surge
 
+    def pitch_series(self, k0: int, n: int) -> np.ndarray:
+        return self.series(k0, n)[0]
+
+    def surge_series(self, k0: int, n: int) -> np.ndarray:
+        return self.series(k0, n)[1]
+
 
 class _StillWater:
     def series(self, k0: int, n: int):
         return np.zeros(n), np.zeros(n)
 
+    def pitch_series(self, k0: int, n: int) -> np.ndarray:
+        return np.zeros(n)
+
+    surge_series = pitch_series
+
 
 def excitation_source(hydro: HingeHydro, wave: WaveField | ExcitationSeries | None, dt: float):
-    """The source whose ``series(k0, n)`` gives (pitch [N m], surge [N]) excitation at steps k0 .. k0 + n - 1."""
+    """The source whose ``series(k0, n)`` gives (pitch [N m], surge [N]) excitation at steps k0 .. k0 + n - 1
+    (``pitch_series`` and ``surge_series``: one of them)."""
     if wave is None:
         return _StillWater()
     if isinstance(wave, ExcitationSeries):

@@ -42,11 +42,27 @@ def memory(kr, ksr, window):
     return hp, hs
 
 
+@njit(cache=True, fastmath={"reassoc"})
+def pitch_memory(kr, window):
+    """Radiation memory of the past steps in pitch alone: sum kr * window (as :func:`memory`)."""
+    hp = 0.0
+    for i in range(window.shape[0]):
+        hp += kr[i] * window[i]
+    return hp
+
+
 @njit(cache=True, inline="always")
 def older_memory(kr, ksr, hist, newest):
     """The (pitch, surge) memory of the step from the velocity hist[newest], without that velocity's terms."""
     n = kr.shape[0]
     return memory(kr[:n - 1], ksr[:n - 1], hist[newest + 1 - n:newest])
+
+
+@njit(cache=True, inline="always")
+def older_pitch_memory(kr, hist, newest):
+    """:func:`older_memory` in pitch alone."""
+    n = kr.shape[0]
+    return pitch_memory(kr[:n - 1], hist[newest + 1 - n:newest])
 
 
 @njit(cache=True)
@@ -55,7 +71,7 @@ def step_convolution(par, kr, ksr, k0, hist, older, st, ist, f_exc, f_exc_s, c, 
     loop :func:`run_convolution` for one step. Returns the status."""
     rows = out.reshape((1, out.shape[0]))
     return run_convolution(par, kr, ksr, k0, hist, older, st, ist, np.full(1, f_exc), np.full(1, f_exc_s),
-                           0, 1, c, kk, u0, lim, rows)[1]
+                           0, 1, c, kk, u0, lim, rows, True)[1]
 
 
 @njit(cache=True, inline="always")
@@ -157,7 +173,8 @@ def write_row(par, t, th, v, a, f_exc, memory, f_exc_s, memory_s, p, out):
 
 
 @njit(cache=True)
-def run_convolution(par, kr, ksr, k0, hist, older, st, ist, f_exc, f_exc_s, offset, count, c, kk, u0, lim, out):
+def run_convolution(par, kr, ksr, k0, hist, older, st, ist, f_exc, f_exc_s, offset, count, c, kk, u0, lim, out,
+                    surge):
     """``count`` steps t_k -> t_{k+1} (convolution radiation) with a fixed command; excitation
     f_exc[offset + i], f_exc_s[offset + i] at the end of step i; row i of ``out`` at its end.
 
@@ -167,8 +184,11 @@ def run_convolution(par, kr, ksr, k0, hist, older, st, ist, f_exc, f_exc_s, offs
     and surge, m = N-1 .. 1 (reversed, to meet the history in time order);
     k0 = dt * K(0) / 2 for (pitch, surge), the implicit terms; older = the (pitch, surge)
     memory of step k without theta'_k (:func:`older_memory`), updated; (c, kk, u0, lim) =
-    the PTO command. Returns (steps done, status of the failing step or 0); a failing
-    step leaves the state untouched.
+    the PTO command. ``surge`` False: the surge memory is not summed (older[1] is left as it
+    was, f_exc_s is not read): the surge radiation force in ``out`` is then meaningless, for the
+    caller to fill (:class:`oswec_ros.dynamics.simulator.DeferredSurge`); the pitch is the same.
+    Returns (steps done, status of the failing step or 0); a failing step leaves the state
+    untouched.
     """
     n = kr.shape[0]
     older_p, older_s = older[0], older[1]
@@ -176,7 +196,7 @@ def run_convolution(par, kr, ksr, k0, hist, older, st, ist, f_exc, f_exc_s, offs
     for i in range(count):
         pos = ist[1]
         v = hist[pos]
-        status = solve_step(par, st, ist, f_exc[offset + i], f_exc_s[offset + i], c, kk, u0, lim,
+        status = solve_step(par, st, ist, f_exc[offset + i], f_exc_s[offset + i] if surge else 0.0, c, kk, u0, lim,
                             older_p + kr[n - 1] * v, older_s + ksr[n - 1] * v, k0[0], k0[1], out[i])
         if status != OK:
             done = i
@@ -186,7 +206,10 @@ def run_convolution(par, kr, ksr, k0, hist, older, st, ist, f_exc, f_exc_s, offs
             pos = n - 2
         # the next step's memory but for the velocity just solved: it needs none of this step's
         # results, so the processor sums it while the step's solve waits on its divisions
-        older_p, older_s = older_memory(kr, ksr, hist, pos + 1)
+        if surge:
+            older_p, older_s = older_memory(kr, ksr, hist, pos + 1)
+        else:
+            older_p = older_pitch_memory(kr, hist, pos + 1)
         hist[pos + 1] = st[1]
         ist[1] = pos + 1
     older[0], older[1] = older_p, older_s

@@ -138,9 +138,22 @@ class ConvolutionRadiation:
         return step_convolution(par, self.kr, self.ksr, self.k0, self.hist, self.older, st, ist, f, fs,
                                 c, kk, u0, lim, out)
 
-    def run(self, par, st, ist, f, fs, offset, count, c, kk, u0, lim, out):
+    def run(self, par, st, ist, f, fs, offset, count, c, kk, u0, lim, out, surge=True):
         return run_convolution(par, self.kr, self.ksr, self.k0, self.hist, self.older, st, ist, f, fs, offset,
-                               count, c, kk, u0, lim, out)
+                               count, c, kk, u0, lim, out, surge)
+
+    #: a batch run can leave the surge memory out (``run(..., surge=False)``) and sum it afterwards
+    defers_surge = True
+
+    def surge_window(self, newest: int, steps: int) -> np.ndarray:
+        """A copy of the velocities the surge memory of ``steps`` steps reads, the first step's
+        newest velocity being hist[newest]: hist[newest + 1 - (N - 1) : newest + steps]."""
+        return self.hist[newest + 1 - self.ksr.size:newest + steps].copy()
+
+    def settle_surge(self, ist) -> None:
+        """The carried surge memory after a run without it (``surge=False``), so that the steps
+        after it have their surge memory again."""
+        self.older[1] = older_memory(self.kr, self.ksr, self.hist, int(ist[1]))[1]
 
 
 class StateSpaceRadiation:
@@ -168,7 +181,9 @@ class StateSpaceRadiation:
     def advance(self, par, st, ist, f, fs, c, kk, u0, lim, out):
         return advance_ss(par, self.m1, self.m2, self.cp, self.cs, self.x, st, ist, f, fs, c, kk, u0, lim, out)
 
-    def run(self, par, st, ist, f, fs, offset, count, c, kk, u0, lim, out):
+    defers_surge = False  # the surge state is part of the one state vector: always advanced
+
+    def run(self, par, st, ist, f, fs, offset, count, c, kk, u0, lim, out, surge=True):
         return run_state_space(par, self.m1, self.m2, self.cp, self.cs, self.x, st, ist, f, fs, offset, count,
                                c, kk, u0, lim, out)
 

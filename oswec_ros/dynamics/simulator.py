@@ -14,6 +14,7 @@ from dataclasses import dataclass, fields
 from typing import Callable
 
 import numpy as np
+from scipy.signal import fftconvolve
 
 from ..hydro.coefficients import HingeHydro
 from ..pto import ImpedanceCommand, PtoModel, fixed_command
@@ -101,6 +102,45 @@ _CAUSES = {
 }
 
 
+DEFERRED_SURGE_FIELDS = ("force_surge_excitation", "force_surge_radiation", "force_surge_total")
+"""The columns a batch run without the surge memory (``FlapSimulator.run(surge=False)``) leaves NaN."""
+_SURGE_EXC, _SURGE_RAD, _SURGE_TOTAL = (OUTPUT_FIELDS.index(n) for n in DEFERRED_SURGE_FIELDS)
+_RATE = OUTPUT_FIELDS.index("pitch_rate")
+
+
+class DeferredSurge:
+    """The surge columns of a batch run made without the surge memory, summed when needed.
+
+    ``rows``: the run's rows; ``window``: the velocities the steps' surge memories read, in time
+    order (:meth:`ConvolutionRadiation.surge_window`); ``ksr``: dt K_s(m dt), m = N-1 .. 1;
+    ``k0s``: the implicit dt K_s(0) / 2; the surge excitation from ``excitation`` at steps
+    ``k``, ``k`` + 1, ... The memory of every step is one FFT correlation (scipy), equal to
+    the step loop's sum to round-off. The last row is filled at once (the simulator's state).
+    """
+
+    def __init__(self, rows: np.ndarray, window: np.ndarray, ksr: np.ndarray, k0s: float, excitation, k: int):
+        self.rows, self.window, self.ksr, self.k0s, self.excitation, self.k = rows, window, ksr, k0s, excitation, k
+        rows[:-1, [_SURGE_EXC, _SURGE_RAD, _SURGE_TOTAL]] = np.nan
+        self._fill(slice(rows.shape[0] - 1, None), np.array([self.ksr @ window[-self.ksr.size:]]))
+        self.done = rows.shape[0] == 1
+
+    def fill(self) -> None:
+        """Write the surge columns of every row (once)."""
+        if not self.done:
+            older = fftconvolve(self.window[:-1], self.ksr[::-1], mode="valid")
+            self._fill(slice(0, self.rows.shape[0] - 1), older)
+            self.done = True
+
+    def _fill(self, rows_slice: slice, older: np.ndarray) -> None:
+        """The rows ``rows_slice``, their memories but for their own velocity being ``older``."""
+        rows = self.rows[rows_slice]
+        start = range(self.rows.shape[0])[rows_slice].start
+        rows[:, _SURGE_EXC] = self.excitation.surge_series(self.k + start, rows.shape[0])
+        rows[:, _SURGE_RAD] = -(self.k0s * rows[:, _RATE] + older)
+        rows[:, _SURGE_TOTAL] = rows[:, _SURGE_EXC] + rows[:, _SURGE_RAD] + rows[:, _SURGE_RAD + 1] + \
+            rows[:, _SURGE_RAD + 2] + rows[:, _SURGE_RAD + 3] + rows[:, _SURGE_RAD + 4]
+
+
 class FlapSimulator:
     """The flap's Cummins equation, one step at a time or a whole record.
 
@@ -124,6 +164,8 @@ class FlapSimulator:
     :class:`FlapMotion`; ``output`` the last StepOutput (at t = 0: the initial
     state before any PTO command). ``run(pto_model, n_steps)`` is the batch form.
     """
+
+    deferred_surge: DeferredSurge | None = None  # of the last run(surge=False)
 
     def __init__(self, hydro: HingeHydro, wave: WaveField | ExcitationSeries | None = None, dt: float = 0.1,
                  *, pitch0: float = 0.0, pitch_rate0: float = 0.0, drag: float = 0.0,
@@ -215,7 +257,8 @@ class FlapSimulator:
         return self._output
 
     def run(self, pto_model: PtoModel, n_steps: int, sea_state: WaveField | None = None,
-            progress: Callable[[int], None] | None = None, out: np.ndarray | None = None) -> np.ndarray:
+            progress: Callable[[int], None] | None = None, out: np.ndarray | None = None,
+            surge: bool = True) -> np.ndarray:
         """Advance ``n_steps`` steps under ``pto_model``; rows (n_steps, len(OUTPUT_FIELDS)).
 
         A law with a fixed command runs in compiled code, its excitation synthesised
@@ -223,6 +266,13 @@ class FlapSimulator:
         exactly as the step API would be. ``sea_state`` (default: the simulated wave)
         is passed to the law; ``progress(n_done)`` is called after each :data:`CHUNK`
         steps; ``out`` (optional, shape (n_steps, len(OUTPUT_FIELDS))) receives the rows.
+
+        ``surge`` False (a caller that may not need the surge forces): where the run is compiled
+        with the convolution memory, the surge excitation and memory are left out of the loop
+        (the surge does not act on the pitch), the columns :data:`DEFERRED_SURGE_FIELDS` are NaN
+        but in the last row, and :attr:`deferred_surge` fills them on demand (a
+        :class:`DeferredSurge`; None when the rows are complete). The pitch and every other
+        column are the same to round-off.
         """
         if n_steps < 0:
             raise ValueError(f"n_steps must be >= 0, got {n_steps}")
@@ -231,29 +281,35 @@ class FlapSimulator:
         rows = np.empty((n_steps, len(OUTPUT_FIELDS))) if out is None else out
         if rows.shape != (n_steps, len(OUTPUT_FIELDS)):
             raise ValueError(f"out must have shape {(n_steps, len(OUTPUT_FIELDS))}, got {rows.shape}")
+        self.deferred_surge = None
         if cmd is None:
             self._run_in_chunks(n_steps, progress, lambda done, count: self._run_stateful(
                 pto_model, sea_state, count, rows[done:done + count]))
         elif n_steps:
-            self._run_compiled(cmd, n_steps, rows, progress)
+            self._run_compiled(cmd, n_steps, rows, progress, surge or not self.radiation.defers_surge)
         if n_steps:
             self._row[:] = rows[-1]
             self._output = self._as_output(self._row, int(self._ist[0]))
         return rows
 
-    def _run_compiled(self, cmd, n_steps, rows, progress):
+    def _run_compiled(self, cmd, n_steps, rows, progress, surge: bool):
         k = int(self._ist[0]) + 1  # index of the first end-of-step excitation needed
-        f, fs = self._excitation.series(k, n_steps)
-        self.radiation.reserve(self._ist, n_steps)
+        f, fs = self._excitation.series(k, n_steps) if surge else (self._excitation.pitch_series(k, n_steps),) * 2
+        self.radiation.reserve(self._ist, n_steps)  # (the history does not move during the run)
+        newest = int(self._ist[1])
 
         def chunk(done, count):
             n_ok, status = self.radiation.run(self._par, self._st, self._ist, f, fs, done, count, cmd.damping,
                                               cmd.stiffness, cmd.torque_offset, cmd.torque_limit,
-                                              rows[done:done + count])
+                                              rows[done:done + count], surge)
             if status != OK:
                 self._fail(k + done + n_ok, status, cmd)
 
         self._run_in_chunks(n_steps, progress, chunk)
+        if not surge:
+            self.radiation.settle_surge(self._ist)
+            self.deferred_surge = DeferredSurge(rows, self.radiation.surge_window(newest, n_steps),
+                                                self.radiation.ksr, self.radiation.k0[1], self._excitation, k)
 
     @staticmethod
     def _run_in_chunks(n_steps, progress, run_chunk):

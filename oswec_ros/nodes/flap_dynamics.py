@@ -53,7 +53,7 @@ class FlapDynamicsNode(TwinNode):
         Param("realtime_priority", 50, "realtime mode: SCHED_FIFO priority 1-99 for the stepping "
               "threads (0 = normal scheduling)", lambda v: 0 <= v <= 99, "0-99"),
         Param("wait_for", ["sea_state", "pto_controller"],
-              "nodes that must be subscribed to /clock or /flap_state before the run starts"),
+              "nodes that must be subscribed to /clock, /flap_state or /power before the run starts"),
         Param("torque_limit", 0.0, "the PTO machine's torque limit, applied to every command whatever the "
               "controller [N m]; 0 = none (a PTO law's own limit still applies)", non_negative, ">= 0 [N m]"),
     )
@@ -106,8 +106,9 @@ class FlapDynamicsNode(TwinNode):
             elif self.command_subs[i].get_publisher_count() < 1:  # graph first, match later: step 0's answer
                 missing.append(f"{topic} to match its publisher")   # would be lost in between
             missing += not_yet_listening(self, {flap_topic("/flap_state", f): self.state_pubs[i]}, controllers)
-        missing += not_yet_listening(self, {"/clock": self.clock_pub, flap_topic("/flap_state", self.flaps[0]):
-                                            self.state_pubs[0]}, self.p["wait_for"])
+        first = self.flaps[0]
+        missing += not_yet_listening(self, {"/clock": self.clock_pub, flap_topic("/flap_state", first): self.state_pubs[0],
+                                            flap_topic("/power", first): self.power_pubs[0]}, self.p["wait_for"])
         return missing
 
     def controllers(self, i: int = 0) -> list[str]:

@@ -4,11 +4,15 @@ The sea state is a :class:`oswec_ros.config.WaveSpec`: its fields are the node's
 ``wave.*`` parameters (``wave.kind``, ``wave.hs``, ``wave.tp``, ...; see ``--help``).
 
 Publishes ``/wave_spectrum`` (WaveSpectrum) once, transient-local, so late
-joiners get it; then ``/sea_state`` (SeaState) at every step of the run's
-``/flap_state`` (simulation time is owned by ``flap_dynamics``; its ``/clock``
-cannot say which run it belongs to, a flap state can: its ``run_id``). It takes
-the flap states raw, in batches (every ``POLL_PERIOD``, 20 ms of wall time),
-reads only their stamp and run id, and computes their sea states together: the
+joiners get it; then ``/sea_state`` (SeaState) at every step of the run, the
+steps being those of the plant's ``/power`` (simulation time is owned by
+``flap_dynamics``; its ``/clock`` cannot say which run it belongs to, a power
+report can: its ``run_id``). Why ``/power`` and not ``/flap_state``: the plant
+publishes the flap state first, on the lockstep loop's critical path, and every
+reader of a topic costs its writer a delivery (~40-60 us per message measured
+here); the power report goes out after it, while the controller computes. It
+takes them raw, in batches (every ``POLL_PERIOD``, 20 ms of wall time), reads
+only their stamp and run id, and computes their sea states together: the
 lockstep loop does not wait for this node, and on a 2-core machine the CPU it
 saves is the loop's. The run id is the ``run_id`` parameter, or a new one when
 it is empty (it goes out in ``/wave_spectrum``, and the other nodes adopt it).
@@ -18,7 +22,7 @@ from __future__ import annotations
 
 import struct
 
-from oswec_interfaces.msg import FlapState, SeaState, WaveSpectrum
+from oswec_interfaces.msg import PowerReport, SeaState, WaveSpectrum
 
 from ..config import WaveSpec
 from ..power import incident_energy_flux
@@ -30,6 +34,7 @@ from ..record.schema import flap_topic
 from .params import ARRAY_PARAM, DEVICE_PARAM, DT_PARAM, RUN_ID_PARAM, declare_model, load_device_param, model_params
 
 NAME = "sea_state"
+STEPS_TOPIC = "/power"  # whose messages give the run's steps (their stamps)
 MAX_TIME = 2.0**31  # [s] the range of a builtin_interfaces/Time (int32 seconds)
 
 
@@ -57,25 +62,25 @@ class SeaStateNode(TwinNode):
                            g=device.hydro.g)
         self.spectrum_pub.publish(wave_to_msg(self.wave, flux, self.gate.run_id))
         self.reader = BatchReader(self, self.on_poll)
-        # the steps' times: the flap's states (an array's: flap 1's, every flap steps together)
-        steps = flap_topic("/flap_state", 1 if self.p["array"] else None)
-        self.state_sub = self.reader.subscribe(FlapState, steps, STEP_QOS, raw=True)
+        # the steps' times: the flap's power reports (an array's: flap 1's, every flap steps together)
+        self.steps_topic = flap_topic(STEPS_TOPIC, 1 if self.p["array"] else None)
+        self.steps_sub = self.reader.subscribe(PowerReport, self.steps_topic, STEP_QOS, raw=True)
         self.get_logger().info(f"run {self.gate.run_id}, {self.wave.kind} sea: Hs {self.wave.hs} m, Tp {self.wave.tp} s, "
                                f"{len(self.wave.omega)} components, J {flux / 1e3:.2f} kW/m")
 
     def on_poll(self) -> None:
-        self.on_flap_states([data for data, _ in BatchReader.take(self.state_sub)])
+        self.on_step_reports([data for data, _ in BatchReader.take(self.steps_sub)])
 
-    def on_flap_states(self, payloads: list[bytes]) -> None:
-        """The serialized flap states taken: this run's go to :meth:`on_times`, the others are counted."""
+    def on_step_reports(self, payloads: list[bytes]) -> None:
+        """The serialized power reports taken: this run's go to :meth:`on_times`, the others are counted."""
         times = []
         for data in payloads:
             try:
                 run_id, t = run_id_of(data), stamp_ns(data) * 1e-9
             except (ValueError, struct.error):
-                self.gate.reject("/flap_state")
+                self.gate.reject(self.steps_topic)
                 continue
-            if self.gate.admit("/flap_state", run_id):
+            if self.gate.admit(self.steps_topic, run_id):
                 times.append(t)
         self.on_times(times)
 
@@ -85,14 +90,14 @@ class SeaStateNode(TwinNode):
         as invalid."""
         valid = [t for t in times if 0 <= t < MAX_TIME]
         for _ in range(len(times) - len(valid)):
-            self.gate.reject("/flap_state")
+            self.gate.reject(self.steps_topic)
         times = valid
         if not times:
             return
         steps = [int(round(t / self.dt)) for t in times]
         for step in steps:
             if self.last_step is not None and step > self.last_step + 1:
-                self.missed += step - self.last_step - 1  # a flap state we never got: no sea state for it
+                self.missed += step - self.last_step - 1  # a step we never heard of: no sea state for it
             self.last_step = step
         for msg in sea_state_msgs(self.wave, steps, times, self.gate.run_id):
             self.sea_pub.publish(msg)
