@@ -1,6 +1,6 @@
 """Benchmark of the AEP engine: simulations per second on 1 and 2 local Dask workers.
 
-    python benchmarks/bench_aep.py [--runs 1000] [--duration 400] [--repeat 3]
+    python benchmarks/bench_aep.py [--runs 4000] [--duration 400] [--repeat 3]
 
 Fixed workload: ``--runs`` time-domain runs of ``--duration`` s (dt 0.1 s, 500
 components), 20 sea states x seeds, optimal damping, of the cached BEM flap of
@@ -8,6 +8,8 @@ components), 20 sea states x seeds, optimal damping, of the cached BEM flap of
 closed-form flap. Measured in the same run, repeats alternating: the runs in
 this process without Dask (the baseline), then on a LocalCluster of 1 and of 2
 workers (compiled code loaded before timing, cluster start-up not counted).
+Also the same runs split in two halves on two plain processes (no Dask): the
+machine's own 2-process ceiling, against which Dask's 2 workers are read.
 Prints runs/s (also per worker), the 2-worker scaling efficiency T1 / (2 T2),
 the Dask overhead (the 1-worker wall time over the serial one, - 1) and the
 load average. Targets (issue 19): efficiency >= 90 %, overhead < 5 %.
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -60,6 +63,33 @@ def serial_runner(m, tasks, settings):
     return run
 
 
+def _plain_worker_init(m, settings) -> None:
+    from oswec_ros.aep.sweep import simulate_chunk, warm_up
+
+    global _PLAIN
+    warm_up()
+    _PLAIN = (m, settings, simulate_chunk)
+
+
+def _plain_half(payloads) -> None:
+    m, settings, simulate_chunk = _PLAIN
+    simulate_chunk(m, payloads, settings)
+
+
+def plain_pair_runner(pool, tasks):
+    """The runs split in two halves on two plain processes (no Dask): returns a callable giving
+    the wall time [s]. What two processes get from these two cores at best: Dask's ceiling."""
+    payloads = np.stack([t.payload for t in tasks])
+    halves = np.array_split(payloads, 2)
+
+    def run():
+        t0 = time.perf_counter()
+        list(pool.map(_plain_half, halves))
+        return time.perf_counter() - t0
+
+    return run
+
+
 def dask_runner(engine, m, tasks, settings):
     """The runs on ``engine``: returns a callable giving its EngineStats."""
     from oswec_ros.aep.sweep import simulate_chunk, warm_up
@@ -76,7 +106,7 @@ def main(argv=None) -> None:
     from oswec_ros.aep.sweep import AepSettings
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=1000)
+    parser.add_argument("--runs", type=int, default=4000)
     parser.add_argument("--duration", type=float, default=400.0)
     parser.add_argument("--repeat", type=int, default=3, help="alternating repeats (median)")
     args = parser.parse_args(argv)
@@ -88,14 +118,18 @@ def main(argv=None) -> None:
           f"({settings.n_steps} steps, {settings.n_components} components), {source}; load average "
           f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at start on {os.cpu_count()} cores; medians of "
           f"{args.repeat} repeats alternating serial / 1 worker / 2 workers (cluster start-up not counted)")
-    serial_times, one, two = [], [], []
-    with Engine(workers=1) as e1, Engine(workers=2) as e2:
+    serial_times, one, two, pair = [], [], [], []
+    with Engine(workers=1) as e1, Engine(workers=2) as e2, \
+            ProcessPoolExecutor(2, initializer=_plain_worker_init, initargs=(m, settings)) as pool:
         serial = serial_runner(m, tasks, settings)
         run1, run2 = dask_runner(e1, m, tasks, settings), dask_runner(e2, m, tasks, settings)
+        plain = plain_pair_runner(pool, tasks)
+        plain()  # both processes started and warm
         for _ in range(args.repeat):
             serial_times.append(serial())
             one.append(run1())
             two.append(run2())
+            pair.append(plain())
     wall_serial = statistics.median(w for w, _ in serial_times)
     cpu_serial = statistics.median(c for _, c in serial_times)
     s1 = sorted(one, key=lambda s: s.wall_time)[len(one) // 2]
@@ -111,10 +145,16 @@ def main(argv=None) -> None:
     print("run: wall time of a run inside its task; CPU: its CPU time (lower than the wall time when other "
           "jobs share the cores); not computing: worker time outside the tasks (scheduling, transfers, "
           "idle tail) over the compute time")
+    wall_pair = statistics.median(pair)
+    print(f"{'2 plain processes':18s}{wall_pair:9.2f}{args.runs / wall_pair:8.1f}{args.runs / wall_pair / 2:11.1f}"
+          "   (the runs in two halves, no Dask: what two processes get from these cores)")
     efficiency = s1.wall_time / (2.0 * s2.wall_time)
     overhead = s1.wall_time / wall_serial - 1.0
     print(f"2-worker scaling efficiency T1 / (2 T2): {100 * efficiency:.0f} % (target >= 90 %; each repeat: "
           + ", ".join(f"{100 * a.wall_time / (2 * b.wall_time):.0f} %" for a, b in zip(one, two)) + ")")
+    print(f"  the machine's own ceiling, serial / (2 x 2 plain processes): {100 * wall_serial / (2 * wall_pair):.0f} % "
+          "(each repeat: " + ", ".join(f"{100 * w / (2 * p):.0f} %" for (w, _), p in zip(serial_times, pair))
+          + f"); Dask's 2 workers against the 2 plain processes: {100 * wall_pair / s2.wall_time:.0f} %")
     print(f"Dask overhead, 1 worker against the serial runs: {100 * overhead:.1f} % of the wall time (target < 5 %; "
           "each repeat: " + ", ".join(f"{100 * (a.wall_time / w - 1):.1f} %" for a, (w, _) in zip(one, serial_times))
           + f"); worker time not computing {1e3 * s1.overhead_per_chunk:.1f} ms per chunk (1 worker), "

@@ -130,10 +130,6 @@ class RunOutcome:
     stats: EngineStats | None = None
 
 
-def _identity(obj):
-    return obj
-
-
 def _timed(fn: Callable, model, payload, args: tuple):
     t0, c0 = time.perf_counter(), time.thread_time()
     values = fn(model, payload, *args)
@@ -149,12 +145,13 @@ def make_chunks(tasks: list[Task], n_workers: int, size: int | None = None) -> l
 
     With ``size`` None the chunks shrink as the work is handed out (guided
     self-scheduling): each takes 1/(2 workers) of what remains, between
-    :data:`MAX_CHUNK` and 1/(32 workers) of the whole. Dask starts them in
+    :data:`MAX_CHUNK` and 1/(256 workers) of the whole. Dask starts them in
     submission order, so the few large chunks keep the per-task overhead small
-    (a run takes milliseconds) and the small last ones keep the workers'
-    finishing times close.
+    (a run takes milliseconds, a task ~2 ms more) and the small last ones keep the
+    workers' finishing times close (measured with 1/(32 workers): one of 2 workers
+    idle for the last 120-220 ms of a 4 s sweep, 3-5 % of its time).
     """
-    smallest = max(1, math.ceil(len(tasks) / (32 * n_workers)))
+    smallest = max(1, math.ceil(len(tasks) / (256 * n_workers)))
     chunks, start = [], 0
     while start < len(tasks):
         remaining = len(tasks) - start
@@ -227,10 +224,19 @@ class Engine:
         return client
 
     def _local_cluster(self):
+        import dask
         from distributed import LocalCluster
 
-        return LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True, host=LOOPBACK,
-                            dashboard_address=f"{LOOPBACK}:0", silence_logs=logging.ERROR)
+        # the workers' statistical profiler samples the computing thread every 10 ms, taking the GIL:
+        # measured 15 % of a run's wall time with 2 workers on 2 cores; nobody reads its profiles here.
+        # Dask's MALLOC_TRIM_THRESHOLD_ (64 kB) makes glibc hand the runs' temporaries back to the
+        # kernel and fault them in again: 8-15 % per run measured; these workers live for one sweep.
+        environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
+                   if k != "MALLOC_TRIM_THRESHOLD_"}
+        with dask.config.set({"distributed.worker.profile.enabled": False,
+                              "distributed.nanny.pre-spawn-environ": environ}):
+            return LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True, host=LOOPBACK,
+                                dashboard_address=f"{LOOPBACK}:0", silence_logs=logging.ERROR)
 
     @property
     def n_workers(self) -> int:
@@ -282,7 +288,8 @@ class Engine:
             return
         stats = outcome.stats
         t0 = time.perf_counter()
-        shipped = {name: self.client.submit(_identity, models[name], pure=False)
+        # every worker gets the models at once (not fetched by the second worker at its first task)
+        shipped = {name: self.client.scatter(models[name], broadcast=True, hash=False)
                    for name in sorted({c[0].model for c in chunks})}
         futures = {self.client.submit(_timed, fn, shipped[c[0].model], np.stack([t.payload for t in c]), args,
                                       pure=False): c for c in chunks}
