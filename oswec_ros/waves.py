@@ -219,6 +219,28 @@ class WaveField:
         return float(np.sum(self.amplitude**2) / 2.0)
 
 
+class SeaAtSteps:
+    """The sea at the flap at the steps of a run (t_k = k dt [s]): elevation [m] (ramp included)
+    and ramp [-] at step k, from :meth:`WaveField.elevation`, ``chunk`` steps at a time.
+
+    What the plant publishes as /sea_state. The elevation is a row-wise sum, so a step's value
+    does not depend on the chunk it was computed in: a run's sea is the same bits whatever its pace.
+    """
+
+    def __init__(self, wave: WaveField, dt: float, chunk: int = 256):
+        self.wave, self.dt, self.chunk = wave, float(dt), int(chunk)
+        self._first, self._elevation, self._ramp = None, [], []
+
+    def at(self, step: int) -> tuple[float, float]:
+        """(elevation [m], ramp [-]) at step ``step`` (>= 0)."""
+        first = step - step % self.chunk
+        if first != self._first:
+            t = self.dt * np.arange(first, first + self.chunk)
+            self._first = first
+            self._elevation, self._ramp = self.wave.elevation(t).tolist(), self.wave.ramp(t).tolist()
+        return self._elevation[step - first], self._ramp[step - first]
+
+
 def regular_wave(height: float, period: float, *, phase: float = 0.0, direction: float = 0.0,
                  ramp_time: float = 100.0, water_depth: float = float("inf")) -> WaveField:
     """A regular wave of height ``height`` [m] (crest to trough) and period ``period`` [s]."""

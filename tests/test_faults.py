@@ -67,7 +67,7 @@ def test_one_absurd_record_is_dropped_and_counted_not_averaged_into_the_point():
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.floats(0.0, 1e4, allow_nan=False), min_size=1, max_size=40))
 def test_the_sea_at_an_instant_does_not_depend_on_its_batch(times):
-    """The sea_state node computes /sea_state in batches of whatever step reports (/power) came:
+    """The plant computes /sea_state in chunks of steps (waves.SeaAtSteps):
     each instant must be bit-for-bit the value computed alone (deterministic bags)."""
     from oswec_ros.waves import irregular_wave
 

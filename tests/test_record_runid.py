@@ -162,7 +162,8 @@ finite_or_not = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sam
 
 
 def test_node_handlers_survive_nan_inf_huge_and_negative_fields_and_count_them(tmp_path, hydro_cache):
-    """pto_controller, sea_state and flap_dynamics, in-process: every message handled or counted."""
+    """pto_controller and flap_dynamics (sea_state takes no message), in-process: every message
+    handled or counted."""
     import rclpy
     from std_msgs.msg import Header
 
@@ -204,27 +205,8 @@ def test_node_handlers_survive_nan_inf_huge_and_negative_fields_and_count_them(t
             assert bool(bad) == (not all(math.isfinite(a) and a >= 0 for a in amplitudes)
                                  or not (math.isfinite(depth) and depth > 0) or not math.isfinite(hs))
 
-        @settings(max_examples=60, deadline=None)
-        @given(st.lists(finite_or_not, max_size=5))
-        def times(ts):
-            published, invalid = sea.published, sea.gate.invalid.get("/power", 0)  # (the steps' topic)
-            sea.on_times(ts)
-            good = sum(1 for t in ts if 0 <= t < 2.0**31)
-            assert sea.published - published == good
-            assert sea.gate.invalid.get("/power", 0) - invalid == len(ts) - good
-
-        @settings(max_examples=60, deadline=None)
-        @given(st.binary(max_size=40))
-        def garbage(data):
-            before = sea.gate.invalid.get("/power", 0) + sum(sea.gate.foreign.values()) + sea.published
-            sea.on_step_reports([data])  # a malformed payload: counted, never a crash
-            assert sea.gate.invalid.get("/power", 0) + sum(sea.gate.foreign.values()) + sea.published \
-                == before + 1
-
         flap_states()
         spectra()
-        times()
-        garbage()
         foreign = FlapState(run_id="another", step=1)
         pto.on_flap_state(foreign)
         assert pto.gate.foreign == {"/flap_state": 1}

@@ -134,7 +134,7 @@ def test_every_node_answers_param_list_and_the_readers_are_hidden_without_servic
     visible = {n for n, _ in nodes if not n.startswith("_")} - {"rostools_test"}
     assert visible == TWIN_NODES, nodes
     readers = [(n, ns) for n, ns in nodes if n.endswith("_reader")]
-    assert {n for n, _ in readers} == {"_sea_state_reader", "_recorder_reader", "_rerun_bridge_reader",
+    assert {n for n, _ in readers} == {"_recorder_reader", "_rerun_bridge_reader",
                                        "_standard_topics_reader"}
     for name, ns in readers:
         assert ros.get_service_names_and_types_by_node(name, ns) == [], name

@@ -209,25 +209,16 @@ def test_nodes_end_when_the_launcher_is_killed(tmp_path, hydro_cache):
     assert _nodes_of(proc.pid) == []
 
 
-def test_sea_state_counts_the_clock_steps_it_never_got(tmp_path, hydro_cache):
-    """A gap in the steps (the node fell behind by more than its queue) is counted, not papered over."""
-    import rclpy
+def test_the_sea_at_each_step_is_the_wave_s_elevation_whatever_the_chunk():
+    """waves.SeaAtSteps (the plant's /sea_state): step k's elevation and ramp are the wave's at
+    t = k dt, bit for bit the value computed alone, across chunk boundaries and out of order."""
+    from oswec_ros.waves import SeaAtSteps, irregular_wave
 
-    from oswec_ros.nodes.sea_state import SeaStateNode
-
-    params, _ = launch._write_params(twin_config(hydro_cache), tmp_path, ())
-    rclpy.init(args=["test", "--ros-args", "--params-file", str(params)])
-    try:
-        sea = SeaStateNode()
-        sea.on_times([step * 0.1 for step in (0, 1, 2)])
-        sea.on_times([step * 0.1 for step in (5, 6)])
-        sea.finish()
-        counts = (sea.missed, sea.published)
-        sea.destroy_node()  # its latched /wave_spectrum must not reach the later tests' runs
-    finally:
-        rclpy.try_shutdown()
-    assert counts == (2, 5)
-
+    wave = irregular_wave(2.5, 8.0, seed=1, n_components=300, ramp_time=100.0, water_depth=10.9)
+    sea = SeaAtSteps(wave, 0.1, chunk=64)
+    for k in (0, 1, 63, 64, 65, 2000, 3, 1999):
+        t = 0.1 * k
+        assert sea.at(k) == (wave.elevation(t)[0], float(wave.ramp(t))), k
 
 def _wait_for_clock(ticks: int, timeout: float) -> None:
     """Listen on this session's ROS domain until the twin has published ``ticks`` /clock messages."""

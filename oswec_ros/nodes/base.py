@@ -66,7 +66,7 @@ class Param:
         if isinstance(self.default, float) and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
         if isinstance(self.default, list):
-            value = list(value)
+            value = [] if value is None else list(value)  # `[]` in a params file has no ROS type: read as unset
             if not all(isinstance(v, str) for v in value):
                 raise ParameterError(f"{node_name}: parameter '{self.name}' must be a list of strings, "
                                      f"got {value!r}")
@@ -185,14 +185,19 @@ def not_yet_listening(node: Node, publishers: dict, names) -> list[str]:
     topic), and each publisher must have matched every subscription the graph shows: the graph
     shows a subscription before our writer matches its reader, and a message published in
     between is lost to it."""
-    listening, missing = set(), []
-    for topic, pub in publishers.items():
-        subscriptions = node.get_subscriptions_info_by_topic(topic)
-        listening |= {info.node_name for info in subscriptions}
-        if pub.get_subscription_count() < len(subscriptions):
-            missing.append(f"{topic} to match its {len(subscriptions)} subscribers")
+    listening = {info.node_name for topic in publishers for info in node.get_subscriptions_info_by_topic(topic)}
     listening |= {name for name in names if reader_name(name) in listening}  # through its BatchReader
-    return [f"node {n}" for n in names if n not in listening] + missing
+    return [f"node {n}" for n in names if n not in listening] + unmatched(node, publishers)
+
+
+def unmatched(node: Node, publishers: dict) -> list[str]:
+    """The topics (topic -> publisher) whose publisher has not matched every subscription the graph shows."""
+    missing = []
+    for topic, pub in publishers.items():
+        n = len(node.get_subscriptions_info_by_topic(topic))
+        if pub.get_subscription_count() < n:
+            missing.append(f"{topic} to match its {n} subscribers")
+    return missing
 
 
 def message_class(msgtype: str):

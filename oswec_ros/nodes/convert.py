@@ -8,7 +8,6 @@ units unchanged (SI).
 
 from __future__ import annotations
 
-import numpy as np
 from builtin_interfaces.msg import Time
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
@@ -24,7 +23,7 @@ from ..pto import ImpedanceCommand
 from ..waves import WaveField
 
 __all__ = ["FLAP_FIELDS", "TERMS", "RunGate", "command_from_msg", "flap_motion", "from_time", "header",
-           "admit_spectrum", "invalid_flap_state", "invalid_wave_spectrum", "StepMessages", "CommandMessage", "sea_state_msgs", "stamp_of",
+           "admit_spectrum", "invalid_flap_state", "invalid_wave_spectrum", "StepMessages", "CommandMessage", "stamp_of",
            "to_time", "wave_from_msg", "wave_to_msg"]
 
 
@@ -48,14 +47,6 @@ def wave_to_msg(wave: WaveField, energy_flux: float, run_id: str) -> WaveSpectru
         energy_flux=float(energy_flux))
 
 
-def sea_state_msgs(wave: WaveField, steps: list[int], times: list[float], run_id: str) -> list[SeaState]:
-    """The sea at the flap at several steps (``times`` [s]) of run ``run_id``, computed together."""
-    elevation, ramp = wave.elevation(times).tolist(), np.atleast_1d(wave.ramp(times)).tolist()
-    hs, tp = float(wave.hs), float(wave.tp)
-    return [SeaState(header=header(t, FRAME_SEA), run_id=run_id, step=k, elevation=e, ramp=r, hs=hs, tp=tp)
-            for k, t, e, r in zip(steps, times, elevation, ramp)]
-
-
 def set_time(stamp: Time, t: float) -> None:
     """Write simulation time ``t`` [s] into ``stamp`` (rounded to the nanosecond)."""
     ns = int(round(t * 1e9))
@@ -63,16 +54,25 @@ def set_time(stamp: Time, t: float) -> None:
 
 
 class StepMessages:
-    """The plant's messages of one step (/flap_state, /clock, /power), one object each, refilled
-    every step: publishing serialises at once, and filling is ~3x cheaper than building (measured
-    6 vs 22 us for a FlapState), which the lockstep loop pays on its critical path."""
+    """The plant's messages of one step (/flap_state, /clock, /power, /sea_state), one object
+    each, refilled every step: publishing serialises at once, and filling is ~3x cheaper than
+    building (measured 6 vs 22 us for a FlapState), which the lockstep loop pays on its critical path."""
 
     _FIELDS = tuple(FLAP_FIELDS.items())
 
-    def __init__(self, run_id: str):
+    def __init__(self, run_id: str, wave: WaveField | None = None):
         self.state = FlapState(header=Header(frame_id=FRAME_FLAP), run_id=run_id)
         self.clock = Clock()
         self.power = PowerReport(header=Header(frame_id=FRAME_FLAP), run_id=run_id)
+        self.sea = SeaState(header=Header(frame_id=FRAME_SEA), run_id=run_id,
+                            hs=float(wave.hs) if wave else 0.0, tp=float(wave.tp) if wave else 0.0)
+
+    def sea_state(self, out: StepOutput, elevation: float, ramp: float) -> SeaState:
+        """The sea at the flap at the state ``out``: ``elevation`` [m], ``ramp`` [-]."""
+        msg = self.sea
+        set_time(msg.header.stamp, out.t)
+        msg.step, msg.elevation, msg.ramp = out.step, elevation, ramp
+        return msg
 
     def flap_state(self, out: StepOutput) -> FlapState:
         msg = self.state

@@ -1,7 +1,8 @@
 """flap_dynamics node: the plant. Owns simulation time, steps the flap's Cummins equation, meters the power.
 
-Publishes ``/flap_state``, ``/clock`` and ``/power`` (PowerReport: the plant's power meter, whatever
-the controller) every step; listens to ``/wave_spectrum`` (sea_state) and ``/pto_command`` (one
+Publishes ``/flap_state``, ``/clock``, ``/power`` (PowerReport: the plant's power meter, whatever
+the controller) and ``/sea_state`` (the sea at the flap: elevation and ramp of the wave it steps
+in) every step; listens to ``/wave_spectrum`` (sea_state) and ``/pto_command`` (one
 controller: pto_controller or any node speaking the lockstep protocol of docs/control.md). When to
 step, with which command, and what is a fault is :class:`oswec_ros.stepping.SteppingPolicy`; this
 node maps it onto subscriptions, a timer, publishers.
@@ -14,6 +15,11 @@ An array (parameter ``array``): N coupled flaps, each with its own topics in its
 (``/flap_1/flap_state``, ``/flap_1/pto_command``, ``/flap_1/power``, ...) and its own controller
 (a pto_controller started in namespace ``/flap_1``); one /clock. A step is taken once every
 flap's command for it is in (lockstep).
+
+Why the plant publishes /sea_state, not the sea_state node: every process woken at every step
+competes on a 2-core machine with the lockstep loop's two (measured: the sea_state node taking
+the steps' stamps cost the loop ~25 % of its rate); the plant has the wave from /wave_spectrum
+already, and publishes the sea after the flap state, while the controller computes.
 """
 
 import json
@@ -24,11 +30,13 @@ from pathlib import Path
 
 from rosgraph_msgs.msg import Clock
 
-from oswec_interfaces.msg import FlapState, PowerReport, PtoCommand, WaveSpectrum
+from oswec_interfaces.msg import FlapState, PowerReport, PtoCommand, SeaState, WaveSpectrum
 
 from ..record.schema import flap_topic
 from ..stepping import Advance, SteppingPolicy
-from .base import LATCHED_READER_QOS, STEP_QOS, Param, TwinNode, non_negative, not_yet_listening, one_of, positive, run
+from ..waves import SeaAtSteps
+from .base import (LATCHED_READER_QOS, STEP_QOS, Param, TwinNode, non_negative, not_yet_listening, one_of, positive,
+                   run, unmatched)
 from .convert import RunGate, StepMessages, admit_spectrum, command_from_msg, wave_from_msg
 from .params import (ARRAY_PARAM, DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, load_array_hydro_param,
                      load_array_param, load_device_param, load_hydro_param)
@@ -52,8 +60,8 @@ class FlapDynamicsNode(TwinNode):
         Param("output_path", "", "write the time series here (NetCDF); empty = don't"),
         Param("realtime_priority", 50, "realtime mode: SCHED_FIFO priority 1-99 for the stepping "
               "threads (0 = normal scheduling)", lambda v: 0 <= v <= 99, "0-99"),
-        Param("wait_for", ["sea_state", "pto_controller"],
-              "nodes that must be subscribed to /clock, /flap_state or /power before the run starts"),
+        Param("wait_for", ["pto_controller"],
+              "nodes that must be subscribed to /clock or /flap_state before the run starts"),
         Param("torque_limit", 0.0, "the PTO machine's torque limit, applied to every command whatever the "
               "controller [N m]; 0 = none (a PTO law's own limit still applies)", non_negative, ">= 0 [N m]"),
     )
@@ -70,6 +78,7 @@ class FlapDynamicsNode(TwinNode):
         self.clock_pub = self.create_publisher(Clock, "/clock", STEP_QOS)
         self.state_pubs = [self.create_publisher(FlapState, flap_topic("/flap_state", f), STEP_QOS) for f in self.flaps]
         self.power_pubs = [self.create_publisher(PowerReport, flap_topic("/power", f), STEP_QOS) for f in self.flaps]
+        self.sea_pub = self.create_publisher(SeaState, "/sea_state", STEP_QOS)
         self.create_subscription(WaveSpectrum, "/wave_spectrum", self.on_wave, LATCHED_READER_QOS)
         self.command_subs = [self.create_subscription(PtoCommand, flap_topic(PTO_TOPIC, f),
                                                       lambda msg, i=i: self.on_command(msg, i), STEP_QOS)
@@ -106,9 +115,11 @@ class FlapDynamicsNode(TwinNode):
             elif self.command_subs[i].get_publisher_count() < 1:  # graph first, match later: step 0's answer
                 missing.append(f"{topic} to match its publisher")   # would be lost in between
             missing += not_yet_listening(self, {flap_topic("/flap_state", f): self.state_pubs[i]}, controllers)
-        first = self.flaps[0]
-        missing += not_yet_listening(self, {"/clock": self.clock_pub, flap_topic("/flap_state", first): self.state_pubs[0],
-                                            flap_topic("/power", first): self.power_pubs[0]}, self.p["wait_for"])
+        first = self.flaps[0]  # listening: on a run topic (a follower subscribes to those last)
+        missing += not_yet_listening(self, {"/clock": self.clock_pub, flap_topic("/flap_state", first):
+                                            self.state_pubs[0]}, self.p["wait_for"])
+        missing += unmatched(self, {flap_topic("/power", f): pub for f, pub in zip(self.flaps, self.power_pubs)}
+                             | {"/sea_state": self.sea_pub})
         return missing
 
     def controllers(self, i: int = 0) -> list[str]:
@@ -130,11 +141,13 @@ class FlapDynamicsNode(TwinNode):
                 self.exit_code, self.done = 3, True
             return
         rules = {name: self.p[name] for name in ("mode", "command_timeout", "fallback")}
-        self.policy = SteppingPolicy(self.hydro, wave_from_msg(self.wave_msg), self.dt, self.n_steps,
+        wave = wave_from_msg(self.wave_msg)
+        self.sea = SeaAtSteps(wave, self.dt)
+        self.policy = SteppingPolicy(self.hydro, wave, self.dt, self.n_steps,
                                      now=time.monotonic(), run_id=self.gate.run_id,
                                      foreign=self.gate.foreign, torque_limit=self.p["torque_limit"] or math.inf,
                                      energy_flux=self.wave_msg.energy_flux, width=self.device.flap.width, **rules)
-        self.messages = [StepMessages(self.gate.run_id) for _ in self.flaps]
+        self.messages = [StepMessages(self.gate.run_id, wave) for _ in self.flaps]
         flaps = f" of {len(self.flaps)} flaps" if self.flaps[0] else ""
         self.get_logger().info(f"{self.mode} run{flaps}: {self.n_steps} steps of {self.dt} s")
         self.publish(self.policy.begin(time.monotonic()))
@@ -146,6 +159,7 @@ class FlapDynamicsNode(TwinNode):
         self.clock_pub.publish(self.messages[0].clock_at(outputs[0].t))
         for pub, messages, reading, out in zip(self.power_pubs, self.messages, self.policy.readings, outputs):
             pub.publish(messages.power_report(reading, out))
+        self.sea_pub.publish(self.messages[0].sea_state(outputs[0], *self.sea.at(outputs[0].step)))
 
     def apply(self, step: Advance | None) -> bool:
         """Publish a step's state (the last too, for the recorders); True while the run goes on."""
