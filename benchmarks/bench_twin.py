@@ -158,8 +158,10 @@ def baseline(device: Path, steps: int, repeats: int) -> None:
     p, t = statistics.median(pings), statistics.median(twin)
     print(f"rclpy ping-pong, 2 processes:  {p:8.0f} round trips/s (median of {repeats}: "
           f"{', '.join(f'{r:.0f}' for r in pings)})")
+    paired = [a / b for a, b in zip(twin, pings)]  # each twin run against the ping-pong just before it
     print(f"twin lockstep, 3 processes:    {t:8.0f} steps/s (median of {repeats}: "
-          f"{', '.join(f'{r:.0f}' for r in twin)})   ratio {t / p:.2f} (target >= 0.8)")
+          f"{', '.join(f'{r:.0f}' for r in twin)})   ratio {t / p:.2f} (target >= 0.8); paired ratios "
+          f"{', '.join(f'{r:.2f}' for r in paired)}, median {statistics.median(paired):.2f}")
 
 
 def realtime(device: Path, seconds: float, array: Path | None = None) -> dict:
