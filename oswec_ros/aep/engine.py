@@ -136,6 +136,10 @@ def _timed(fn: Callable, model, payload, args: tuple):
     return np.asarray(values), time.perf_counter() - t0, time.thread_time() - c0
 
 
+def _identity(obj):
+    return obj
+
+
 MAX_CHUNK = 500  # tasks per chunk at most (a few seconds of runs): progress and resume stay useful
 RUNS_LABEL = "simulations (runs)"
 
@@ -288,8 +292,7 @@ class Engine:
             return
         stats = outcome.stats
         t0 = time.perf_counter()
-        # every worker gets the models at once (not fetched by the second worker at its first task)
-        shipped = {name: self.client.scatter(models[name], broadcast=True, hash=False)
+        shipped = {name: self.client.submit(_identity, models[name], pure=False)
                    for name in sorted({c[0].model for c in chunks})}
         futures = {self.client.submit(_timed, fn, shipped[c[0].model], np.stack([t.payload for t in c]), args,
                                       pure=False): c for c in chunks}
