@@ -91,15 +91,18 @@ class SimulationResult:
 
     @property
     def rows(self) -> np.ndarray:
-        if self._complete_rows is not None:
-            self._complete_rows()
-            self._complete_rows = None
+        self._complete()
         return self._rows
 
     @cached_property
     def dataset(self) -> xr.Dataset:
-        self.rows  # complete first: the Dataset shares them
+        self._complete()  # first: the Dataset shares the rows
         return self._build_dataset()
+
+    def _complete(self) -> None:
+        if self._complete_rows is not None:
+            self._complete_rows()
+            self._complete_rows = None
 
     def to_netcdf(self, path: str | Path) -> None:
         """Write the time series (NetCDF4) with the summary in the global attributes."""

@@ -130,14 +130,14 @@ class RunOutcome:
     stats: EngineStats | None = None
 
 
+def _identity(obj):
+    return obj
+
+
 def _timed(fn: Callable, model, payload, args: tuple):
     t0, c0 = time.perf_counter(), time.thread_time()
     values = fn(model, payload, *args)
     return np.asarray(values), time.perf_counter() - t0, time.thread_time() - c0
-
-
-def _identity(obj):
-    return obj
 
 
 MAX_CHUNK = 500  # tasks per chunk at most (a few seconds of runs): progress and resume stay useful

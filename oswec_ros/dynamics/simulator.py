@@ -120,25 +120,27 @@ class DeferredSurge:
 
     def __init__(self, rows: np.ndarray, window: np.ndarray, ksr: np.ndarray, k0s: float, excitation, k: int):
         self.rows, self.window, self.ksr, self.k0s, self.excitation, self.k = rows, window, ksr, k0s, excitation, k
-        rows[:-1, [_SURGE_EXC, _SURGE_RAD, _SURGE_TOTAL]] = np.nan
-        self._fill(slice(rows.shape[0] - 1, None), np.array([self.ksr @ window[-self.ksr.size:]]))
-        self.done = rows.shape[0] == 1
+        last = rows.shape[0] - 1
+        rows[:last, [_SURGE_EXC, _SURGE_RAD, _SURGE_TOTAL]] = np.nan
+        self._fill(last, np.array([self.ksr @ window[-self.ksr.size:]]))
+        self.done = last == 0
 
     def fill(self) -> None:
         """Write the surge columns of every row (once)."""
         if not self.done:
-            older = fftconvolve(self.window[:-1], self.ksr[::-1], mode="valid")
-            self._fill(slice(0, self.rows.shape[0] - 1), older)
+            self._fill(0, fftconvolve(self.window[:-1], self.ksr[::-1], mode="valid"))
             self.done = True
 
-    def _fill(self, rows_slice: slice, older: np.ndarray) -> None:
-        """The rows ``rows_slice``, their memories but for their own velocity being ``older``."""
-        rows = self.rows[rows_slice]
-        start = range(self.rows.shape[0])[rows_slice].start
+    def _fill(self, start: int, older: np.ndarray) -> None:
+        """The rows from ``start`` on, one per value of ``older``: their memories but for their
+        own velocity's term."""
+        rows = self.rows[start:start + older.size]
         rows[:, _SURGE_EXC] = self.excitation.surge_series(self.k + start, rows.shape[0])
         rows[:, _SURGE_RAD] = -(self.k0s * rows[:, _RATE] + older)
-        rows[:, _SURGE_TOTAL] = rows[:, _SURGE_EXC] + rows[:, _SURGE_RAD] + rows[:, _SURGE_RAD + 1] + \
-            rows[:, _SURGE_RAD + 2] + rows[:, _SURGE_RAD + 3] + rows[:, _SURGE_RAD + 4]
+        total = rows[:, _SURGE_EXC].copy()
+        for column in range(_SURGE_EXC + 1, _SURGE_TOTAL):  # the terms in write_row's order: the same bits
+            total += rows[:, column]
+        rows[:, _SURGE_TOTAL] = total
 
 
 class FlapSimulator:

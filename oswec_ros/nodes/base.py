@@ -97,6 +97,7 @@ class TwinNode(Node):
     """A node with declared, validated parameters in ``self.p`` (a dict)."""
 
     PARAMS: tuple[Param, ...] = ()
+    LISTENS_TO_RUN = True  # False: takes no step message, so flap_dynamics does not wait for it (wait_for)
 
     def __init__(self, name: str, **kwargs):
         super().__init__(name, automatically_declare_parameters_from_overrides=False, **kwargs)
@@ -185,19 +186,20 @@ def not_yet_listening(node: Node, publishers: dict, names) -> list[str]:
     topic), and each publisher must have matched every subscription the graph shows: the graph
     shows a subscription before our writer matches its reader, and a message published in
     between is lost to it."""
-    listening = {info.node_name for topic in publishers for info in node.get_subscriptions_info_by_topic(topic)}
+    subscriptions = {topic: node.get_subscriptions_info_by_topic(topic) for topic in publishers}
+    listening = {info.node_name for infos in subscriptions.values() for info in infos}
     listening |= {name for name in names if reader_name(name) in listening}  # through its BatchReader
-    return [f"node {n}" for n in names if n not in listening] + unmatched(node, publishers)
+    return [f"node {n}" for n in names if n not in listening] + _unmatched(publishers, subscriptions)
 
 
 def unmatched(node: Node, publishers: dict) -> list[str]:
     """The topics (topic -> publisher) whose publisher has not matched every subscription the graph shows."""
-    missing = []
-    for topic, pub in publishers.items():
-        n = len(node.get_subscriptions_info_by_topic(topic))
-        if pub.get_subscription_count() < n:
-            missing.append(f"{topic} to match its {n} subscribers")
-    return missing
+    return _unmatched(publishers, {topic: node.get_subscriptions_info_by_topic(topic) for topic in publishers})
+
+
+def _unmatched(publishers: dict, subscriptions: dict) -> list[str]:
+    return [f"{topic} to match its {len(subscriptions[topic])} subscribers" for topic, pub in publishers.items()
+            if pub.get_subscription_count() < len(subscriptions[topic])]
 
 
 def message_class(msgtype: str):

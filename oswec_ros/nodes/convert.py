@@ -60,12 +60,11 @@ class StepMessages:
 
     _FIELDS = tuple(FLAP_FIELDS.items())
 
-    def __init__(self, run_id: str, wave: WaveField | None = None):
+    def __init__(self, run_id: str, wave: WaveField):
         self.state = FlapState(header=Header(frame_id=FRAME_FLAP), run_id=run_id)
         self.clock = Clock()
         self.power = PowerReport(header=Header(frame_id=FRAME_FLAP), run_id=run_id)
-        self.sea = SeaState(header=Header(frame_id=FRAME_SEA), run_id=run_id,
-                            hs=float(wave.hs) if wave else 0.0, tp=float(wave.tp) if wave else 0.0)
+        self.sea = SeaState(header=Header(frame_id=FRAME_SEA), run_id=run_id, hs=float(wave.hs), tp=float(wave.tp))
 
     def sea_state(self, out: StepOutput, elevation: float, ramp: float) -> SeaState:
         """The sea at the flap at the state ``out``: ``elevation`` [m], ``ramp`` [-]."""

@@ -47,7 +47,6 @@ from .params import build_model, load_array_param, load_device_param, model_para
 
 NODES = ("sea_state", "pto_controller", "flap_dynamics")  # start order: the simulator last
 CONTROLLER = "pto_controller"  # left out by TwinConfig(controller=False): an external node commands the flap
-NOT_LISTENING = ("sea_state",)  # publishes the sea (latched) and listens to no step: nothing to wait for
 FOLLOWERS = ("recorder", "rerun_bridge", "standard_topics")  # optional nodes that end by themselves with the run
 STOP_GRACE = 10.0  # [s] between SIGINT and SIGKILL
 FOLLOW_GRACE = 15.0  # [s] for the followers to take the run's last messages and close
@@ -373,7 +372,7 @@ def _write_params(cfg: TwinConfig, work_dir: Path, extra_nodes: tuple[str, ...],
     fd = data.setdefault("flap_dynamics", {}).setdefault("ros__parameters", {})
     fd.setdefault("summary_path", str(work_dir / "summary.json"))
     fd["wait_for"] = list(dict.fromkeys(node_base(n) for n in cfg.nodes[:-1] + tuple(extra_nodes)
-                                        if node_base(n) not in NOT_LISTENING))
+                                        if node_class(n).LISTENS_TO_RUN))
     for node in (n for n in cfg.nodes if node_base(n) == CONTROLLER):
         data.setdefault(_section_key(node), {}).setdefault("ros__parameters", {})["summary_path"] = \
             str(work_dir / _controller_summary(node))

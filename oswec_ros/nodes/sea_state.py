@@ -20,8 +20,8 @@ from ..config import WaveSpec
 from ..messages import new_run_id
 from ..power import incident_energy_flux
 from .base import LATCHED_QOS, TwinNode, run
-from .convert import RunGate, wave_to_msg
-from .params import ARRAY_PARAM, DEVICE_PARAM, DT_PARAM, RUN_ID_PARAM, declare_model, load_device_param, model_params
+from .convert import wave_to_msg
+from .params import DEVICE_PARAM, RUN_ID_PARAM, declare_model, load_device_param, model_params
 
 NAME = "sea_state"
 
@@ -29,8 +29,8 @@ NAME = "sea_state"
 class SeaStateNode(TwinNode):
     """Publishes the wave field (/wave_spectrum, once, latched)."""
 
-    # the twin's shared parameters (every node takes them); the sea needs the device's depth and rho, g
-    PARAMS = (DEVICE_PARAM, ARRAY_PARAM, DT_PARAM, RUN_ID_PARAM)
+    PARAMS = (DEVICE_PARAM, RUN_ID_PARAM)  # the device: its water depth, rho and g
+    LISTENS_TO_RUN = False  # it takes no step message: the plant need not wait for it
     WAVE_PREFIX = "wave."  # the WaveSpec fields: wave.kind, wave.hs, ...
 
     @classmethod
@@ -42,12 +42,12 @@ class SeaStateNode(TwinNode):
         device = load_device_param(self.p["device"])
         spec = declare_model(self, WaveSpec, self.WAVE_PREFIX)
         self.wave = spec.build(water_depth=device.water_depth)
-        self.gate = RunGate(self.p["run_id"] or new_run_id())
+        self.run_id = self.p["run_id"] or new_run_id()
         self.spectrum_pub = self.create_publisher(WaveSpectrum, "/wave_spectrum", LATCHED_QOS)
         flux = incident_energy_flux(self.wave, water_depth=device.water_depth, rho=device.hydro.rho,
                                     g=device.hydro.g)
-        self.spectrum_pub.publish(wave_to_msg(self.wave, flux, self.gate.run_id))
-        self.get_logger().info(f"run {self.gate.run_id}, {self.wave.kind} sea: Hs {self.wave.hs} m, Tp {self.wave.tp} s, "
+        self.spectrum_pub.publish(wave_to_msg(self.wave, flux, self.run_id))
+        self.get_logger().info(f"run {self.run_id}, {self.wave.kind} sea: Hs {self.wave.hs} m, Tp {self.wave.tp} s, "
                                f"{len(self.wave.omega)} components, J {flux / 1e3:.2f} kW/m")
 
 
