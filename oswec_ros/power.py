@@ -24,7 +24,8 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.integrate import cumulative_trapezoid, trapezoid
+from numba import njit
+from scipy.integrate import cumulative_trapezoid
 
 from .waves import WaveField, group_velocity
 
@@ -147,23 +148,53 @@ class PowerSummary:
 
 
 def summarize(t, power, *, flux: float, width: float, window_start: float) -> PowerSummary:
-    """Power summary of a run: ``t`` [s], absorbed ``power`` [W], ``flux`` J [W/m], ``width`` [m].
+    """Power summary of a run: ``t`` [s] ascending, absorbed ``power`` [W], ``flux`` J [W/m], ``width`` [m].
 
     The window starts at ``window_start`` [s] (normally the end of the ramp).
     """
     t, power = np.asarray(t, float), np.asarray(power, float)
-    sel = t >= window_start - 1e-9 * max(1.0, abs(window_start))
-    if np.count_nonzero(sel) < 2:
+    if t.shape != power.shape or t.ndim != 1:
+        raise ValueError(f"t and power must be 1-D arrays of one length, got shapes {t.shape} and {power.shape}")
+    start = int(np.searchsorted(t, window_start - 1e-9 * max(1.0, abs(window_start))))
+    if t.size - start < 2:
+        _check_ascending(t)
         raise ValueError(f"the analysis window from {window_start} s holds fewer than 2 samples "
                          f"(the run ends at {t[-1]} s): run longer or start the window earlier")
-    tw, pw = t[sel], power[sel]
-    energy = float(trapezoid(pw, tw))
-    mean = float(energy / (tw[-1] - tw[0]))
+    energy, energy_total, power_sum, ascending = _power_sums(t, power, start)
+    if not ascending:
+        _check_ascending(t)
+    mean = float(energy / (t[-1] - t[start]))
     incident = float(flux * width)
     return PowerSummary(
-        mean_power=mean, energy=energy, energy_total=float(trapezoid(power, t)), energy_flux=flux,
+        mean_power=mean, energy=energy, energy_total=energy_total, energy_flux=flux,
         incident_power=incident, capture_width=capture_width(mean, flux),
         capture_factor=capture_factor(mean, flux, width),
-        capture_factor_series_mean=float(np.mean(power) / incident) if incident > 0 else math.nan,
-        window_start=float(tw[0]), window_end=float(tw[-1]),
+        capture_factor_series_mean=float(power_sum / power.size / incident) if incident > 0 else math.nan,
+        window_start=float(t[start]), window_end=float(t[-1]),
     )
+
+
+def _check_ascending(t) -> None:
+    late = np.flatnonzero(np.diff(t) < 0)
+    if late.size:
+        raise ValueError(f"the times of a power series must be ascending: t[{late[0] + 1}] = {t[late[0] + 1]} s "
+                         f"follows t[{late[0]}] = {t[late[0]]} s")
+
+
+@njit(cache=True)
+def _power_sums(t, power, start):
+    """(trapezoid of power over t[start:] [J], over all of t [J], sum of power [W], whether t ascends),
+    one pass over the two series (strided columns of a run's rows need no copies)."""
+    energy = 0.0
+    before = 0.0
+    total = power[0]
+    ascending = True
+    for i in range(1, t.shape[0]):
+        area = 0.5 * (t[i] - t[i - 1]) * (power[i] + power[i - 1])
+        if i > start:
+            energy += area
+        else:
+            before += area
+        total += power[i]
+        ascending &= t[i] >= t[i - 1]
+    return energy, before + energy, total, ascending

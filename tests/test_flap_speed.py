@@ -1,10 +1,11 @@
 """The single flap's faster step (issue 19, item 1) computes the scheme's own numbers.
 
-The convolution step sums the coming step's radiation memory of all but the newest velocity
-during the previous step (``older``, carried across steps, chunks, runs and the step API), and
-the excitation is ramped only before the ramp's end. These tests check the memory against its
-definition, the carried sums across every boundary (bitwise: same operations, same order), and
-the ramp against the full product.
+The convolution step sums the radiation memory in blocks of MEMORY_BLOCK steps counted from
+t = 0 (one pass over the history at a block's first step, carried across steps, chunks, runs
+and the step API; each step adds its block's own velocities), and the excitation is ramped
+only before the ramp's end. These tests check the memory against its definition, the carried
+sums across every boundary, blocks cut anywhere (bitwise: same operations, same order), and the
+ramp against the full product.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from oswec_ros.config import CONFIG_DIR, load_device
 from oswec_ros.dynamics import OUTPUT_FIELDS, ExcitationSeries, FlapSimulator, radiation_kernel
 from oswec_ros.dynamics.simulator import DEFERRED_SURGE_FIELDS
 from oswec_ros.dynamics.excitation import component_sum, excitation_source
+from oswec_ros.dynamics.kernels import MEMORY_BLOCK, block_memory
 from oswec_ros.dynamics.radiation import HISTORY_ROOM
 from oswec_ros.hydro import get_hydro
 from oswec_ros.pto import ImpedanceCommand, LinearDamper
@@ -69,11 +71,25 @@ def test_the_step_api_is_the_batch_loop_to_the_bit(case):
 
 
 def test_a_run_in_pieces_is_one_run_to_the_bit(case):
-    """The carried memory crosses run() calls and their chunks: 1000 + 3500 steps == 4500 steps."""
+    """The carried memory crosses run() calls, their chunks and the step API, each cut inside a
+    block: 3 steps + 1000 + 3497 steps == 4500 steps."""
     law = LinearDamper(CMD.damping)
     whole = simulator(case).run(law, 4500)
     pieces = simulator(case)
-    np.testing.assert_array_equal(np.vstack([pieces.run(law, 1000), pieces.run(law, 3500)]), whole)
+    outputs = [pieces.step(CMD) for _ in range(3)]
+    stepped = np.array([[getattr(o, f) for f in OUTPUT_FIELDS] for o in outputs])
+    np.testing.assert_array_equal(np.vstack([stepped, pieces.run(law, 1000), pieces.run(law, 3497)]), whole)
+
+
+@pytest.mark.parametrize("n", [1, 2, 5, 7, 8, 9, 16, 596])
+def test_a_block_of_memory_sums_is_each_steps_sum(n):
+    """block_memory: out[d] = sum_{i <= n-1-d} kr[i] window[d + i] for every kernel length (short
+    kernels have fewer lags than the block has steps)."""
+    rng = np.random.default_rng(n)
+    kr, window, out = rng.normal(size=n), rng.normal(size=n), np.full(MEMORY_BLOCK, np.nan)
+    block_memory(kr, window, out)
+    expected = [np.dot(kr[:max(0, n - d)], window[d:]) for d in range(MEMORY_BLOCK)]
+    np.testing.assert_allclose(out, expected, rtol=1e-13, atol=1e-13 * np.sqrt(n))
 
 
 @pytest.mark.parametrize("k0", [0, 300, 499, 500, 501, 2000])
@@ -118,8 +134,8 @@ def test_steps_after_a_run_without_the_surge_memory_are_the_same_to_the_bit(case
     the step API) is exactly what follows a full run."""
     law = LinearDamper(CMD.damping)
     after_full, after_deferred = _wave_simulator(case), _wave_simulator(case)
-    after_full.run(law, 1000)
-    after_deferred.run(law, 1000, surge=False)
+    after_full.run(law, 1003)  # (the run ends inside a block: its surge sums are rebuilt)
+    after_deferred.run(law, 1003, surge=False)
     np.testing.assert_array_equal(after_deferred.run(law, 700), after_full.run(law, 700))
     assert [after_deferred.step(CMD) for _ in range(50)] == [after_full.step(CMD) for _ in range(50)]
 

@@ -46,6 +46,31 @@ def test_summary_of_a_sinusoidal_power():
     assert s.energy_total == pytest.approx(1.0e5 * 80.0, rel=1e-4)
 
 
+def test_summary_sums_are_the_trapezoid_rule_on_uneven_steps():
+    """The one-pass sums = scipy's trapezoid over the window and the whole run (round-off), the
+    window from the first sample at or after window_start."""
+    from scipy.integrate import trapezoid
+    rng = np.random.default_rng(3)
+    t = np.cumsum(rng.uniform(0.05, 0.15, 500))
+    p = rng.uniform(-1e4, 5e4, 500)
+    s = summarize(t, p, flux=1.0e4, width=10.0, window_start=20.0)
+    sel = t >= 20.0
+    assert s.window_start == t[sel][0] and s.window_end == t[-1]
+    assert s.energy == pytest.approx(trapezoid(p[sel], t[sel]), rel=1e-13)
+    assert s.energy_total == pytest.approx(trapezoid(p, t), rel=1e-13)
+    assert s.mean_power == pytest.approx(trapezoid(p[sel], t[sel]) / (t[-1] - t[sel][0]), rel=1e-13)
+    assert s.capture_factor_series_mean == pytest.approx(np.mean(p) / 1.0e5, rel=1e-13)
+    assert math.isnan(summarize(t, np.where(t > 30.0, np.nan, p), flux=1.0, width=1.0, window_start=20.0).mean_power)
+
+
+def test_summary_refuses_times_out_of_order_and_mismatched_series():
+    t = np.arange(10.0)
+    with pytest.raises(ValueError, match="ascending"):
+        summarize(t[::-1].copy(), np.ones(10), flux=1.0, width=1.0, window_start=0.0)
+    with pytest.raises(ValueError, match="one length"):
+        summarize(t, np.ones(9), flux=1.0, width=1.0, window_start=0.0)
+
+
 def test_summary_window_must_hold_samples():
     with pytest.raises(ValueError, match="analysis window"):
         summarize(np.arange(10.0), np.ones(10), flux=1.0, width=1.0, window_start=50.0)

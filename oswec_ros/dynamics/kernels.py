@@ -26,51 +26,55 @@ def solve_speed(alpha, beta, drag):
     return 2.0 * beta / (alpha + math.sqrt(alpha * alpha + 4.0 * drag * abs(beta)))
 
 
-@njit(cache=True, fastmath={"reassoc"})
-def memory(kr, ksr, window):
-    """Radiation memory of the past steps: (sum kr * window, sum ksr * window), contiguous.
+MEMORY_BLOCK = 8  # steps whose radiation memories are summed in one pass over the history
 
-    Reassociation lets the two dot products compile to vector code; the sums differ
-    from the sequential ones by round-off only (the order is fixed by the kernel length).
+
+@njit(cache=True, fastmath={"reassoc", "contract"})
+def block_memory(kr, window, out):
+    """out[d] = sum_{i <= n-1-d} kr[i] window[d + i], d = 0 .. 7 (n = kr.size = window.size): the
+    memory of the block's 8 steps from the velocities up to window[-1], the newest at its start.
+
+    One pass over the history for the 8 sums (each kernel value loaded once: register blocking,
+    about twice the speed of 8 dot products, which wait on their loads). Reassociated and
+    contracted (FMA) so that it compiles to vector code: the sums differ from sequential ones by
+    round-off only, in an order fixed by n.
     """
-    hp = 0.0
-    hs = 0.0
-    for i in range(window.shape[0]):
-        v = window[i]
-        hp += kr[i] * v
-        hs += ksr[i] * v
-    return hp, hs
-
-
-@njit(cache=True, fastmath={"reassoc"})
-def pitch_memory(kr, window):
-    """Radiation memory of the past steps in pitch alone: sum kr * window (as :func:`memory`)."""
-    hp = 0.0
-    for i in range(window.shape[0]):
-        hp += kr[i] * window[i]
-    return hp
+    n = kr.shape[0]
+    a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
+    common = max(0, n - 7)  # the lags every one of the 8 sums has
+    for i in range(common):
+        k = kr[i]
+        a0 += k * window[i]
+        a1 += k * window[i + 1]
+        a2 += k * window[i + 2]
+        a3 += k * window[i + 3]
+        a4 += k * window[i + 4]
+        a5 += k * window[i + 5]
+        a6 += k * window[i + 6]
+        a7 += k * window[i + 7]
+    out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7] = a0, a1, a2, a3, a4, a5, a6, a7
+    for d in range(8):
+        for i in range(common, n - d):
+            out[d] += kr[i] * window[d + i]
 
 
 @njit(cache=True, inline="always")
-def older_memory(kr, ksr, hist, newest):
-    """The (pitch, surge) memory of the step from the velocity hist[newest], without that velocity's terms."""
+def step_memory(kr, block, hist, pos, d):
+    """The memory of the step from the velocity hist[pos], d steps into its block: the block's sum
+    ``block[d]`` (:func:`block_memory`) plus the terms of the block's own velocities, in order."""
     n = kr.shape[0]
-    return memory(kr[:n - 1], ksr[:n - 1], hist[newest + 1 - n:newest])
-
-
-@njit(cache=True, inline="always")
-def older_pitch_memory(kr, hist, newest):
-    """:func:`older_memory` in pitch alone."""
-    n = kr.shape[0]
-    return pitch_memory(kr[:n - 1], hist[newest + 1 - n:newest])
+    h = block[d]
+    for e in range(max(1, d - n + 1), d + 1):
+        h += kr[n - 1 - d + e] * hist[pos - d + e]
+    return h
 
 
 @njit(cache=True)
-def step_convolution(par, kr, ksr, k0, hist, older, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
+def step_convolution(par, kr, ksr, k0, hist, block, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
     """One step of the step API (excitation f_exc, f_exc_s at t_{k+1}; out: one row): the batch
     loop :func:`run_convolution` for one step. Returns the status."""
     rows = out.reshape((1, out.shape[0]))
-    return run_convolution(par, kr, ksr, k0, hist, older, st, ist, np.full(1, f_exc), np.full(1, f_exc_s),
+    return run_convolution(par, kr, ksr, k0, hist, block, st, ist, np.full(1, f_exc), np.full(1, f_exc_s),
                            0, 1, c, kk, u0, lim, rows, True)[1]
 
 
@@ -80,6 +84,7 @@ def advance_ss(par, m1, m2, cp, cs, x, st, ist, f_exc, f_exc_s, c, kk, u0, lim, 
 
     Trapezoidal (Tustin) in x like the rest of the step:
     x_{k+1} = m1 x_k + m2 (theta'_k + theta'_{k+1}); cp, cs are C for pitch and surge.
+    Updates st, ist[0], x and out on success.
     """
     v = st[1]
     n = x.shape[0]
@@ -96,24 +101,30 @@ def advance_ss(par, m1, m2, cp, cs, x, st, ist, f_exc, f_exc_s, c, kk, u0, lim, 
         hs += cs[i] * y[i]
         r0 += cp[i] * m2[i]
         r0s += cs[i] * m2[i]
-    status = solve_step(par, st, ist, f_exc, f_exc_s, c, kk, u0, lim, hp, hs, r0, r0s, out)
+    if not (math.isfinite(f_exc) and math.isfinite(f_exc_s)):
+        return BAD_EXCITATION
+    status, th1, v1, a1, p1 = solve_step(par, st[0], st[1], st[2], st[3], f_exc, c, kk, u0, lim, hp, r0)
     if status == OK:
+        ist[0] += 1
+        st[0], st[1], st[2], st[3] = th1, v1, a1, p1
+        write_row(par, ist[0] * par[P_DT], th1, v1, a1, f_exc, r0 * v1 + hp, f_exc_s, r0s * v1 + hs, p1, out)
         for i in range(n):
-            x[i] = y[i] + m2[i] * st[1]
+            x[i] = y[i] + m2[i] * v1
     return status
 
 
 @njit(cache=True, inline="always")
-def solve_step(par, st, ist, f_exc, f_exc_s, c, kk, u0, lim, hp, hs, r0, r0s, out):
-    """The step's scalar equation, with the radiation memory at t_{k+1} = hp + r0 theta'_{k+1}
-    (pitch) and hs + r0s theta'_{k+1} (surge); updates st, ist[0] and out on success."""
+def solve_step(par, th, v, acc, pto, f_exc, c, kk, u0, lim, hp, r0):
+    """The step's scalar equation from the state (theta, theta', theta'', PTO torque) = (th, v, acc,
+    pto) at t_k, with the pitch radiation memory at t_{k+1} = hp + r0 theta'_{k+1}.
+
+    Returns (status, theta, theta', theta'', PTO torque at t_{k+1}); on failure the state given.
+    Plain scalars in and out, so that a batch loop keeps the state in registers.
+    """
     dt, m, cst, drag = par[P_DT], par[P_M], par[P_C], par[P_DRAG]
-    if not (math.isfinite(f_exc) and math.isfinite(f_exc_s)):
-        return BAD_EXCITATION
-    th, v = st[0], st[1]
     # the new command acts from t_k on: theta and theta' are continuous, theta'' jumps
     p0 = min(max(-(c * v + kk * th) + u0, -lim), lim)
-    a = st[2] + (p0 - st[3]) / m
+    a = acc + (p0 - pto) / m
     v_pred = v + 0.5 * dt * a       # theta'_{k+1} = v_pred + dt/2 theta''_{k+1}
     th_half = th + 0.5 * dt * v     # theta_{k+1} = th_half + dt/2 theta'_{k+1}
     inertia = 2.0 * m / dt
@@ -121,7 +132,7 @@ def solve_step(par, st, ist, f_exc, f_exc_s, c, kk, u0, lim, hp, hs, r0, r0s, ou
     alpha = inertia + r0 + c + (cst + kk) * 0.5 * dt
     beta = f_exc + u0 - hp + inertia * v_pred - (cst + kk) * th_half
     if not alpha > 0.0:
-        return SINGULAR
+        return SINGULAR, th, v, acc, pto
     v1 = solve_speed(alpha, beta, drag)
     th1 = th_half + 0.5 * dt * v1
     p1 = -(c * v1 + kk * th1) + u0
@@ -131,18 +142,15 @@ def solve_step(par, st, ist, f_exc, f_exc_s, c, kk, u0, lim, hp, hs, r0, r0s, ou
         alpha = inertia + r0 + cst * 0.5 * dt
         beta = f_exc + p1 - hp + inertia * v_pred - cst * th_half
         if not alpha > 0.0:
-            return SINGULAR
+            return SINGULAR, th, v, acc, pto
         v1 = solve_speed(alpha, beta, drag)
         th1 = th_half + 0.5 * dt * v1
     a1 = (v1 - v_pred) * 2.0 / dt
     if not (math.isfinite(v1) and math.isfinite(th1) and math.isfinite(a1)):
-        return NON_FINITE
+        return NON_FINITE, th, v, acc, pto
     if abs(th1) > par[P_MAX_PITCH]:
-        return BLOW_UP
-    ist[0] += 1
-    st[0], st[1], st[2], st[3] = th1, v1, a1, p1
-    write_row(par, ist[0] * dt, th1, v1, a1, f_exc, r0 * v1 + hp, f_exc_s, r0s * v1 + hs, p1, out)
-    return OK
+        return BLOW_UP, th, v, acc, pto
+    return OK, th1, v1, a1, p1
 
 
 @njit(cache=True, inline="always")
@@ -173,46 +181,55 @@ def write_row(par, t, th, v, a, f_exc, memory, f_exc_s, memory_s, p, out):
 
 
 @njit(cache=True)
-def run_convolution(par, kr, ksr, k0, hist, older, st, ist, f_exc, f_exc_s, offset, count, c, kk, u0, lim, out,
+def run_convolution(par, kr, ksr, k0, hist, block, st, ist, f_exc, f_exc_s, offset, count, c, kk, u0, lim, out,
                     surge):
     """``count`` steps t_k -> t_{k+1} (convolution radiation) with a fixed command; excitation
     f_exc[offset + i], f_exc_s[offset + i] at the end of step i; row i of ``out`` at its end.
 
     st = [theta, theta', theta'', torque_pto] at t_k (the acceleration includes
     that torque); ist = [k, index of theta'_k in hist]; hist = past theta' in time
-    order, contiguous (trapezoid weights folded in); kr, ksr = dt * K(m dt) for pitch
-    and surge, m = N-1 .. 1 (reversed, to meet the history in time order);
-    k0 = dt * K(0) / 2 for (pitch, surge), the implicit terms; older = the (pitch, surge)
-    memory of step k without theta'_k (:func:`older_memory`), updated; (c, kk, u0, lim) =
-    the PTO command. ``surge`` False: the surge memory is not summed (older[1] is left as it
-    was, f_exc_s is not read): the surge radiation force in ``out`` is then meaningless, for the
-    caller to fill (:class:`oswec_ros.dynamics.simulator.DeferredSurge`); the pitch is the same.
+    order, contiguous (trapezoid weights folded in), at least the last N - 2 + MEMORY_BLOCK;
+    kr, ksr = dt * K(m dt) for pitch and surge, m = N-1 .. 1 (reversed, to meet the history in
+    time order); k0 = dt * K(0) / 2 for (pitch, surge), the implicit terms; block (2,
+    MEMORY_BLOCK) = the (pitch, surge) :func:`block_memory` of the steps k - k % MEMORY_BLOCK
+    on, summed at the block's first step. (c, kk, u0, lim) = the PTO command. ``surge`` False:
+    the surge memory is not summed (block[1] is left as it was, f_exc_s is not read): the surge
+    radiation force in ``out`` is then meaningless, for the caller to fill
+    (:class:`oswec_ros.dynamics.simulator.DeferredSurge`); the pitch is the same.
     Returns (steps done, status of the failing step or 0); a failing step leaves the state
     untouched.
     """
     n = kr.shape[0]
-    older_p, older_s = older[0], older[1]
+    th, v, acc, pto = st[0], st[1], st[2], st[3]  # the state in registers during the loop
+    k, pos = ist[0], ist[1]
+    dt = par[P_DT]
     done, status = count, OK
     for i in range(count):
-        pos = ist[1]
-        v = hist[pos]
-        status = solve_step(par, st, ist, f_exc[offset + i], f_exc_s[offset + i] if surge else 0.0, c, kk, u0, lim,
-                            older_p + kr[n - 1] * v, older_s + ksr[n - 1] * v, k0[0], k0[1], out[i])
+        fe, fs = f_exc[offset + i], f_exc_s[offset + i] if surge else 0.0
+        if not (math.isfinite(fe) and math.isfinite(fs)):
+            status, done = BAD_EXCITATION, i
+            break
+        d = k % MEMORY_BLOCK
+        if d == 0:  # (pitch alone the same call whether or not the surge is summed: the same bits)
+            block_memory(kr, hist[pos + 1 - n:pos + 1], block[0])
+            if surge:
+                block_memory(ksr, hist[pos + 1 - n:pos + 1], block[1])
+        hp = step_memory(kr, block[0], hist, pos, d)
+        hs = step_memory(ksr, block[1], hist, pos, d) if surge else 0.0
+        status, th1, v1, a1, p1 = solve_step(par, th, v, acc, pto, fe, c, kk, u0, lim, hp, k0[0])
         if status != OK:
             done = i
             break
-        if pos + 1 == hist.shape[0]:  # full: the last n - 1 samples move to the front
-            hist[:n - 1] = hist[pos + 2 - n:pos + 1]
-            pos = n - 2
-        # the next step's memory but for the velocity just solved: it needs none of this step's
-        # results, so the processor sums it while the step's solve waits on its divisions
-        if surge:
-            older_p, older_s = older_memory(kr, ksr, hist, pos + 1)
-        else:
-            older_p = older_pitch_memory(kr, hist, pos + 1)
-        hist[pos + 1] = st[1]
-        ist[1] = pos + 1
-    older[0], older[1] = older_p, older_s
+        th, v, acc, pto, k = th1, v1, a1, p1, k + 1
+        write_row(par, k * dt, th, v, acc, fe, k0[0] * v + hp, fs, k0[1] * v + hs, pto, out[i])
+        if pos + 1 == hist.shape[0]:  # full: the last velocities the memory reads move to the front
+            keep = n + MEMORY_BLOCK - 2
+            hist[:keep] = hist[pos + 1 - keep:pos + 1]
+            pos = keep - 1
+        hist[pos + 1] = v
+        pos += 1
+    st[0], st[1], st[2], st[3] = th, v, acc, pto
+    ist[0], ist[1] = k, pos
     return done, status
 
 

@@ -16,7 +16,7 @@ from scipy.linalg import block_diag
 from ..hydro.coefficients import HingeHydro
 from ..hydro.irf import fine_damping, fit_state_space, radiation_irf
 from ..waves import WaveField
-from .kernels import advance_ss, older_memory, run_convolution, run_state_space, step_convolution
+from .kernels import MEMORY_BLOCK, advance_ss, block_memory, run_convolution, run_state_space, step_convolution
 
 HISTORY_ROOM = 4096  # [steps] free room of the convolution history between moves
 
@@ -109,11 +109,14 @@ def check_time_step(hydro: HingeHydro, dt: float, wave: WaveField | None, tolera
 class ConvolutionRadiation:
     """The memory integral on the step grid over a contiguous history of past velocities.
 
-    The history keeps the last N - 1 velocities in time order followed by free room;
-    when the room is used up they move to the front (once per :data:`HISTORY_ROOM`
-    steps), and a batch run reserves room for all its steps, so the memory sum is one
-    contiguous dot product (vector code) and never wraps. ``older`` carries the coming
-    step's memory of all but the newest velocity, summed during the previous step.
+    The history keeps the last velocities in time order followed by free room; when the room
+    is used up they move to the front (once per :data:`HISTORY_ROOM` steps), and a batch run
+    reserves room for all its steps, so the memory sums never wrap. The steps go in blocks of
+    :data:`~oswec_ros.dynamics.kernels.MEMORY_BLOCK`: at a block's first step the memories of
+    its steps from the velocities before it are summed in one pass (``block``,
+    :func:`~oswec_ros.dynamics.kernels.block_memory`), each step adds its block's own velocities.
+    The blocks count from t = 0 whatever the runs and steps, so the step API and a batch run
+    sum in the same order (the same bits).
     """
 
     def __init__(self, kernel: RadiationKernel, pitch_rate0: float):
@@ -121,25 +124,26 @@ class ConvolutionRadiation:
         self.kr = np.ascontiguousarray(kp[:0:-1])  # dt K(m dt), m = N-1 .. 1: meets the history in time order
         self.ksr = np.ascontiguousarray(ks[:0:-1])
         self.k0 = np.array([0.5 * kp[0], 0.5 * ks[0]])  # the implicit end-of-step terms
-        self.hist = np.zeros(self.kr.size + HISTORY_ROOM)
-        self.hist[self.kr.size - 1] = 0.5 * pitch_rate0  # trapezoid end weight of the first sample
-        self.start = self.kr.size - 1  # index of the newest velocity, for ist[1]
-        self.older = np.array(older_memory(self.kr, self.ksr, self.hist, self.start))
+        self.keep = self.kr.size + MEMORY_BLOCK - 2  # velocities before the newest the sums may read
+        self.hist = np.zeros(self.keep + 1 + HISTORY_ROOM)  # zeros: at rest before t = 0
+        self.hist[self.keep] = 0.5 * pitch_rate0  # trapezoid end weight of the first sample
+        self.start = self.keep  # index of the newest velocity, for ist[1]
+        self.block = np.zeros((2, MEMORY_BLOCK))  # summed at step 0, the first of its block
 
     def reserve(self, ist, steps: int) -> None:
         """Room for ``steps`` more velocities after the newest (ist[1]) without a move."""
-        pos, n = int(ist[1]), self.kr.size
+        pos, keep = int(ist[1]), self.keep
         if self.hist.size - 1 - pos < steps:
-            grown = np.zeros(n + steps)
-            grown[:n] = self.hist[pos + 1 - n:pos + 1]
-            self.hist, ist[1] = grown, n - 1
+            grown = np.zeros(keep + 1 + steps)
+            grown[:keep + 1] = self.hist[pos - keep:pos + 1]
+            self.hist, ist[1] = grown, keep
 
     def advance(self, par, st, ist, f, fs, c, kk, u0, lim, out):
-        return step_convolution(par, self.kr, self.ksr, self.k0, self.hist, self.older, st, ist, f, fs,
+        return step_convolution(par, self.kr, self.ksr, self.k0, self.hist, self.block, st, ist, f, fs,
                                 c, kk, u0, lim, out)
 
     def run(self, par, st, ist, f, fs, offset, count, c, kk, u0, lim, out, surge=True):
-        return run_convolution(par, self.kr, self.ksr, self.k0, self.hist, self.older, st, ist, f, fs, offset,
+        return run_convolution(par, self.kr, self.ksr, self.k0, self.hist, self.block, st, ist, f, fs, offset,
                                count, c, kk, u0, lim, out, surge)
 
     #: a batch run can leave the surge memory out (``run(..., surge=False)``) and sum it afterwards
@@ -151,9 +155,12 @@ class ConvolutionRadiation:
         return self.hist[newest + 1 - self.ksr.size:newest + steps].copy()
 
     def settle_surge(self, ist) -> None:
-        """The carried surge memory after a run without it (``surge=False``), so that the steps
-        after it have their surge memory again."""
-        self.older[1] = older_memory(self.kr, self.ksr, self.hist, int(ist[1]))[1]
+        """The surge sums of the current block after a run without them (``surge=False``), so that
+        the steps after it have their surge memory again (from the block's first step, as ever)."""
+        into_block = int(ist[0]) % MEMORY_BLOCK
+        if into_block:  # (else the coming step sums them)
+            first = int(ist[1]) - into_block  # the newest velocity at the block's first step
+            block_memory(self.ksr, self.hist[first + 1 - self.kr.size:first + 1], self.block[1])
 
 
 class StateSpaceRadiation:
