@@ -21,6 +21,7 @@ from ..messages import (FLAP_FIELDS, FRAME_FLAP, FRAME_SEA, TERMS, RunGate, comm
 from ..power import PowerReading
 from ..pto import ImpedanceCommand
 from ..waves import WaveField
+from .wire import Frame, Layout
 
 __all__ = ["FLAP_FIELDS", "TERMS", "RunGate", "command_from_msg", "flap_motion", "from_time", "header",
            "admit_spectrum", "invalid_flap_state", "invalid_wave_spectrum", "StepMessages", "CommandMessage", "stamp_of",
@@ -29,8 +30,8 @@ __all__ = ["FLAP_FIELDS", "TERMS", "RunGate", "command_from_msg", "flap_motion",
 
 def to_time(t: float) -> Time:
     """Simulation time [s] -> builtin_interfaces/Time (rounded to the nanosecond)."""
-    ns = int(round(t * 1e9))
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    sec, nanosec = stamp_numbers(t)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def header(t: float, frame_id: str) -> Header:
@@ -47,70 +48,72 @@ def wave_to_msg(wave: WaveField, energy_flux: float, run_id: str) -> WaveSpectru
         energy_flux=float(energy_flux))
 
 
-def set_time(stamp: Time, t: float) -> None:
-    """Write simulation time ``t`` [s] into ``stamp`` (rounded to the nanosecond)."""
+FLAP_STATE, PTO_COMMAND = Layout(FlapState), Layout(PtoCommand_msg)
+POWER_REPORT, SEA_STATE, CLOCK = Layout(PowerReport), Layout(SeaState), Layout(Clock)
+_STEP_OUTPUT_OF = {dst: src for src, dst in FLAP_FIELDS.items()}  # FlapState field -> StepOutput field
+
+
+def stamp_numbers(t: float) -> tuple[int, int]:
+    """Simulation time ``t`` [s] as a stamp's (sec, nanosec), rounded to the nanosecond (as :func:`to_time`)."""
     ns = int(round(t * 1e9))
-    stamp.sec, stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+    return ns // 1_000_000_000, ns % 1_000_000_000
 
 
 class StepMessages:
-    """The plant's messages of one step (/flap_state, /clock, /power, /sea_state), one object
-    each, refilled every step: publishing serialises at once, and filling is ~3x cheaper than
-    building (measured 6 vs 22 us for a FlapState), which the lockstep loop pays on its critical path."""
-
-    _FIELDS = tuple(FLAP_FIELDS.items())
+    """The plant's messages of one step (/flap_state, /clock, /power, /sea_state) as bytes for
+    ``publish``: one :class:`~oswec_ros.nodes.wire.Frame` per topic for the run (its run id and
+    frames fixed), only the numbers written each step. Building rclpy messages and serialising
+    them costs 10-20 us per message (measured), which the lockstep loop pays on its critical path;
+    a frame writes one in ~1 us, the same bytes (tests/test_wire.py)."""
 
     def __init__(self, run_id: str, wave: WaveField):
-        self.state = FlapState(header=Header(frame_id=FRAME_FLAP), run_id=run_id)
-        self.clock = Clock()
-        self.power = PowerReport(header=Header(frame_id=FRAME_FLAP), run_id=run_id)
-        self.sea = SeaState(header=Header(frame_id=FRAME_SEA), run_id=run_id, hs=float(wave.hs), tp=float(wave.tp))
+        def frame(layout, msg):
+            return Frame(layout, layout.values_of(msg))
 
-    def sea_state(self, out: StepOutput, elevation: float, ramp: float) -> SeaState:
+        self.state = frame(FLAP_STATE, FlapState(header=Header(frame_id=FRAME_FLAP), run_id=run_id))
+        self.clock = frame(CLOCK, Clock())
+        self.power = frame(POWER_REPORT, PowerReport(header=Header(frame_id=FRAME_FLAP), run_id=run_id))
+        self.sea = frame(SEA_STATE, SeaState(header=Header(frame_id=FRAME_SEA), run_id=run_id))
+        self.hs, self.tp = float(wave.hs), float(wave.tp)
+        # the StepOutput fields of the FlapState numbers after its stamp and step, in wire order
+        self._state_sources = [_STEP_OUTPUT_OF[path[-1]] for path in self.state.number_paths[3:]]
+
+    def sea_state(self, out: StepOutput, elevation: float, ramp: float) -> bytes:
         """The sea at the flap at the state ``out``: ``elevation`` [m], ``ramp`` [-]."""
-        msg = self.sea
-        set_time(msg.header.stamp, out.t)
-        msg.step, msg.elevation, msg.ramp = out.step, elevation, ramp
-        return msg
+        return self.sea.pack([*stamp_numbers(out.t), out.step, elevation, ramp, self.hs, self.tp])
 
-    def flap_state(self, out: StepOutput) -> FlapState:
-        msg = self.state
-        set_time(msg.header.stamp, out.t)
-        msg.step = out.step
-        for src, dst in self._FIELDS:
-            setattr(msg, dst, getattr(out, src))
-        return msg
+    def flap_state(self, out: StepOutput) -> bytes:
+        return self.state.pack([*stamp_numbers(out.t), out.step, *[getattr(out, f) for f in self._state_sources]])
 
-    def clock_at(self, t: float) -> Clock:
-        set_time(self.clock.clock, t)
-        return self.clock
+    def clock_at(self, t: float) -> bytes:
+        return self.clock.pack(stamp_numbers(t))
 
-    def power_report(self, reading: PowerReading, out: StepOutput) -> PowerReport:
+    def power_report(self, reading: PowerReading, out: StepOutput) -> bytes:
         """The power meter's reading at the state ``out``."""
-        msg = self.power
-        set_time(msg.header.stamp, out.t)
-        msg.step, msg.power, msg.power_mean, msg.energy = out.step, reading.power, reading.power_mean, reading.energy
-        msg.wave_power_per_metre, msg.capture_width = reading.energy_flux, reading.capture_width
-        msg.capture_factor = reading.capture_factor
-        return msg
+        return self.power.pack([*stamp_numbers(out.t), out.step, reading.power, reading.power_mean, reading.energy,
+                                reading.energy_flux, reading.capture_width, reading.capture_factor])
 
 
 class CommandMessage:
-    """The controller's /pto_command, one object refilled for every state (as :class:`StepMessages`)."""
+    """The controller's /pto_command as bytes (a :class:`~oswec_ros.nodes.wire.Frame` per run and
+    law, as :class:`StepMessages`)."""
 
     def __init__(self):
-        self.msg = PtoCommand_msg(header=Header(frame_id=FRAME_FLAP))
+        self.frames = {}  # (run id, law name, gain names) -> Frame
 
-    def answer(self, cmd: ImpedanceCommand, law, state: FlapState, torque: float) -> PtoCommand_msg:
-        """``cmd`` of ``law`` answering ``state`` (its stamp, run and step); ``torque`` [N m]: the
-        command's torque at that state."""
-        msg, gains = self.msg, law.gains
-        msg.header.stamp = state.header.stamp
-        msg.run_id, msg.step, msg.torque = state.run_id, state.step, torque
-        msg.control_law, msg.damping, msg.stiffness = law.name, cmd.damping, cmd.stiffness
-        msg.torque_offset, msg.torque_limit = cmd.torque_offset, cmd.torque_limit
-        msg.gain_names, msg.gain_values = list(gains), [float(v) for v in gains.values()]
-        return msg
+    def answer(self, cmd: ImpedanceCommand, law, state, torque: float) -> bytes:
+        """``cmd`` of ``law`` answering ``state`` (a FlapState: its stamp, run and step); ``torque``
+        [N m]: the command's torque at that state."""
+        gains = law.gains
+        key = (state.run_id, law.name, tuple(gains))
+        frame = self.frames.get(key)
+        if frame is None:
+            sample = PtoCommand_msg(header=Header(frame_id=FRAME_FLAP), run_id=state.run_id, control_law=law.name,
+                                    gain_names=list(gains), gain_values=[0.0] * len(gains))
+            frame = self.frames[key] = Frame(PTO_COMMAND, PTO_COMMAND.values_of(sample))
+        stamp = state.header.stamp
+        return frame.pack([stamp.sec, stamp.nanosec, state.step, torque, cmd.damping, cmd.stiffness,
+                           cmd.torque_offset, cmd.torque_limit, *[float(v) for v in gains.values()]])
 
 
 def admit_spectrum(gate: RunGate, msg: WaveSpectrum, logger) -> bool:

@@ -37,7 +37,8 @@ from ..stepping import Advance, SteppingPolicy
 from ..waves import SeaAtSteps
 from .base import (LATCHED_READER_QOS, STEP_QOS, Param, TwinNode, non_negative, not_yet_listening, one_of, positive,
                    run, unmatched)
-from .convert import RunGate, StepMessages, admit_spectrum, command_from_msg, wave_from_msg
+from .convert import PTO_COMMAND, RunGate, StepMessages, admit_spectrum, command_from_msg, wave_from_msg
+from .wire import Reader, WireError
 from .params import (ARRAY_PARAM, DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, load_array_hydro_param,
                      load_array_param, load_device_param, load_hydro_param)
 
@@ -80,9 +81,11 @@ class FlapDynamicsNode(TwinNode):
         self.power_pubs = [self.create_publisher(PowerReport, flap_topic("/power", f), STEP_QOS) for f in self.flaps]
         self.sea_pub = self.create_publisher(SeaState, "/sea_state", STEP_QOS)
         self.create_subscription(WaveSpectrum, "/wave_spectrum", self.on_wave, LATCHED_READER_QOS)
+        # commands as bytes, read by nodes/wire.py (rclpy's conversion costs ~15 us on the critical path)
         self.command_subs = [self.create_subscription(PtoCommand, flap_topic(PTO_TOPIC, f),
-                                                      lambda msg, i=i: self.on_command(msg, i), STEP_QOS)
+                                                      lambda data, i=i: self.on_command(data, i), STEP_QOS, raw=True)
                              for i, f in enumerate(self.flaps)]
+        self.command_readers = [Reader(PTO_COMMAND) for _ in self.flaps]
         self.done, self.policy, self.wave_msg = False, None, None  # policy: a SteppingPolicy once running
         self.gate = RunGate(self.p["run_id"])  # by hand (no run_id): the first spectrum's run
         self.started = time.monotonic()
@@ -170,9 +173,16 @@ class FlapDynamicsNode(TwinNode):
             self.done = step.last
         return step is not None and not self.done
 
-    def on_command(self, msg: PtoCommand, i: int = 0) -> None:
-        """Flap ``i``'s (from 0) command."""
-        if self.gate.admit(flap_topic(PTO_TOPIC, self.flaps[i]), msg.run_id) and self.policy is not None:
+    def on_command(self, data: bytes, i: int = 0) -> None:
+        """Flap ``i``'s (from 0) command, as its bytes."""
+        topic = flap_topic(PTO_TOPIC, self.flaps[i])
+        try:
+            msg = self.command_readers[i].read(data)
+        except WireError as e:
+            self.gate.reject(topic)
+            self.get_logger().error(f"rejected a {topic} message: {e}", throttle_duration_sec=5.0)
+            return
+        if self.gate.admit(topic, msg.run_id) and self.policy is not None:
             state = self.policy.outputs[i]
             try:
                 cmd = command_from_msg(msg, state if msg.step == state.step else None)

@@ -44,7 +44,8 @@ from oswec_interfaces.msg import FlapState, PtoCommand, WaveSpectrum
 from ..config import PtoConfig
 from ..pto import fixed_command, pto_from_config
 from .base import LATCHED_READER_QOS, STEP_QOS, Param, ParameterError, TwinNode, run
-from .convert import CommandMessage, RunGate, admit_spectrum, flap_motion, invalid_flap_state, wave_from_msg
+from .convert import FLAP_STATE, CommandMessage, RunGate, admit_spectrum, flap_motion, invalid_flap_state, wave_from_msg
+from .wire import Reader, WireError
 from ..record.schema import flap_namespace
 from .params import (ARRAY_PARAM, DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, build_model,
                      declare_model, load_array_hydro_param, load_array_param, load_device_param, load_hydro_param,
@@ -86,7 +87,9 @@ class PtoControllerNode(TwinNode):
         self.gate = RunGate(self.p["run_id"])
         self.cmd_pub, self.message = None, CommandMessage()
         self.create_subscription(WaveSpectrum, "/wave_spectrum", self.on_wave, LATCHED_READER_QOS)
-        self.create_subscription(FlapState, "flap_state", self.on_flap_state, STEP_QOS)
+        # states as bytes, read by nodes/wire.py (rclpy's conversion costs ~15 us on the critical path)
+        self.state_reader = Reader(FLAP_STATE)
+        self.create_subscription(FlapState, "flap_state", self.on_flap_state, STEP_QOS, raw=True)
         if not self.needs_sea:
             self.cmd_pub = self.create_publisher(PtoCommand, "pto_command", STEP_QOS)
             self.get_logger().info(f"control law {self.law.name} {self.law.gains or ''}")
@@ -174,8 +177,16 @@ class PtoControllerNode(TwinNode):
         self.get_logger().info(f"tuned to the sea state: {self.law.name} {self.law.gains}")
         self.cmd_pub = self.create_publisher(PtoCommand, "pto_command", STEP_QOS)
 
-    def on_flap_state(self, msg: FlapState) -> None:
-        if self.cmd_pub is None or not self.gate.admit("/flap_state", msg.run_id):
+    def on_flap_state(self, data: bytes) -> None:
+        if self.cmd_pub is None:
+            return
+        try:
+            msg = self.state_reader.read(data)
+        except WireError as e:
+            self.rejected += 1
+            self.get_logger().warning(f"rejected a /flap_state message: {e}", throttle_duration_sec=5.0)
+            return
+        if not self.gate.admit("/flap_state", msg.run_id):
             return
         out, problem = self.answer(msg)
         if problem:
@@ -184,9 +195,10 @@ class PtoControllerNode(TwinNode):
             return
         self.cmd_pub.publish(out)
 
-    def answer(self, msg: FlapState) -> tuple[PtoCommand | None, str | None]:
-        """The command answering a flap state, or why there is none (a non-finite state field, or
-        a law whose command would not be finite there: huge states)."""
+    def answer(self, msg) -> tuple[bytes | None, str | None]:
+        """The /pto_command (its bytes) answering a flap state (a FlapState or anything with its
+        fields), or why there is none (a non-finite state field, or a law whose command would not
+        be finite there: huge states)."""
         problem = invalid_flap_state(msg)
         if problem:
             return None, problem
@@ -201,7 +213,7 @@ class PtoControllerNode(TwinNode):
         torque = cmd.torque(msg.pitch, msg.pitch_rate)
         if not math.isfinite(torque):
             return None, f"step {msg.step}: command torque {torque} N m"
-        return self.message.answer(cmd, self.law, msg, torque), None  # (the one message, refilled: valid only)
+        return self.message.answer(cmd, self.law, msg, torque), None
 
     def summary(self) -> dict:
         """The law, its gains and its compute time per command [s]."""
