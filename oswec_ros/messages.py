@@ -1,8 +1,9 @@
 """The twin's messages as the core reads them: field lists and message -> core conversions (no ROS).
 
-A message here is anything with the message's fields as attributes: a generated rclpy message
-in a node, or one decoded from a bag with the bag's own schemas (:mod:`oswec_ros.record`), so the
-live twin and a recorded run read their messages with the same code. Building messages needs the
+A message here is anything with the message's fields as attributes: a generated rclpy message,
+one the nodes read from its bytes (:mod:`oswec_ros.nodes.wire`), or one decoded from a bag with the
+bag's own schemas (:mod:`oswec_ros.record`), so the live twin and a recorded run read their
+messages with the same code. Building messages needs the
 generated classes: that half lives in :mod:`oswec_ros.nodes.convert`, from the same field lists.
 Units are unchanged (SI); no physics here but the absorbed power, recomputed as the core does.
 

@@ -153,8 +153,8 @@ def summarize(t, power, *, flux: float, width: float, window_start: float) -> Po
     The window starts at ``window_start`` [s] (normally the end of the ramp).
     """
     t, power = np.asarray(t, float), np.asarray(power, float)
-    if t.shape != power.shape or t.ndim != 1:
-        raise ValueError(f"t and power must be 1-D arrays of one length, got shapes {t.shape} and {power.shape}")
+    if t.shape != power.shape or t.ndim != 1 or t.size == 0:
+        raise ValueError(f"t and power must be 1-D arrays of one length > 0, got shapes {t.shape} and {power.shape}")
     start = int(np.searchsorted(t, window_start - 1e-9 * max(1.0, abs(window_start))))
     if t.size - start < 2:
         _check_ascending(t)
@@ -175,10 +175,10 @@ def summarize(t, power, *, flux: float, width: float, window_start: float) -> Po
 
 
 def _check_ascending(t) -> None:
-    late = np.flatnonzero(np.diff(t) < 0)
+    late = np.flatnonzero(~(np.diff(t) >= 0))  # (NaN too)
     if late.size:
-        raise ValueError(f"the times of a power series must be ascending: t[{late[0] + 1}] = {t[late[0] + 1]} s "
-                         f"follows t[{late[0]}] = {t[late[0]]} s")
+        raise ValueError(f"the times of a power series must be ascending numbers: t[{late[0] + 1}] = "
+                         f"{t[late[0] + 1]} s follows t[{late[0]}] = {t[late[0]]} s")
 
 
 @njit(cache=True)

@@ -90,3 +90,10 @@ def test_power_meter_matches_batch():
     assert meter.energy == pytest.approx(cumulative_energy(t, p)[-1], rel=1e-12)
     with pytest.raises(ValueError, match="increasing time"):
         meter.update(10.0, 1.0)
+
+
+def test_summary_refuses_nan_times():
+    t = np.arange(10.0)
+    t[4] = np.nan
+    with pytest.raises(ValueError, match="ascending numbers"):
+        summarize(t, np.ones(10), flux=1.0, width=1.0, window_start=0.0)

@@ -168,6 +168,7 @@ def test_node_handlers_survive_nan_inf_huge_and_negative_fields_and_count_them(t
     from std_msgs.msg import Header
 
     from oswec_interfaces.msg import FlapState, WaveSpectrum
+    from oswec_ros.nodes.convert import FLAP_STATE, PTO_COMMAND
     from oswec_ros.nodes.flap_dynamics import FlapDynamicsNode
     from oswec_ros.nodes.pto_controller import PtoControllerNode
     from oswec_ros.nodes.sea_state import SeaStateNode
@@ -187,9 +188,9 @@ def test_node_handlers_survive_nan_inf_huge_and_negative_fields_and_count_them(t
             msg = FlapState(header=Header(frame_id="hinge"), run_id="fuzz", step=1, pitch=pitch,
                             pitch_rate=rate, pitch_acceleration=acc, torque_pto=torque, torque_total=other)
             before = (len(sent), pto.rejected)
-            pto.on_flap_state(msg)
+            pto.on_flap_state(FLAP_STATE.encode_message(msg))  # (the node reads its states as bytes)
             assert (len(sent) - before[0]) + (pto.rejected - before[1]) == 1
-            assert all(math.isfinite(c.torque) for c in sent)
+            assert all(math.isfinite(PTO_COMMAND.decode(c).torque) for c in sent)
 
         @settings(max_examples=60, deadline=None)
         @given(st.lists(finite_or_not, min_size=1, max_size=4), finite_or_not, finite_or_not)
@@ -208,8 +209,13 @@ def test_node_handlers_survive_nan_inf_huge_and_negative_fields_and_count_them(t
         flap_states()
         spectra()
         foreign = FlapState(run_id="another", step=1)
-        pto.on_flap_state(foreign)
+        pto.on_flap_state(FLAP_STATE.encode_message(foreign))
         assert pto.gate.foreign == {"/flap_state": 1}
+        rejected = pto.rejected
+        pto.on_flap_state(FLAP_STATE.encode_message(foreign)[:30])  # truncated: counted, not a crash
+        assert pto.rejected == rejected + 1
+        flap.on_command(b"\x00\x01\x00\x00junk")  # an unreadable command: counted invalid
+        assert flap.gate.invalid == {"/pto_command": 1}
     finally:
         for node in nodes:  # also after a failure: a node left alive is a stray controller for later tests
             node.destroy_node()

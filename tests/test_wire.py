@@ -64,7 +64,8 @@ def test_what_rclpy_writes_the_wire_reads(msg):
         for name in path:
             got, want = getattr(got, name), getattr(want, name)
         assert got == value
-        assert (list(want) if isinstance(value, list) else want) == value, path
+        assert (list(want) if isinstance(value, (list, tuple)) else want) == \
+            (list(value) if isinstance(value, (list, tuple)) else value), path
 
 
 def test_a_frame_writes_the_numbers_in_place_and_reads_rclpys_bytes():
@@ -100,7 +101,9 @@ def test_a_reader_takes_the_fast_path_while_the_strings_stay_and_follows_a_chang
     frame = reader.frame
     again = reader.read(serialize_message(pto_command(step=13, damping=4.0)))
     assert reader.frame is frame and again.step == 13 and again.damping == 4.0
-    assert again.gain_names == first.gain_names and again.header.stamp.sec == 3
+    assert again.gain_names == first.gain_names == ("damping", "stiffness") and again.header.stamp.sec == 3
+    padded = serialize_message(pto_command(step=14)) + b"\x00" * 4  # a writer's final padding: still fast
+    assert reader.read(padded).step == 14 and reader.frame is frame
     changed = reader.read(serialize_message(pto_command(control_law="damper", gain_names=["damping"],
                                                         gain_values=[1.0])))
     assert reader.frame is not frame and changed.control_law == "damper" and changed.gain_values == [1.0]

@@ -26,7 +26,7 @@ def solve_speed(alpha, beta, drag):
     return 2.0 * beta / (alpha + math.sqrt(alpha * alpha + 4.0 * drag * abs(beta)))
 
 
-MEMORY_BLOCK = 8  # steps whose radiation memories are summed in one pass over the history
+MEMORY_BLOCK = 8  # steps whose radiation memories are summed in one pass over the history (block_memory's 8 sums)
 
 
 @njit(cache=True, inline="always")

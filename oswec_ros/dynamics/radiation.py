@@ -160,7 +160,7 @@ class ConvolutionRadiation:
         into_block = int(ist[0]) % MEMORY_BLOCK
         if into_block:  # (else the coming step sums them)
             first = int(ist[1]) - into_block  # the newest velocity at the block's first step
-            block_memory(self.ksr, self.hist[first + 1 - self.kr.size:first + 1], self.block[1])
+            block_memory(self.ksr, self.hist[first + 1 - self.ksr.size:first + 1], self.block[1])
 
 
 class StateSpaceRadiation:

@@ -307,9 +307,12 @@ class FlapSimulator:
             if status != OK:
                 self._fail(k + done + n_ok, status, cmd)
 
-        self._run_in_chunks(n_steps, progress, chunk)
+        try:
+            self._run_in_chunks(n_steps, progress, chunk)
+        finally:  # (a failed run too: the steps a caller may take after it need their surge sums)
+            if not surge:
+                self.radiation.settle_surge(self._ist)
         if not surge:
-            self.radiation.settle_surge(self._ist)
             self.deferred_surge = DeferredSurge(rows, self.radiation.surge_window(newest, n_steps),
                                                 self.radiation.ksr, self.radiation.k0[1], self._excitation, k)
 

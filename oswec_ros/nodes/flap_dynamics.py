@@ -178,8 +178,11 @@ class FlapDynamicsNode(TwinNode):
         topic = flap_topic(PTO_TOPIC, self.flaps[i])
         try:
             msg = self.command_readers[i].read(data)
-        except WireError as e:
+        except WireError as e:  # a command, unreadable: rejected (in the run's faults once it runs)
             self.gate.reject(topic)
+            if self.policy is not None:
+                self.policy.on_command(self.policy.outputs[i].step, f"unreadable {topic} message: {e}",
+                                       time.monotonic(), flap=i)
             self.get_logger().error(f"rejected a {topic} message: {e}", throttle_duration_sec=5.0)
             return
         if self.gate.admit(topic, msg.run_id) and self.policy is not None:

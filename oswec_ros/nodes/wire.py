@@ -6,8 +6,9 @@ step's critical path, and as much again for the plant's /clock, /power and /sea_
 publisher given ``bytes`` and a subscription made with ``raw=True`` skip those conversions; a
 :class:`Layout` writes and reads the bytes (1-4 us). The layout is taken from the generated
 message class (``get_fields_and_field_types``), so it follows the .msg files; what goes on the
-wire is what rclpy would send (any subscriber reads it as usual: tests/test_wire.py checks both
-directions against rclpy's own serialisation).
+wire decodes to the message rclpy would send (the same bytes but for the alignment padding, which
+rclpy leaves unset; any subscriber reads it as usual: tests/test_wire.py checks both directions
+against rclpy's own serialisation). String sequences are read as tuples, number sequences as lists.
 
 The encoding is the DDS one of ROS 2 messages: a 4-byte encapsulation header (CDR, little
 endian, written; either byte order read) and then plain CDR (XCDR1): each primitive aligned to
@@ -21,7 +22,7 @@ import collections
 import functools
 import struct
 
-_CODES = {"boolean": "?", "octet": "B", "uint8": "B", "int8": "b", "char": "B", "uint16": "H", "int16": "h",
+_CODES = {"boolean": "?", "uint8": "B", "int8": "b", "uint16": "H", "int16": "h",
           "uint32": "I", "int32": "i", "uint64": "Q", "int64": "q", "float": "f", "double": "d"}
 _CDR_LE, _CDR_BE = b"\x00\x01", b"\x00\x00"
 HEADER = _CDR_LE + b"\x00\x00"  # the encapsulation this module writes
@@ -151,7 +152,7 @@ class Layout:
                     for _ in range(count):
                         text, at = _get_string(view, at, order)
                         items.append(text)
-                    values.append(items)
+                    values.append(tuple(items))
                 else:
                     at += -at % 4
                     (count,), at = _LENGTH[order].unpack_from(view, at), at + 4
@@ -234,8 +235,9 @@ class Frame:
 
     def unpack(self, data: bytes) -> list | None:
         """The numbers of ``data`` (as :meth:`pack` takes them) if its fixed parts (its strings and
-        sequence lengths; not the alignment padding) are this frame's, else None."""
-        if len(data) != len(self.buf) or data[:2] != _CDR_LE:
+        sequence lengths; not the alignment padding) are this frame's, else None. Bytes after the
+        message (a writer's final padding) are ignored, as by :meth:`Layout.decode_values`."""
+        if len(data) < len(self.buf) or data[:2] != _CDR_LE:
             return None
         for at, part in self.marks.fixed:
             if data[at:at + len(part)] != part:
