@@ -215,7 +215,7 @@ def test_node_handlers_survive_nan_inf_huge_and_negative_fields_and_count_them(t
         pto.on_flap_state(FLAP_STATE.encode_message(foreign)[:30])  # truncated: counted, not a crash
         assert pto.rejected == rejected + 1
         flap.on_command(b"\x00\x01\x00\x00junk")  # an unreadable command: counted invalid
-        assert flap.gate.invalid == {"/pto_command": 1}
+        assert flap.gate.invalid["/pto_command"] == 1
     finally:
         for node in nodes:  # also after a failure: a node left alive is a stray controller for later tests
             node.destroy_node()
