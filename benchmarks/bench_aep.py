@@ -50,12 +50,13 @@ def workload(m, n_runs: int, settings):
 
 def serial_runner(m, tasks, settings):
     """The runs in this process, without Dask: returns a callable giving (wall, CPU) [s]."""
-    from oswec_ros.aep.sweep import simulate_chunk
+    from oswec_ros.aep.sweep import forget_sea_figures, simulate_chunk
 
     payloads = np.stack([t.payload for t in tasks])
     simulate_chunk(m, payloads[:1], settings)  # load the compiled code
 
     def run():
+        forget_sea_figures()  # every repeat a fresh sweep: the sea states' figures computed once in it
         t0, c0 = time.perf_counter(), time.thread_time()
         simulate_chunk(m, payloads, settings)
         return time.perf_counter() - t0, time.thread_time() - c0
@@ -72,7 +73,10 @@ def _plain_worker_init(m, settings) -> None:
 
 
 def _plain_half(payloads) -> None:
+    from oswec_ros.aep.sweep import forget_sea_figures
+
     m, settings, simulate_chunk = _PLAIN
+    forget_sea_figures()
     simulate_chunk(m, payloads, settings)
 
 
@@ -92,10 +96,15 @@ def plain_pair_runner(pool, tasks):
 
 def dask_runner(engine, m, tasks, settings):
     """The runs on ``engine``: returns a callable giving its EngineStats."""
-    from oswec_ros.aep.sweep import simulate_chunk, warm_up
+    from oswec_ros.aep.sweep import forget_sea_figures, simulate_chunk, warm_up
 
     engine.run_on_workers(warm_up)
-    return lambda: engine.run(tasks, {m.name: m}, simulate_chunk, args=(settings,)).stats
+
+    def run():
+        engine.run_on_workers(forget_sea_figures)
+        return engine.run(tasks, {m.name: m}, simulate_chunk, args=(settings,)).stats
+
+    return run
 
 
 def main(argv=None) -> None:

@@ -235,10 +235,17 @@ class Engine:
         # measured 15 % of a run's wall time with 2 workers on 2 cores; nobody reads its profiles here.
         # Dask's MALLOC_TRIM_THRESHOLD_ (64 kB) makes glibc hand the runs' temporaries back to the
         # kernel and fault them in again: 8-15 % per run measured; these workers live for one sweep.
+        # Its periodic callbacks (the event loops' 20 ms tick, the memory and system monitors, work
+        # stealing) took 4 % of the 2 cores with the cluster idle (measured: 0.24 s of CPU in 3 s, 0.04 s
+        # with these intervals), preempting the workers; nothing here reads their figures that often.
         environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
                    if k != "MALLOC_TRIM_THRESHOLD_"}
         with dask.config.set({"distributed.worker.profile.enabled": False,
-                              "distributed.nanny.pre-spawn-environ": environ}):
+                              "distributed.nanny.pre-spawn-environ": environ,
+                              "distributed.admin.tick.interval": "1s",
+                              "distributed.worker.memory.monitor-interval": "1s",
+                              "distributed.admin.system-monitor.interval": "5s",
+                              "distributed.scheduler.work-stealing-interval": "1s"}):
             return LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True, host=LOOPBACK,
                                 dashboard_address=f"{LOOPBACK}:0", silence_logs=logging.ERROR)
 

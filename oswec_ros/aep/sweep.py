@@ -257,18 +257,38 @@ _POWER, _TORQUE_PTO, _PITCH = (OUTPUT_FIELDS.index(n) for n in ("power", "torque
 def simulate_chunk(model: DesignModel, runs: np.ndarray, settings: AepSettings) -> np.ndarray:
     """The runs of a task: rows (hm0, tp, seed, damping) -> (n, len(RUN_FIELDS)).
 
-    The seed-independent figures are computed once per (hm0, tp, damping) of the chunk,
-    and one block of output rows serves every run: no time series outlives its run.
+    The seed-independent figures are computed once per (hm0, tp, damping) in the process
+    (:func:`process_sea_figures`), and one block of output rows serves every run: no time
+    series outlives its run.
     """
     rows = np.empty((settings.n_steps + 1, len(OUTPUT_FIELDS)))
-    shared: dict[bytes, SeaFigures] = {}
     out = np.empty((len(runs), len(RUN_FIELDS)))
     for i, (hm0, tp, seed, damping) in enumerate(runs):
-        key = np.array([hm0, tp, damping]).tobytes()  # bytes: a NaN damping matches itself
-        if key not in shared:
-            shared[key] = sea_figures(model, hm0, tp, damping, settings)
-        out[i] = simulate_run(model, hm0, tp, seed, damping, settings, shared[key], rows)
+        out[i] = simulate_run(model, hm0, tp, seed, damping, settings,
+                              process_sea_figures(model, hm0, tp, damping, settings), rows)
     return out
+
+
+_SEA_FIGURES: dict[tuple, SeaFigures] = {}
+_SEA_FIGURES_MAX = 4096  # entries kept per process (a few hundred bytes each)
+
+
+def process_sea_figures(model: DesignModel, hm0: float, tp: float, damping: float,
+                        settings: AepSettings) -> SeaFigures:
+    """:func:`sea_figures`, computed once per process (a worker: once per sweep, whatever its chunks;
+    the optimal damping alone costs about a run). Keyed by the model's hydro digest."""
+    key = (model.digest, np.array([hm0, tp, damping]).tobytes(), settings)  # bytes: a NaN damping matches itself
+    figures = _SEA_FIGURES.get(key)
+    if figures is None:
+        if len(_SEA_FIGURES) >= _SEA_FIGURES_MAX:
+            _SEA_FIGURES.clear()
+        figures = _SEA_FIGURES[key] = sea_figures(model, hm0, tp, damping, settings)
+    return figures
+
+
+def forget_sea_figures() -> None:
+    """Empty this process's :func:`process_sea_figures` (a benchmark's repeat starts as a fresh sweep)."""
+    _SEA_FIGURES.clear()
 
 
 def warm_up() -> None:
