@@ -148,18 +148,20 @@ def make_chunks(tasks: list[Task], n_workers: int, size: int | None = None) -> l
     """Consecutive tasks of one model per chunk, in order.
 
     With ``size`` None the chunks shrink as the work is handed out (guided
-    self-scheduling): each takes 1/(2 workers) of what remains, between
+    self-scheduling): each takes 1/(4 workers) of what remains, between
     :data:`MAX_CHUNK` and 1/(256 workers) of the whole. Dask starts them in
     submission order, so the few large chunks keep the per-task overhead small
     (a run takes milliseconds, a task ~2 ms more) and the small last ones keep the
-    workers' finishing times close (measured with 1/(32 workers): one of 2 workers
-    idle for the last 120-220 ms of a 4 s sweep, 3-5 % of its time).
+    workers' finishing times close. 1/(4 workers), not the textbook 1/(2 workers):
+    a Dask worker holds a queued chunk beside the running one, so it has two in
+    hand when the queue drains (traced, 4000 runs on 2 workers: with 1/(2 workers)
+    one worker finished 80-140 ms after the other, with 1/(4 workers) 4-12 ms).
     """
     smallest = max(1, math.ceil(len(tasks) / (256 * n_workers)))
     chunks, start = [], 0
     while start < len(tasks):
         remaining = len(tasks) - start
-        n = size or min(MAX_CHUNK, max(smallest, math.ceil(remaining / (2 * n_workers))))
+        n = size or min(MAX_CHUNK, max(smallest, math.ceil(remaining / (4 * n_workers))))
         group = tasks[start:start + n]
         stop = next((i for i, t in enumerate(group) if t.model != group[0].model), len(group))  # one model
         chunks.append(tasks[start:start + stop])
