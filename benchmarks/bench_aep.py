@@ -159,8 +159,9 @@ def main(argv=None) -> None:
           "   (the runs in two halves, no Dask: what two processes get from these cores)")
     efficiency = s1.wall_time / (2.0 * s2.wall_time)
     overhead = s1.wall_time / wall_serial - 1.0
-    print(f"2-worker scaling efficiency T1 / (2 T2): {100 * efficiency:.0f} % (target >= 90 %; each repeat: "
-          + ", ".join(f"{100 * a.wall_time / (2 * b.wall_time):.0f} %" for a, b in zip(one, two)) + ")")
+    paired = [a.wall_time / (2 * b.wall_time) for a, b in zip(one, two)]  # each 2-worker run against the 1-worker one just before
+    print(f"2-worker scaling efficiency T1 / (2 T2): {100 * efficiency:.0f} % of the median walls (target >= 90 %); "
+          f"each repeat: " + ", ".join(f"{100 * r:.0f} %" for r in paired) + f", median {100 * statistics.median(paired):.0f} %")
     print(f"  the machine's own ceiling, serial / (2 x 2 plain processes): {100 * wall_serial / (2 * wall_pair):.0f} % "
           "(each repeat: " + ", ".join(f"{100 * w / (2 * p):.0f} %" for (w, _), p in zip(serial_times, pair))
           + f"); Dask's 2 workers against the 2 plain processes: {100 * wall_pair / s2.wall_time:.0f} %")

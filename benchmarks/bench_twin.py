@@ -2,7 +2,7 @@
 
 Usage: python benchmarks/bench_twin.py [--steps 4000] [--realtime-seconds 30] [--device PATH]
                                       [--standard-topics-only] [--baseline-only] [--repeats 3]
-                                      [--array FILE]
+                                      [--array FILE] [--python-only]
 Targets (issue 6): >= 1000 steps/s with three processes, >= 2000 in one process;
 realtime p99 jitter <= 5 ms. Also the cost of the standard_topics node (issue 17): lockstep
 steps/s with and without it, runs alternated, medians and their ratio.
@@ -10,7 +10,9 @@ steps/s with and without it, runs alternated, medians and their ratio.
 Baseline (issue 19), in the same run: an rclpy ping-pong between 2 processes (a FlapState out,
 a PtoCommand back, the twin's messages and step QoS, EventsExecutor when rclpy has it), round
 trips/s, alternated with lockstep twin runs; prints both medians and their ratio (target >= 0.8).
-The 1-minute load average is printed at the start.
+The 1-minute load average is printed at the start. ``--python-only``: the nodes' Python per
+step piece by piece in this process, beside rclpy's message conversions (what the nodes skip
+by writing and reading the step messages as bytes, oswec_ros/nodes/wire.py).
 
 ``--array FILE`` (issue 18): the array twin instead, N flaps, one pto_controller process per flap:
 lockstep steps/s (median of the repeats) and realtime jitter, beside the single flap's lockstep
@@ -164,6 +166,81 @@ def baseline(device: Path, steps: int, repeats: int) -> None:
           f"{', '.join(f'{r:.2f}' for r in paired)}, median {statistics.median(paired):.2f}")
 
 
+def node_python(device: Path, steps: int) -> None:
+    """The nodes' Python on the lockstep's critical path, piece by piece, in this process (no DDS):
+    the plant's SteppingPolicy, readers and frames and the controller's law stepped ``steps`` times,
+    beside rclpy's own conversions of the same messages (serialise_message / deserialize_message,
+    what publish and a take cost a node using message objects). Medians per step [us]."""
+    import math
+
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from oswec_interfaces.msg import FlapState, PtoCommand
+    from oswec_ros.config import load_device
+    from oswec_ros.hydro import get_hydro
+    from oswec_ros.messages import command_from_msg, flap_motion, invalid_flap_state
+    from oswec_ros.nodes.convert import FLAP_STATE, PTO_COMMAND, CommandMessage, RunGate, StepMessages
+    from oswec_ros.nodes.wire import Reader
+    from oswec_ros.pto import pto_from_config
+    from oswec_ros.stepping import SteppingPolicy
+    from oswec_ros.waves import SeaAtSteps, irregular_wave
+
+    dev = load_device(device)
+    hydro, run_id = get_hydro(dev), "0" * 32
+    wave = irregular_wave(2.5, 8.0, seed=1, water_depth=dev.water_depth, ramp_time=100.0)
+    policy = SteppingPolicy(hydro, wave, 0.1, steps, now=time.monotonic(), run_id=run_id, foreign={},
+                            torque_limit=math.inf, energy_flux=1e4, width=dev.flap.width, mode="lockstep",
+                            command_timeout=2.0, fallback="zero")
+    writer, sea, gate, law = StepMessages(run_id, wave), SeaAtSteps(wave, 0.1), RunGate(run_id), pto_from_config(dev.pto, hydro)
+    answers, states, commands = CommandMessage(), Reader(FLAP_STATE), Reader(PTO_COMMAND)
+    times: dict[str, list[int]] = {}
+    clock = time.perf_counter_ns
+    out = policy.begin(time.monotonic())[0]
+    for _ in range(steps - 1):
+        state_bytes = writer.flap_state(out)
+        t0 = clock()
+        msg = states.read(state_bytes)
+        t1 = clock()
+        gate.admit("/flap_state", msg.run_id)
+        invalid_flap_state(msg)
+        motion = flap_motion(msg)
+        cmd = law.command(motion, wave)
+        t2 = clock()
+        command_bytes = answers.answer(cmd, law, msg, cmd.torque(motion.pitch, motion.pitch_rate))
+        t3 = clock()
+        reply = commands.read(command_bytes)
+        t4 = clock()
+        gate.admit("/pto_command", reply.run_id)
+        core = command_from_msg(reply, out if reply.step == out.step else None)
+        t5 = clock()
+        step = policy.on_command(reply.step, core, time.monotonic(), reply.control_law,
+                                 dict(zip(reply.gain_names, reply.gain_values)))
+        t6 = clock()
+        out = step.outputs[0]
+        writer.flap_state(out)
+        t7 = clock()
+        writer.clock_at(out.t), writer.power_report(policy.readings[0], out), writer.sea_state(out, *sea.at(out.step))
+        t8 = clock()
+        rclpy_state = deserialize_message(state_bytes, FlapState)
+        t9 = clock()
+        serialize_message(rclpy_state)
+        t10 = clock()
+        rclpy_command = deserialize_message(command_bytes, PtoCommand)
+        t11 = clock()
+        serialize_message(rclpy_command)
+        t12 = clock()
+        for name, ns in (("controller: read the state", t1 - t0), ("controller: checks and law", t2 - t1),
+                         ("controller: the command's bytes", t3 - t2), ("plant: read the command", t4 - t3),
+                         ("plant: command check", t5 - t4), ("plant: SteppingPolicy.on_command", t6 - t5),
+                         ("plant: the state's bytes", t7 - t6), ("plant: /clock, /power, /sea_state bytes", t8 - t7),
+                         ("rclpy: deserialise a FlapState", t9 - t8), ("rclpy: serialise a FlapState", t10 - t9),
+                         ("rclpy: deserialise a PtoCommand", t11 - t10), ("rclpy: serialise a PtoCommand", t12 - t11)):
+            times.setdefault(name, []).append(ns)
+    print(f"the nodes' Python per lockstep step, in one process ({steps} steps, medians):")
+    for name, ns in times.items():
+        print(f"  {name:42s} {statistics.median(ns) / 1e3:6.1f} us")
+
+
 def realtime(device: Path, seconds: float, array: Path | None = None) -> dict:
     cfg = config(device, "flap_dynamics.mode=realtime", f"flap_dynamics.duration={seconds}", array=array)
     work = Path(tempfile.mkdtemp(prefix="bench-twin-"))
@@ -199,6 +276,8 @@ def main() -> None:
     ap.add_argument("--device", type=Path, default=REPO / "tests" / "data" / "coarse_device.yaml")
     ap.add_argument("--standard-topics-only", action="store_true", help="only the standard_topics cost")
     ap.add_argument("--baseline-only", action="store_true", help="only the ping-pong baseline and lockstep")
+    ap.add_argument("--python-only", action="store_true",
+                    help="only the nodes' Python per step, in this process, beside rclpy's conversions")
     ap.add_argument("--repeats", type=int, default=3, help="alternating runs of each contender")
     ap.add_argument("--array", type=Path, help="benchmark the array twin of this array file instead")
     ap.add_argument("--pong", action="store_true", help=argparse.SUPPRESS)  # the ping-pong's second process
@@ -214,6 +293,9 @@ def main() -> None:
         array_twin(args.array, args.steps, args.realtime_seconds, args.repeats)
         return
     launch.prepare_hydro({"device": str(args.device)})
+    if args.python_only:
+        node_python(args.device, args.steps)
+        return
     baseline(args.device, args.steps, args.repeats)
     if args.baseline_only:
         return
