@@ -258,3 +258,28 @@ def test_ctrl_c_in_the_launcher_stops_cleanly_with_a_summary(tmp_path, hydro_cac
     import json
     s = json.loads((tmp_path / "s.json").read_text())
     assert not s["complete"] and 0 < s["steps"] < 1200
+
+
+def test_a_second_interrupt_while_the_first_is_handled_does_not_stop_the_node_finishing(monkeypatch):
+    """base._ignore_interrupts: a SIGINT raised inside signal.signal (two SIGINTs within microseconds,
+    seen in CI: the plant then wrote no summary) is absorbed and SIGINT ends up ignored."""
+    import signal as signal_module
+
+    from oswec_ros.nodes import base
+
+    real, calls = signal_module.signal, []
+
+    def interrupted_once(sig, handler):
+        calls.append(handler)
+        if len(calls) == 1:
+            raise KeyboardInterrupt
+        return real(sig, handler)
+
+    previous = signal_module.getsignal(signal_module.SIGINT)
+    monkeypatch.setattr(base.signal, "signal", interrupted_once)
+    try:
+        base._ignore_interrupts()
+        assert calls == [signal_module.SIG_IGN] * 2
+        assert signal_module.getsignal(signal_module.SIGINT) == signal_module.SIG_IGN
+    finally:
+        real(signal_module.SIGINT, previous)

@@ -259,32 +259,47 @@ def run(node_name: str, cls: type[TwinNode], args: list[str] | None = None) -> i
     rclpy.init(args=argv)
     node = executor = code = None
     try:
-        node = cls()
-        executor = make_executor()
-        executor.add_node(node)
-        while rclpy.ok() and not getattr(node, "done", False):
-            executor.spin_once(timeout_sec=0.1)
-        if rclpy.ok():
-            wait_for_acks(node.publishers)
-    except ParameterError as e:
-        print(f"error: {e}", file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except _rclpy.RCLError:
-        if rclpy.ok():  # a real failure; otherwise Ctrl-C came while the node was being built
+        try:
+            node = cls()
+            executor = make_executor()
+            executor.add_node(node)
+            while rclpy.ok() and not getattr(node, "done", False):
+                executor.spin_once(timeout_sec=0.1)
+            if rclpy.ok():
+                wait_for_acks(node.publishers)
+        except ParameterError as e:
+            print(f"error: {e}", file=sys.stderr)
+            code = 2
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        except _rclpy.RCLError:
+            if rclpy.ok():  # a real failure; otherwise Ctrl-C came while the node was being built
+                traceback.print_exc()
+                code = 1
+        except Exception:  # noqa: BLE001 - said in full, then the same teardown and a failed status
             traceback.print_exc()
             code = 1
-    except Exception:  # noqa: BLE001 - said in full, then the same teardown and a failed status
-        traceback.print_exc()
-        code = 1
-    finally:
-        # A second Ctrl-C (or the launcher's stop signal) must not cut the summary short.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        if node is not None:
-            node.finish()
+        finally:
+            # A second Ctrl-C (or the launcher's stop signal) must not cut the summary short.
+            _ignore_interrupts()
+            if node is not None:
+                node.finish()
+    except KeyboardInterrupt:  # a second one while the first was handled (before it was ignored): the
+        pass                   # node has finished all the same
     _exit_after_teardown(node_name, int(getattr(node, "exit_code", 0) or 0) if code is None else code,
                          executor, node)
+
+
+def _ignore_interrupts() -> None:
+    """SIGINT ignored from here on, even when one arrives while this is being set (seen in CI: a
+    second Ctrl-C within microseconds of the first raised inside ``signal.signal``, and the plant
+    never wrote its summary). Once set, a SIGINT already received is not raised either."""
+    while True:
+        try:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            return
+        except KeyboardInterrupt:
+            continue
 
 
 TEARDOWN_GRACE = 3.0  # [s] for rclpy's teardown once the node has finished (its outputs are written)

@@ -461,7 +461,7 @@ def run_processes(cfg: TwinConfig, *, work_dir: Path, env: dict, extra_nodes: tu
         _wait_for_run(nodes)
         nodes.wait_for(set(extra_nodes) & set(FOLLOWERS), FOLLOW_GRACE)
     except KeyboardInterrupt:
-        nodes.signal_all(signal.SIGINT)
+        pass  # stop_all sends the nodes their one SIGINT (two at once cut a node's teardown short)
     finally:
         nodes.stop_all()
     summary, problem = _read_summary(summary_path, run_id, work_dir)

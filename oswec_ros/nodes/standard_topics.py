@@ -239,7 +239,8 @@ class StandardTopicsNode(FollowsRun, TwinNode):
 
     def finish(self) -> None:
         self.stop_following()
-        self.publish_diagnostics()
+        if self.context.ok():  # (after Ctrl-C rclpy has shut the context down: nothing can be published)
+            self.publish_diagnostics()
         if self.foxglove is not None:
             self.foxglove.stop()
         self.get_logger().info(f"published {self.steps} joint states")
