@@ -46,7 +46,7 @@ def _leaves(msg_class, prefix=()):
     for name, kind in msg_class.get_fields_and_field_types().items():
         if "/" in kind:
             yield from _leaves(_message_class(kind), prefix + (name,))
-        elif kind in _CODES or kind == "string" or kind in ("sequence<string>",) or \
+        elif kind in _CODES or kind in ("string", "sequence<string>") or \
                 (kind.startswith("sequence<") and kind[9:-1] in _CODES):
             yield prefix + (name,), kind
         else:
@@ -61,9 +61,8 @@ class Layout:
     def __init__(self, msg_class):
         self.msg_class = msg_class
         self.paths, self.kinds = zip(*_leaves(msg_class))
-        kinds = self.kinds
         self.ops = []  # ("prims", codes) | ("string",) | ("strings",) | ("seq", code)
-        for kind in kinds:
+        for kind in self.kinds:
             if kind in _CODES:
                 if self.ops and self.ops[-1][0] == "prims":
                     self.ops[-1][1].append(_CODES[kind])
