@@ -107,7 +107,6 @@ def ros(live):
 
 
 def _spin_until(node, future, timeout: float):
-    import rclpy
     from rclpy.executors import SingleThreadedExecutor
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)

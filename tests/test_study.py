@@ -171,7 +171,7 @@ def test_the_kilo_reading_of_the_damping_sits_between_the_studys_and_the_optimum
         assert kilo["PTO damping [N m s/rad]"] == 1.2e7 < best["PTO damping [N m s/rad]"]
         assert study["absorbed power [kW]"] < kilo["absorbed power [kW]"] < best["absorbed power [kW]"]
         assert kilo["absorbed power [kW]"] < 0.05 * STUDY_TABLE_4_4[port][2]
-        assert f"With 1.2e+07 N m s/rad (case `study-kilo`" in study_run["report"]
+        assert "With 1.2e+07 N m s/rad (case `study-kilo`" in study_run["report"]
 
 
 @pytest.mark.ros
