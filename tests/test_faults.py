@@ -403,3 +403,29 @@ def test_sigterm_stops_the_twin_and_its_web_viewer(tmp_path):
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 0, "".join(before) + out  # the run was complete
     assert not Path(f"/proc/{viewers[0]}").exists()
+
+
+def test_a_node_that_hangs_after_sigint_leaves_its_threads_stacks_in_its_log(tmp_path, monkeypatch):
+    """stop_all: a node still running after the grace gets SIGUSR1 (faulthandler, registered by every
+    node: each thread's stack into its log, to see where it hung), then SIGKILL."""
+    import subprocess
+    import sys
+    import time
+
+    from oswec_ros.nodes import launch
+
+    monkeypatch.setattr(launch, "STOP_GRACE", 1.0)
+    nodes = launch.NodeProcesses(tmp_path / "params.yaml", dict(os.environ), tmp_path)
+    log = tmp_path / "stuck.log"
+    code = ("import faulthandler, signal, sys, time; faulthandler.register(signal.SIGUSR1, all_threads=True); "
+            "signal.signal(signal.SIGINT, signal.SIG_IGN); print('ready', flush=True)\n"
+            "def stuck_in_teardown():\n    time.sleep(60)\nstuck_in_teardown()")
+    nodes.logs["stuck"] = log
+    nodes.procs["stuck"] = subprocess.Popen([sys.executable, "-c", code], stdout=open(log, "a"),
+                                            stderr=subprocess.STDOUT)
+    deadline = time.monotonic() + 20
+    while "ready" not in log.read_text() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    nodes.stop_all()
+    assert nodes.procs["stuck"].returncode == -9
+    assert "stuck_in_teardown" in log.read_text()  # where it hung

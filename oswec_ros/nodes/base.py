@@ -8,6 +8,7 @@ naming the parameter, before anything runs.
 
 from __future__ import annotations
 
+import faulthandler
 import importlib
 import math
 import os
@@ -255,6 +256,9 @@ def run(node_name: str, cls: type[TwinNode], args: list[str] | None = None) -> i
         print_help(node_name, cls, cls.__doc__ or "")
         return 0
     die_with_launcher()
+    # SIGUSR1 prints every thread's stack to the log: the launcher sends it to a node that does not
+    # stop within its grace (a rare hang after SIGINT, seen in CI), before it kills the node
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     apply_defaults()
     rclpy.init(args=argv)
     node = executor = code = None

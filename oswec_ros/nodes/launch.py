@@ -297,7 +297,7 @@ class TwinRun:
     log_files: dict
     problem: str = ""  # why there is no summary (a foreign or damaged summary file)
 
-    def log_tail(self, node: str, lines: int = 20) -> str:
+    def log_tail(self, node: str, lines: int = 60) -> str:
         path = self.log_files.get(node)
         if path is None or not Path(path).exists():
             return ""
@@ -349,8 +349,12 @@ class NodeProcesses:
             try:
                 p.wait(timeout=max(0.1, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+                p.send_signal(signal.SIGUSR1)  # its threads' stacks into its log: where it hung
+                try:
+                    p.wait(timeout=1.0)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait()
 
 
 def _run_id(cfg: TwinConfig) -> str:
