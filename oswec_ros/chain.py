@@ -16,12 +16,11 @@ from typing import Callable
 
 import numpy as np
 import xarray as xr
-from numba import njit
 
 from .dynamics import OUTPUT_FIELDS, OUTPUT_UNITS, ExcitationSeries, FlapSimulator, RadiationKernel
 from .dynamics.excitation import elevation_series
 from .hydro.coefficients import HingeHydro
-from .power import PowerSummary, capture_factor, incident_energy_flux, running_mean, cumulative_energy, summarize
+from .power import PowerSummary, capture_factor, cumulative_energy, incident_energy_flux, max_abs, running_mean, summarize
 from .progress import Progress
 from .pto import PtoModel, optimal_passive_damping, passive_mean_power
 from .waves import WaveField
@@ -196,25 +195,13 @@ def result_from_rows(rows: np.ndarray, hydro: HingeHydro, wave: WaveField | Exci
     summary = RunSummary(
         power=psum, duration=duration, dt=float(dt), n_steps=rows.shape[0] - 1, wave_kind=kind, hs=hs, tp=tp,
         seed=seed, pto=pto_name, pto_gains={k: float(v) for k, v in pto_gains.items()},
-        max_abs_pitch=_max_abs(rows[:, _col("pitch")]),
-        max_abs_torque_pto=_max_abs(rows[:, _col("torque_pto")]),
+        max_abs_pitch=max_abs(rows[:, _col("pitch")]),
+        max_abs_torque_pto=max_abs(rows[:, _col("torque_pto")]),
         flap_width=hydro.flap_width, rho=rho, g=g,
         optimal_passive_capture_factor=optimal_passive_capture_factor(hydro, wave, flux),
     )
     return SimulationResult(rows, summary, partial(_dataset, rows, wave, dt, summary, hydro, radiation),
                             complete_rows)
-
-
-@njit(cache=True)
-def _max_abs(x) -> float:
-    """max |x|, NaN if any x is NaN: one pass over a strided column, no copy."""
-    largest = 0.0
-    for v in x:
-        a = abs(v)
-        if a != a:
-            return math.nan
-        largest = max(largest, a)
-    return largest
 
 
 def _col(name: str) -> int:

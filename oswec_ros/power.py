@@ -182,6 +182,18 @@ def _check_ascending(t) -> None:
 
 
 @njit(cache=True)
+def max_abs(x) -> float:
+    """max |x|, NaN if any x is NaN: one pass over a strided column of a run's rows, no copy."""
+    largest = 0.0
+    for v in x:
+        a = abs(v)
+        if a != a:
+            return math.nan
+        largest = max(largest, a)
+    return largest
+
+
+@njit(cache=True)
 def _power_sums(t, power, start):
     """(trapezoid of power over t[start:] [J], over all of t [J], sum of power [W], whether t ascends),
     one pass over the two series (strided columns of a run's rows need no copies)."""

@@ -97,3 +97,11 @@ def test_summary_refuses_nan_times():
     t[4] = np.nan
     with pytest.raises(ValueError, match="ascending numbers"):
         summarize(t, np.ones(10), flux=1.0, width=1.0, window_start=0.0)
+
+
+def test_max_abs_of_a_strided_column_is_numpys_and_propagates_nan():
+    from oswec_ros.power import max_abs
+    rows = np.random.default_rng(5).normal(size=(400, 20)) * 1e5
+    assert max_abs(rows[:, 7]) == float(np.max(np.abs(rows[:, 7])))
+    rows[123, 7] = np.nan
+    assert math.isnan(max_abs(rows[:, 7]))

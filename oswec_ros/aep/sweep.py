@@ -35,7 +35,7 @@ import xarray as xr
 from ..dynamics import OUTPUT_FIELDS, DivergenceError, FlapSimulator, RadiationKernel, check_time_step, radiation_kernel
 from ..frequency import frequency_response
 from ..hydro.coefficients import HingeHydro
-from ..power import incident_energy_flux, summarize
+from ..power import incident_energy_flux, max_abs, summarize
 from ..progress import Progress
 from ..pto import LinearDamper, optimal_passive_damping
 from ..waves import WaveField, energy_period_factor, irregular_wave
@@ -247,7 +247,7 @@ def simulate_run(model: DesignModel, hm0: float, tp: float, seed: int, damping: 
                          fig.fd_power, 1.0])
     power = summarize(rows[:, 0], rows[:, _POWER], flux=fig.flux, width=h.flap_width, window_start=settings.ramp_time)
     return np.array([power.mean_power, fig.flux, power.capture_width, fig.in_band,
-                     np.max(np.abs(rows[:, _TORQUE_PTO])), np.max(np.abs(rows[:, _PITCH])), fig.damping,
+                     max_abs(rows[:, _TORQUE_PTO]), max_abs(rows[:, _PITCH]), fig.damping,
                      fig.fd_power, 0.0])
 
 

@@ -215,11 +215,11 @@ class Frame:
         self.layout, self.sample = layout, list(sample)
         self.marks = _Marks()
         self.buf = layout._encode(self.sample, self.marks)
-        self.count = sum(n for _, _, n in self.marks.runs)
         #: the field of each number :meth:`pack` takes (a sequence's elements: its path, repeated)
         self.number_paths = [path for path, kind, value in zip(layout.paths, layout.kinds, self.sample)
                              for _ in range(len(value) if kind.startswith("sequence<") else 1)
                              if kind != "string" and kind != "sequence<string>"]
+        self.count = len(self.number_paths)
 
     def pack(self, numbers) -> bytes:
         """The message with these numbers: every number field (and element of a number sequence) in
