@@ -20,6 +20,8 @@ Modes
   or, once none came for ``command_timeout``, replaced by the fallback. The
   clock starts with the first command (step 0 waits for it, up to
   ``command_timeout``), so the loop's start-up latency is not counted as lateness.
+  Step k is due at step 0's tick + k dt: a tick more than half a step before its
+  step's time is ignored (a timer's catch-up, queued while the plant was held up).
 
 Fallback ``zero`` is no PTO torque, ``hold`` the last command applied. Commands
 with invalid gains are counted as *rejected*, commands for another step as
@@ -225,10 +227,16 @@ class SteppingPolicy:
             commands[i] = self._fallback(i, f"{self._where(i)}step {self.sim.step_index}: {why}", warnings)
         return self._advance(commands, now, "; ".join(warnings))
 
+    def waits_for_start(self, now: float) -> bool:
+        """Realtime: step 0 waits for every flap's first command, up to ``command_timeout``."""
+        return self.sim.step_index == 0 and len(self.arrived) < self.n_flaps and \
+            all(now - heard < self.command_timeout for heard in self.last_heard)
+
     def _realtime_tick(self, now: float) -> Advance | None:
         k = self.sim.step_index
-        if k == 0 and len(self.arrived) < self.n_flaps and \
-                all(now - heard < self.command_timeout for heard in self.last_heard):
+        if self.waits_for_start(now):
+            return None
+        if k > 0 and now < self.tick_times[0] + (k - 0.5) * self.sim.dt:
             return None
         self.tick_times.append(now)
         commands, warnings = self._take_arrived(), []

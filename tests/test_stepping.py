@@ -94,7 +94,7 @@ def test_realtime_without_commands_for_the_timeout_falls_back():
     p.on_tick(ms(100), controller_connected=True)  # the command is used: heard at 100 ms
     held = [p.on_tick(ms(t), controller_connected=True).command for t in (200, 300, 399)]
     assert held == [GOOD, GOOD, GOOD] and faults(p) == {"late": 3}
-    step = p.on_tick(ms(401), controller_connected=False)
+    step = p.on_tick(ms(500), controller_connected=False)
     assert step.command == ZERO and step.fallback.startswith("step 4: no command for 0.3 s")
     assert faults(p) == {"late": 3, "fallback": 1}
 
@@ -173,6 +173,22 @@ def test_realtime_jitter_is_the_tick_spacing_minus_dt():
     assert summary.jitter_p50 == pytest.approx(0.001, abs=1e-9)
 
 
+def test_realtime_tick_before_its_steps_time_is_ignored():
+    """Step k is due at step 0's tick + k dt: a timer's catch-up tick (queued while the plant was
+    held up) does not take the next step early."""
+    p = policy("realtime")
+    p.on_command(0, GOOD, ms(10))
+    assert p.on_tick(ms(150), controller_connected=True).output.step == 1  # step 0's tick, 50 ms late
+    p.on_command(1, GOOD, ms(155))
+    assert p.on_tick(ms(158), controller_connected=True) is None  # a catch-up, 92 ms early
+    assert p.on_tick(ms(199), controller_connected=True) is None  # 51 ms early
+    assert p.on_tick(ms(201), controller_connected=True).output.step == 2  # 49 ms early: taken
+    assert p.on_tick(ms(350), controller_connected=True).output.step == 3  # on time
+    assert faults(p) == {"late": 1}  # step 2's command had not come at its tick
+    _, summary = p.outcome()
+    assert summary.jitter_max == pytest.approx(0.049, abs=1e-9)  # |(201 - 150) ms - 100 ms|
+
+
 def test_invalid_settings_are_named():
     with pytest.raises(ValueError, match="stepping mode must be one of lockstep, realtime, got 'fast'"):
         policy("fast")
@@ -220,8 +236,8 @@ def test_a_second_command_for_one_step_ends_the_run_refused(mode):
     """Two controllers answer the same state: the run ends there (incomplete), not raced."""
     p = policy(mode=mode)
     for k in range(5):
-        p.on_command(k, GOOD, ms(k))
-        p.on_tick(ms(k + 0.5), controller_connected=True)  # realtime: the step
+        p.on_command(k, GOOD, ms(100 * k))
+        p.on_tick(ms(100 * k + 50), controller_connected=True)  # realtime: the step
     last = p.sim.step_index - 1
     assert p.on_command(last, ImpedanceCommand(damping=1.0), ms(9)) is None
     assert p.finished and faults(p) == {"refused": 1}

@@ -283,3 +283,30 @@ def test_a_second_interrupt_while_the_first_is_handled_does_not_stop_the_node_fi
         assert signal_module.getsignal(signal_module.SIGINT) == signal_module.SIG_IGN
     finally:
         real(signal_module.SIGINT, previous)
+
+
+def test_realtime_ticks_start_on_a_grid_from_step_0(tmp_path, hydro_cache, monkeypatch):
+    """A tick that comes late before step 0 (the plant busy: a long set-up, a loaded machine) left
+    the timer overdue, and its catch-up made the first step interval short by the delay (47-93 ms
+    measured with the default twin). The steps' timer now starts at step 0's tick. In one process,
+    the plant held up right after the first command came."""
+    from oswec_ros.nodes.flap_dynamics import FlapDynamicsNode
+
+    on_command, plant = FlapDynamicsNode.on_command, []
+
+    def held_up(node, data, i=0):
+        on_command(node, data, i)
+        if node.policy.steps_done == 0:
+            plant.append(node)
+            time.sleep(0.15)  # 1.5 steps: the next tick is overdue
+
+    monkeypatch.setattr(FlapDynamicsNode, "on_command", held_up)
+    cfg = twin_config(hydro_cache, "flap_dynamics.mode=realtime", "flap_dynamics.duration=2",
+                      "flap_dynamics.realtime_priority=0")  # (not this test process on SCHED_FIFO)
+    env = launch.ros_environment(log_dir=str(tmp_path))
+    s = launch.run_in_process(cfg, work_dir=tmp_path, env=env).summary
+    assert s["complete"] and s["steps"] == 20
+    intervals = np.diff(plant[0].policy.tick_times)
+    # measured: 100.2-100.3 ms (the catch-up: 8-20 ms, or 50-53 ms with the ticks on the old grid)
+    assert intervals[0] == pytest.approx(0.1, abs=0.01), intervals
+    assert np.median(intervals) == pytest.approx(0.1, abs=0.001)

@@ -44,6 +44,7 @@ from .params import (ARRAY_PARAM, DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN
 
 NAME = "flap_dynamics"
 PTO_TOPIC = "/pto_command"
+POLL_PERIOD = 0.005  # [s] the start's checks; lockstep: the command watchdog and fallback steps
 
 
 class FlapDynamicsNode(TwinNode):
@@ -91,7 +92,8 @@ class FlapDynamicsNode(TwinNode):
         self.started = time.monotonic()
         if self.mode == "realtime" and self.p["realtime_priority"]:
             self._request_realtime_priority()
-        self.create_timer(0.005 if self.mode == "lockstep" else self.dt, self.on_timer)
+        self.timer = self.create_timer(POLL_PERIOD, self.on_timer)
+        self.step_timer = None  # realtime: one step per dt, from step 0's tick (created then)
 
     def _request_realtime_priority(self) -> None:
         """SCHED_FIFO, so that load does not delay the ticks; later threads (the executor's) inherit it."""
@@ -198,10 +200,27 @@ class FlapDynamicsNode(TwinNode):
                 self.done = True
 
     def on_timer(self) -> None:
-        if self.done:  # finished or gave up; in one process a tick queued before the node was
-            return None  # taken down may still run, on a node whose handle is gone
+        # done: finished or gave up (in one process a tick queued before the node was taken down
+        # may still run, on a node whose handle is gone); once the step timer runs, a tick of this
+        # one queued before it was cancelled is ignored
+        if self.done or self.step_timer is not None:
+            return None
         if self.policy is None:
             return self.try_start()
+        if self.mode == "realtime" and not self.policy.waits_for_start(time.monotonic()):
+            # The steps' wall-clock grid starts at step 0's tick, now. (A periodic timer from the
+            # start would put a late step 0, the set-up overrunning a tick, on its grid: a short
+            # first interval, 47-93 ms measured.)
+            self.timer.cancel()
+            self.step_timer = self.create_timer(self.dt, self.on_step_tick)
+        self.advance()
+
+    def on_step_tick(self) -> None:
+        if not self.done:
+            self.advance()
+
+    def advance(self) -> None:
+        """The policy's tick: the steps it takes now, published."""
         for _ in range(self.policy.steps_per_tick):
             connected = [self.count_publishers(flap_topic(PTO_TOPIC, f)) > 0 for f in self.flaps]
             if not self.apply(self.policy.on_tick(time.monotonic(), connected)):
