@@ -222,6 +222,51 @@ def test_node_handlers_survive_nan_inf_huge_and_negative_fields_and_count_them(t
         rclpy.try_shutdown()
 
 
+def test_standard_topics_reads_the_step_bytes_and_writes_rclpys_joint_state(tmp_path, hydro_cache):
+    """standard_topics reads /flap_state, /pto_command and /sea_state as bytes and writes each step's
+    JointState as bytes: what it publishes is rclpy's own message for the state read; unreadable or
+    non-finite states are counted, not a crash."""
+    import rclpy
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Header
+
+    from oswec_interfaces.msg import FlapState, SeaState
+    from oswec_ros.nodes.standard_topics import StandardTopicsNode
+
+    params, _ = launch._write_params(twin_config(hydro_cache, "/**.run_id=bytes"), tmp_path, ())
+    rclpy.init(args=["test", "--ros-args", "--params-file", str(params)])
+    node = None
+    try:
+        node = StandardTopicsNode()
+        sent = []
+        node.joint_pub.publish = sent.append
+        on_state = node._on_flap_state(0)
+        sea = SeaState(run_id="bytes", step=3, elevation=0.42)
+        assert node.on_sea_state(serialize_message(sea), {}) and node.elevation == 0.42
+        for step, pitch in ((3, 0.125), (4, -0.25)):
+            state = FlapState(header=Header(frame_id="hinge"), run_id="bytes", step=step, pitch=pitch,
+                              pitch_rate=2 * pitch, torque_pto=-1.5e5 * pitch)
+            state.header.stamp.sec, state.header.stamp.nanosec = step // 10, (step % 10) * 100_000_000
+            assert on_state(serialize_message(state), {})
+            joints = deserialize_message(sent[-1], JointState)
+            assert list(joints.name) == ["hinge"] and joints.header.frame_id == ""
+            assert (joints.header.stamp.sec, joints.header.stamp.nanosec) == (0, step * 100_000_000)
+            assert (list(joints.position), list(joints.velocity), list(joints.effort)) == \
+                ([pitch], [2 * pitch], [-1.5e5 * pitch])
+        assert len(sent) == 2
+        truncated = serialize_message(state)[:30]
+        assert not on_state(truncated, {}) and not on_state(serialize_message(
+            FlapState(run_id="bytes", step=5, pitch=math.nan)), {})
+        assert node.gate.invalid == {"/flap_state": 2} and node.tracks[0].invalid == 1 and len(sent) == 2
+        assert not node.on_sea_state(b"\x00\x01\x00\x00junk", {})
+        assert node.gate.invalid["/sea_state"] == 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
 def test_replay_no_verify_reads_a_damaged_bag_and_says_so(tmp_path):
     from test_faults import _clock_bag, _flip_byte_in_chunk
     from typer.testing import CliRunner

@@ -40,8 +40,10 @@ from ..messages import RunGate, from_time, invalid_flap_state
 from ..record.schema import PER_FLAP_TOPICS, STANDARD_TOPICS, expand_topics, flap_topic, topic_type
 from ..viz import FlapScene
 from .base import STEP_QOS, Param, TwinNode, positive, run
+from .convert import FLAP_STATE, PTO_COMMAND, SEA_STATE
 from .follow import FOLLOW_PARAMS, FOLLOW_QOS, FollowsRun
 from .params import ARRAY_PARAM, DEVICE_PARAM, RUN_ID_PARAM, load_array_param, load_device_param
+from .wire import Frame, Layout, Reader, WireError
 
 NAME = "standard_topics"
 FRAME = "world"
@@ -50,6 +52,7 @@ LOOPBACK = "127.0.0.1"
 COMMAND_HORIZON = 50  # [steps] after which a flap state without its PTO command counts as a fault
 # what a Foxglove client gets: this node's topics and the power (an array's: every flap's)
 FOXGLOVE_TOPICS = (*STANDARD_TOPICS, "/power")
+JOINT_STATE = Layout(JointState)
 
 
 def joint_name(flap: int | None) -> str:
@@ -126,42 +129,60 @@ class StandardTopicsNode(FollowsRun, TwinNode):
         self.scene = FlapScene.from_array(array) if array else FlapScene.from_device(load_device_param(self.p["device"]))
         self.tracks = [_FlapTrack(flap) for flap in self.scene.flap_numbers]
         self.joint_names = [joint_name(flap) for flap in self.scene.flap_numbers]
+        zeros = [0.0] * len(self.joint_names)  # a step's JointState: its numbers packed into these bytes
+        self.joint_frame = Frame(JOINT_STATE, JOINT_STATE.values_of(
+            JointState(name=self.joint_names, position=zeros, velocity=zeros, effort=zeros)))
         self.joint_pub = self.create_publisher(JointState, "/joint_states", STEP_QOS)
         self.marker_pub = self.create_publisher(MarkerArray, "/markers", STEP_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", STEP_QOS)
         self.steps = 0
-        self.gathering: dict[int, dict[int, FlapState]] = {}  # step -> flap index -> state, until every flap's came
-        self.elevation, self.next_marker, self.last = 0.0, 0.0, None
+        self.gathering: dict[int, dict] = {}  # step -> flap index -> state, until every flap's came
+        self.elevation, self.next_marker, self.last_stamp = 0.0, 0.0, Time()
         self.rate = _StepRate()
         self.gate = RunGate(self.p["run_id"])
         foxglove_topics = expand_topics(FOXGLOVE_TOPICS, array.n_flaps if array else None)
         self.foxglove = FoxgloveBridge(self.p["foxglove_port"], foxglove_topics) if self.p["foxglove_port"] else None
-        topics = {"/sea_state": (SeaState, self.on_sea_state, FOLLOW_QOS, False)}
+        # every step's messages read as bytes (rclpy's deserialisation took ~60 us a step, on the
+        # 2 cores the lockstep loop runs on: nodes/wire.py)
+        self.sea_reader = Reader(SEA_STATE)
+        topics = {"/sea_state": (SeaState, self.on_sea_state, FOLLOW_QOS, True)}
         for i, track in enumerate(self.tracks):
-            topics[track.topic("/pto_command")] = (PtoCommand, self._on_command(i), FOLLOW_QOS, False)
-            topics[track.topic("/flap_state")] = (FlapState, self._on_flap_state(i), FOLLOW_QOS, False)
+            topics[track.topic("/pto_command")] = (PtoCommand, self._on_command(i), FOLLOW_QOS, True)
+            topics[track.topic("/flap_state")] = (FlapState, self._on_flap_state(i), FOLLOW_QOS, True)
             if self.foxglove is not None:
                 topics[track.topic("/power")] = (PowerReport, self._on_power(track.topic("/power")), FOLLOW_QOS, True)
         self.follow(topics)
         self.create_timer(self.p["diagnostics_period"], self.publish_diagnostics)
 
     def _publish(self, pub, topic: str, msg, stamp_ns: int) -> None:
+        """``msg``: a message object or its bytes."""
         pub.publish(msg)
         if self.foxglove is not None:
-            self.foxglove.log(topic, serialize_message(msg), stamp_ns)
+            self.foxglove.log(topic, msg if isinstance(msg, bytes) else serialize_message(msg), stamp_ns)
 
-    def on_sea_state(self, msg: SeaState, info) -> bool:
-        if not self.gate.admit("/sea_state", msg.run_id):
+    def _read(self, reader: Reader, topic: str, data: bytes):
+        """A message's bytes read (attributes as the message's), or None: unreadable, counted."""
+        try:
+            return reader.read(data)
+        except WireError as e:
+            self.gate.reject(topic)
+            self.get_logger().error(f"rejected a {topic} message: {e}", throttle_duration_sec=5.0)
+            return None
+
+    def on_sea_state(self, data: bytes, info) -> bool:
+        msg = self._read(self.sea_reader, "/sea_state", data)
+        if msg is None or not self.gate.admit("/sea_state", msg.run_id):
             return False
         self.elevation = msg.elevation
         return True
 
     def _on_command(self, i: int):
         track = self.tracks[i]
-        topic = track.topic("/pto_command")
+        topic, reader = track.topic("/pto_command"), Reader(PTO_COMMAND)
 
-        def on_command(msg: PtoCommand, info) -> bool:
-            if not self.gate.admit(topic, msg.run_id):
+        def on_command(data: bytes, info) -> bool:
+            msg = self._read(reader, topic, data)
+            if msg is None or not self.gate.admit(topic, msg.run_id):
                 return False
             _match(msg.step, track.waiting, track.commands)
             return True
@@ -175,10 +196,11 @@ class StandardTopicsNode(FollowsRun, TwinNode):
 
     def _on_flap_state(self, i: int):
         track = self.tracks[i]
-        topic = track.topic("/flap_state")
+        topic, reader = track.topic("/flap_state"), Reader(FLAP_STATE)
 
-        def on_flap_state(msg: FlapState, info) -> bool:
-            if not self.gate.admit(topic, msg.run_id):
+        def on_flap_state(data: bytes, info) -> bool:
+            msg = self._read(reader, topic, data)
+            if msg is None or not self.gate.admit(topic, msg.run_id):
                 return False
             if invalid_flap_state(msg):
                 track.invalid += 1
@@ -191,7 +213,7 @@ class StandardTopicsNode(FollowsRun, TwinNode):
             return True
         return on_flap_state
 
-    def _gather(self, i: int, msg: FlapState) -> list[FlapState] | None:
+    def _gather(self, i: int, msg) -> list | None:
         """Flap ``i``'s (from 0) state of its step; every flap's states of that step, in flap order,
         once the last has come. Older steps still incomplete lost a flap's state (counted as lost
         or invalid): their joint states are not published."""
@@ -202,26 +224,26 @@ class StandardTopicsNode(FollowsRun, TwinNode):
         self.gathering = {step: got for step, got in self.gathering.items() if step > msg.step}
         return [states[j] for j in range(len(self.tracks))]
 
-    def on_step(self, states: list[FlapState]) -> None:
-        """Every flap's state of one step: its joint state and, every ``marker_period``, the markers."""
+    def on_step(self, states: list) -> None:
+        """Every flap's state of one step (as read from its bytes): its joint state and, every
+        ``marker_period``, the markers."""
         self.steps += 1
         self.rate.add(1)
-        stamp = states[0].header.stamp
+        self.last_stamp = stamp = states[0].header.stamp
         stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
-        self._publish(self.joint_pub, "/joint_states", JointState(
-            header=Header(stamp=stamp), name=self.joint_names, position=[s.pitch for s in states],
-            velocity=[s.pitch_rate for s in states], effort=[s.torque_pto for s in states]), stamp_ns)
+        self._publish(self.joint_pub, "/joint_states", self.joint_frame.pack(
+            [stamp.sec, stamp.nanosec, *[s.pitch for s in states], *[s.pitch_rate for s in states],
+             *[s.torque_pto for s in states]]), stamp_ns)
         t = from_time(stamp)
         if t >= self.next_marker:
             self.next_marker = t + self.p["marker_period"]
-            self._publish(self.marker_pub, "/markers",
-                          scene_markers(self.scene, [s.pitch for s in states], self.elevation, stamp), stamp_ns)
-        self.last = states[0]
+            self._publish(self.marker_pub, "/markers", scene_markers(
+                self.scene, [s.pitch for s in states], self.elevation, _time(stamp)), stamp_ns)
 
     def publish_diagnostics(self) -> None:
         for track in self.tracks:
             track.count_uncommanded()
-        stamp = self.last.header.stamp if self.last is not None else Time()
+        stamp = _time(self.last_stamp)
         per_flap = [track.faults(sum(n for topic, n in self.lost.items() if track.owns(topic)))
                     for track in self.tracks]
         faults = {key: sum(f[key] for f in per_flap) for key in per_flap[0]}
@@ -244,6 +266,11 @@ class StandardTopicsNode(FollowsRun, TwinNode):
         if self.foxglove is not None:
             self.foxglove.stop()
         self.get_logger().info(f"published {self.steps} joint states")
+
+
+def _time(stamp) -> Time:
+    """A stamp read from a message's bytes (sec, nanosec) as a builtin_interfaces/Time."""
+    return Time(sec=stamp.sec, nanosec=stamp.nanosec)
 
 
 def _status(name: str, hardware_id: str, values: dict, faults: dict) -> DiagnosticStatus:
