@@ -405,6 +405,37 @@ def test_sigterm_stops_the_twin_and_its_web_viewer(tmp_path):
     assert not Path(f"/proc/{viewers[0]}").exists()
 
 
+@pytest.mark.parametrize("status", [0, 3])
+def test_a_teardown_that_hangs_holding_the_gil_ends_with_the_nodes_own_status(tmp_path, status):
+    """rclpy's teardown once deadlocked in destroy_node holding the GIL (1 of 60 short runs), so the
+    Python-thread watchdog could not run and the launcher SIGKILLed a node whose run was complete:
+    a fault. faulthandler's watchdog needs no GIL: the process ends after TEARDOWN_GRACE with its
+    stacks in the log, and the launcher reads the node's own status from the line before."""
+    import subprocess
+    import sys
+
+    from oswec_ros.nodes.base import teardown_status
+
+    code = ("import ctypes\nfrom oswec_ros.nodes import base\nbase.TEARDOWN_GRACE = 1.0\n"
+            "class Stuck:\n    def destroy_node(self):  # a C call that keeps the GIL, as the deadlock did\n"
+            "        ctypes.PyDLL(None).sleep(30)\n"
+            f"base._exit_after_teardown('stuck', {status}, None, Stuck())\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=20)
+    log = out.stdout + out.stderr
+    assert out.returncode == 1 and "destroy_node" in log, log  # where it hung
+    assert teardown_status(out.returncode, log) == (status, True)
+
+
+def test_teardown_status_is_the_exit_status_unless_the_watchdog_ended_the_process():
+    from oswec_ros.nodes.base import TEARDOWN_MARK, teardown_status
+
+    finished = f"[INFO] x: {TEARDOWN_MARK} 1\n"
+    assert teardown_status(1, "Traceback ...\n") == (1, False)  # failed before it finished
+    assert teardown_status(1, finished) == (1, False)  # finished with status 1, teardown fine
+    assert teardown_status(-9, finished + "Timeout (0:00:03)!\n") == (-9, False)  # killed: not the watchdog
+    assert teardown_status(0, finished) == (0, False)
+
+
 def test_a_node_that_hangs_after_sigint_leaves_its_threads_stacks_in_its_log(tmp_path, monkeypatch):
     """stop_all: a node still running after the grace gets SIGUSR1 (faulthandler, registered by every
     node: each thread's stack into its log, to see where it hung), then SIGKILL."""

@@ -365,6 +365,9 @@ def _node_faults(console, result) -> list[str]:
             faults.append(f"{node} exited with code {code}")
             if result.summary is not None:  # (without a summary, _report showed every log)
                 console.print(f"[yellow]{node} exited with code {code}[/]; last lines:\n{escape(result.log_tail(node))}")
+    for node in result.teardown_hung:  # nothing lost: said, not counted
+        console.print(f"[yellow]{node}: rclpy's teardown hung after the node had finished (its outputs are "
+                      f"written); its watchdog ended it. Where it hung:[/]\n{escape(result.log_tail(node, lines=30))}")
     return faults
 
 

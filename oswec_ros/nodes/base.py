@@ -14,7 +14,6 @@ import math
 import os
 import signal
 import sys
-import threading
 import traceback
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -307,6 +306,10 @@ def _ignore_interrupts() -> None:
 
 
 TEARDOWN_GRACE = 3.0  # [s] for rclpy's teardown once the node has finished (its outputs are written)
+#: printed before the teardown, with the node's exit status: the launcher reads that status from it
+#: when the teardown watchdog had to end the process (:func:`teardown_status`)
+TEARDOWN_MARK = "finished; rclpy teardown, exit status"
+TEARDOWN_TIMEOUT = "Timeout ("  # how faulthandler's watchdog starts its dump
 ACK_TIMEOUT = 5.0     # [s] at the end, for reliable subscribers to acknowledge the last messages
 
 
@@ -320,18 +323,14 @@ def wait_for_acks(publishers) -> None:
 
 def _exit_after_teardown(node_name: str, code: int, executor, node) -> None:
     """Tear rclpy down and end the process with ``code``. The node's outputs (summary, bag, logs)
-    are written by now; rclpy's teardown (the EventsExecutor's threads, the DDS participant) has
-    hung a few times in CI, so the launcher had to SIGKILL a node whose run was complete. A
-    watchdog ends the process after TEARDOWN_GRACE, saying so, and the interpreter's own
+    are written by now; rclpy's teardown has hung in CI and in 1 of 60 short runs here (a Fast DDS
+    deadlock inside ``destroy_node`` that holds the GIL, so no Python thread can act). faulthandler's
+    watchdog, a C thread that needs no GIL, ends the process after TEARDOWN_GRACE with every thread's
+    stack in the log and status 1; the line printed before it (:data:`TEARDOWN_MARK`) keeps the
+    node's own status, which the launcher reads (:func:`teardown_status`). The interpreter's own
     finalisation (where such hangs also happen) is skipped."""
-    def hard_exit():
-        print(f"[WARN] {node_name}: rclpy teardown hung for {TEARDOWN_GRACE} s after the node finished: "
-              "exiting anyway (its outputs are written)", file=sys.stderr, flush=True)
-        os._exit(code)
-
-    watchdog = threading.Timer(TEARDOWN_GRACE, hard_exit)
-    watchdog.daemon = True
-    watchdog.start()
+    print(f"[INFO] {node_name}: {TEARDOWN_MARK} {code}", file=sys.stderr, flush=True)
+    faulthandler.dump_traceback_later(TEARDOWN_GRACE, exit=True)
     if executor is not None:  # its threads end before the node goes (a hang at exit otherwise)
         executor.shutdown(timeout_sec=2.0)
     if node is not None:
@@ -340,3 +339,13 @@ def _exit_after_teardown(node_name: str, code: int, executor, node) -> None:
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)
+
+
+def teardown_status(returncode: int | None, log: str) -> tuple[int | None, bool]:
+    """A node process's exit status, and whether its rclpy teardown hung: status 1 after the
+    teardown watchdog's dump is the status the node had when it finished (:data:`TEARDOWN_MARK`)."""
+    at = log.rfind(TEARDOWN_MARK)
+    if returncode != 1 or at < 0 or TEARDOWN_TIMEOUT not in log[at:]:
+        return returncode, False
+    status = log[at + len(TEARDOWN_MARK):].split(maxsplit=1)[0]
+    return (int(status), True) if status.lstrip("-").isdigit() else (returncode, False)

@@ -41,7 +41,7 @@ from ..domain import HOLDER_ENV, DomainError, hold_domain_id, holder_pid, reserv
 from ..messages import new_run_id
 from ..progress import Progress
 from ..rosenv import apply_defaults
-from .base import LAUNCHER_PID, ParameterError
+from .base import LAUNCHER_PID, ParameterError, teardown_status
 from ..record.schema import flap_namespace
 from .params import build_model, load_array_param, load_device_param, model_params, resolve_path
 
@@ -296,6 +296,9 @@ class TwinRun:
     work_dir: Path
     log_files: dict
     problem: str = ""  # why there is no summary (a foreign or damaged summary file)
+    #: nodes whose rclpy teardown hung after they had finished: ended by their watchdog, their
+    #: outputs written, their own exit status in exit_codes (nodes/base.py _exit_after_teardown)
+    teardown_hung: tuple = ()
 
     def log_tail(self, node: str, lines: int = 60) -> str:
         path = self.log_files.get(node)
@@ -469,7 +472,9 @@ def run_processes(cfg: TwinConfig, *, work_dir: Path, env: dict, extra_nodes: tu
     finally:
         nodes.stop_all()
     summary, problem = _read_summary(summary_path, run_id, work_dir)
-    return TwinRun(summary, {n: p.returncode for n, p in nodes.procs.items()}, work_dir, dict(nodes.logs), problem)
+    statuses = {n: teardown_status(p.returncode, nodes.log(n)) for n, p in nodes.procs.items()}
+    return TwinRun(summary, {n: code for n, (code, _) in statuses.items()}, work_dir, dict(nodes.logs), problem,
+                   tuple(n for n, (_, hung) in statuses.items() if hung))
 
 
 def refuse_array_in_process(cfg: TwinConfig) -> None:
