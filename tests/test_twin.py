@@ -307,6 +307,7 @@ def test_realtime_ticks_start_on_a_grid_from_step_0(tmp_path, hydro_cache, monke
     s = launch.run_in_process(cfg, work_dir=tmp_path, env=env).summary
     assert s["complete"] and s["steps"] == 20
     intervals = np.diff(plant[0].policy.tick_times)
-    # measured: 100.2-100.3 ms (the catch-up: 8-20 ms, or 50-53 ms with the ticks on the old grid)
+    # measured: 100.2-100.3 ms; before: 8-20 ms (the timer's catch-up), and 13-24 ms off 0.1 s with
+    # the policy's early-tick rule alone (the timer's grid not restarted at step 0)
     assert intervals[0] == pytest.approx(0.1, abs=0.01), intervals
     assert np.median(intervals) == pytest.approx(0.1, abs=0.001)
