@@ -187,8 +187,6 @@ def gap_sensitivity(device: DeviceConfig, sea: SeaState, gaps=(0.0, 0.2, 0.5), *
     """The device with each flap-to-base gap [m] (``flap.base_gap``; mass, inertia and the
     rest of the file unchanged): A, B, |X| at ``period`` [s], T_n, the optimal constant
     damping and the capture factor in ``sea``."""
-    from scipy.interpolate import CubicSpline
-
     if hydro_fn is None:
         from .hydro import get_hydro
 
@@ -200,9 +198,8 @@ def gap_sensitivity(device: DeviceConfig, sea: SeaState, gaps=(0.0, 0.2, 0.5), *
         dev = device.model_copy(update={"flap": device.flap.model_copy(update={"base_gap": float(gap)})})
         h = hydro_fn(dev)
         r = evaluate_width(h, sea)
-        at = {name: float(CubicSpline(h.omega, v)(w)) for name, v in
-              (("A", h.added_mass), ("B", h.radiation_damping), ("X", np.abs(h.excitation[:, 0])))}
-        rows.append(GapResult(gap=float(gap), added_mass=at["A"], damping=at["B"], excitation=at["X"],
+        rows.append(GapResult(gap=float(gap), added_mass=float(h.added_mass_at(w)), damping=float(h.damping_at(w)),
+                              excitation=float(abs(h.excitation_at(w, float(h.wave_direction[0])))),
                               natural_period=h.natural_period, pto_damping=r.damping,
                               capture_factor=r.capture_factor))
     return rows

@@ -16,18 +16,14 @@ if TYPE_CHECKING:
     from .hydro.coefficients import HingeHydro
 
 
-def _interp(hydro: HingeHydro, name: str, omega):
-    return np.interp(omega, hydro.omega, getattr(hydro, name))
-
-
 def intrinsic_impedance(hydro: HingeHydro, omega):
     """Intrinsic impedance ``Z_i = B + i (w (I_h + A(w)) - C_h / w)`` [N m s/rad] at ``omega`` [rad/s].
 
-    A and B are interpolated linearly in the hydro data.
+    A and B are the database's curves (:mod:`oswec_ros.hydro.interpolate`), the radiation kernel's B.
     """
     omega = np.asarray(omega, float)
-    inertia = hydro.inertia_hinge + _interp(hydro, "added_mass", omega)
-    return _interp(hydro, "radiation_damping", omega) + 1j * (omega * inertia - hydro.hydrostatic_stiffness / omega)
+    inertia = hydro.inertia_hinge + hydro.added_mass_at(omega)
+    return hydro.damping_at(omega) + 1j * (omega * inertia - hydro.hydrostatic_stiffness / omega)
 
 
 def frequency_response(hydro: HingeHydro, omega, *, damping: float = 0.0, stiffness: float = 0.0,

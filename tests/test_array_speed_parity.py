@@ -4,8 +4,9 @@ A synthetic coupled row built from the shipped WEC-Sim flap (no BEM): couplings
 ``X_ij = X(w) r^|i-j|`` for the added mass, damping and their surge twins (positive definite
 for |r| < 1, so the row is passive) and a phase lag per flap along the wave. Checked: the radiation
 torque of every recorded step against a plain-numpy trapezoid convolution of the recorded pitch
-rates (1e-10 of its largest value), and pitch / absorbed power pinned from the code before the
-speed-up (the direct memory sum and per-step eliminations) to 1e-10 relative.
+rates (1e-10 of its largest value), and pitch / absorbed power pinned to 1e-10 relative (values of
+issue 24's one hydro interpolant; the speed-up before it kept the pinned numbers of the direct memory
+sum and per-step eliminations to 1e-10).
 """
 
 from __future__ import annotations
@@ -29,13 +30,15 @@ COL = {name: i for i, name in enumerate(OUTPUT_FIELDS)}
 N_STEPS = 1500
 PINNED_STEPS = (200, 700, 1499)
 _NO_USER_CACHE = Path(tempfile.mkdtemp(prefix="oswec-no-cache-"))
-# pitch [rad] at PINNED_STEPS and mean absorbed power [W] per flap, from the code before the speed-up
-# on the shipped database
+# pitch [rad] at PINNED_STEPS and mean absorbed power [W] per flap on the shipped database, from the
+# code after the speed-up and the one hydro interpolant (issue 24: the flaps' excitation, rotating in
+# phase by up to 0.66 rad between BEM frequencies, through a cubic spline, not linearly: a linear
+# interpolation shrank it between the grid points; the flaps' powers rose 0.5-16 %)
 PINNED = {
-    3: {"pitch": [[-0.0654603073618253, -0.052486634781131664, 0.06288170762480573], [-0.19237051457425688, 0.14758492176191157, 0.19340007035333998], [0.006998425969972931, 0.23490776965094906, 0.11158532258997556]],
-        "power": [55577.44295175333, 83957.67494649849, 108285.78325455039]},
-    5: {"pitch": [[-0.0663781110753477, -0.054288341693416675, 0.039563882815640966, 0.09616213199459504, -0.05364688698705638], [-0.1927541567443118, 0.1481442304666397, 0.18432878531294883, 0.06112032876089955, -0.1351306237520627], [0.007958231472336666, 0.23416085302397988, 0.09500551188898346, 0.011997994737476293, 0.03434739125290738]],
-        "power": [55545.6068780231, 85582.6311854058, 90515.95808928976, 98392.63602726391, 137611.4867647013]},
+    3: {"pitch": [[-0.06579026965207864, -0.05365793661532935, 0.06591517533935846], [-0.1940567121582206, 0.14630133206724627, 0.19747700828108936], [0.005836070978892695, 0.23615379402700767, 0.11509980088121693]],
+        "power": [55867.11618420279, 84964.36182513829, 113501.64410931882]},
+    5: {"pitch": [[-0.06668982995378187, -0.055570255259753544, 0.04077854068502008, 0.10387732423644565, -0.06032278575023364], [-0.19449287111048175, 0.14692554050254505, 0.18626902325914604, 0.06842655106766111, -0.13915166591265202], [0.006788024554576281, 0.23554188562440567, 0.09885719757556936, 0.009784165796592562, 0.03397227504902657]],
+        "power": [55833.061187877815, 86645.56829306734, 95255.6138519116, 108717.1134002767, 159320.67334950736]},
 }
 
 

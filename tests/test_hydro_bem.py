@@ -125,7 +125,7 @@ def test_excitation_phase_convention(db):
 def test_natural_period_self_consistent(db):
     _, h, _ = db
     tn, wn = h.meta["natural_period_s"], h.meta["natural_omega_rad_s"]
-    a = np.interp(wn, h.omega, h.added_mass)
+    a = float(h.added_mass_at(wn))  # the database's own curve
     assert tn == pytest.approx(2 * np.pi * np.sqrt((h.inertia_hinge + a) / h.hydrostatic_stiffness), rel=1e-6)
     assert h.natural_period == pytest.approx(tn)
     assert 10 < tn < 30

@@ -104,7 +104,9 @@ def test_natural_period_self_consistent():
     tn, wn, an = h.natural_mode()
     assert tn == pytest.approx(2 * np.pi * np.sqrt((i + 40e6) / c), rel=1e-9)
     a = 40e6 + 20e6 * np.exp(-(w - 0.4) ** 2)  # frequency-dependent A: the fixed point must hold
-    tn, wn, an = _hinge(w, a, c, i).natural_mode()
-    assert an == pytest.approx(np.interp(wn, w, a))
+    h_a = _hinge(w, a, c, i)
+    tn, wn, an = h_a.natural_mode()
+    assert an == pytest.approx(float(h_a.added_mass_at(wn)), rel=1e-12)  # the database's own curve
+    assert an == pytest.approx(40e6 + 20e6 * np.exp(-(wn - 0.4) ** 2), rel=1e-6)  # ... is the true A there
     assert tn == pytest.approx(2 * np.pi * np.sqrt((i + an) / c), rel=1e-8)
     assert np.isnan(_hinge(w, a, -1.0, i).natural_mode()[0])  # no restoring: no natural period

@@ -45,3 +45,18 @@ def test_the_shipped_wecsim_flap_meets_the_wamit_targets_at_its_default_mesh(tmp
     assert r["err_A_band"] < 0.03 and r["err_B_band"] < 0.03
     assert abs(r["err_A_8s"]) < 0.05 and abs(r["err_B_8s"]) < 0.05
     assert abs(r["err_A_inf"]) < 0.03
+
+
+@pytest.mark.parametrize("path", DEVICES, ids=[p.stem for p in DEVICES])
+def test_the_shipped_database_is_derived_by_todays_code(path, tmp_path):
+    """What the database derives from its BEM results (impulse responses, natural period) is what
+    this code derives now: a change of the interpolant or the IRFs fails here until
+    ``scripts/ship_hydro.py --rederive`` rewrites the files."""
+    import numpy as np
+
+    from oswec_ros.hydro.adapter import compute_irf
+
+    h = get_hydro(load_device(path), cache_dir=tmp_path)
+    now = compute_irf(h)
+    assert np.array_equal(h.irf.K, now.K) and np.array_equal(h.irf.f_excitation, now.f_excitation)
+    assert h.meta["natural_period_s"] == h.natural_period

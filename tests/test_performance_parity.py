@@ -1,7 +1,9 @@
 """The faster time-domain core gives today's numbers (issue 19): pitch and power time series of
 headless runs on every shipped device (config/devices/*.yaml, the shipped hydro databases)
-against reference series computed with the code before the speed-up
-(tests/data/performance_parity.npz).
+against reference series (tests/data/performance_parity.npz) computed with the code before the
+speed-up, rewritten once since, by issue 24's one hydro interpolant (the excitation between BEM
+frequencies through a cubic spline, not linearly: mean powers +0.47 to +0.58 %; the state-space fit
+to R^2 0.99999, -0.5 %; the stroke-limit case, its end stop's contacts shifted, -32 %).
 
 Tolerance: pitch within 1e-12 of the reference, relative to the run's max |pitch|
 (round-off of a reordered sum, about 1e-15 per step, grown over the run); power within 1e-12

@@ -10,10 +10,12 @@ convention ``e^{+i w t}`` (WAMIT / WEC-Sim), as :class:`oswec_ros.hydro.HingeHyd
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
 from ..hydro.coefficients import HingeHydro
+from ..hydro.interpolate import Curve
 
 _SHARED = ("water_depth", "rho", "g", "flap_width", "hinge_z", "flap_top_z")
 
@@ -60,7 +62,15 @@ class ArrayHydro:
         """Flap i's own coefficients as a :class:`HingeHydro` (its diagonal terms, its excitation).
 
         The couplings are left out: this is flap i *inside* the array with the others held
-        still, what its own checks, PTO tuning and controller plant use."""
+        still, what its own checks, PTO tuning and controller plant use. One instance per flap
+        (its interpolation curves are built once)."""
+        return self._flaps[i]
+
+    @cached_property
+    def _flaps(self) -> tuple[HingeHydro, ...]:
+        return tuple(self._make_flap(i) for i in range(self.n_flaps))
+
+    def _make_flap(self, i: int) -> HingeHydro:
         c = np.ascontiguousarray
         return HingeHydro(
             omega=self.omega, added_mass=c(self.added_mass[:, i, i]), radiation_damping=c(self.radiation_damping[:, i, i]),
@@ -91,6 +101,25 @@ class ArrayHydro:
     def excitation_at(self, omega, direction: float = 0.0) -> np.ndarray:
         """Pitch excitation (len(omega), N) per unit amplitude [N m/m] (each flap's HingeHydro.excitation_at)."""
         return np.stack([self.flap(i).excitation_at(omega, direction) for i in range(self.n_flaps)], axis=-1)
+
+    @cached_property
+    def _curves(self) -> dict:
+        return {}
+
+    def curve(self, name: str) -> Curve:
+        """The :class:`~oswec_ros.hydro.interpolate.Curve` of the matrix ``name``, built on first use."""
+        if name not in self._curves:
+            kind = "damping" if name == "radiation_damping" else "added_mass"
+            self._curves[name] = Curve(self.omega, getattr(self, name), kind)
+        return self._curves[name]
+
+    def added_mass_at(self, omega) -> np.ndarray:
+        """A_ij(w) (len(omega), N, N) [kg m^2], each term's curve (:mod:`oswec_ros.hydro.interpolate`)."""
+        return self.curve("added_mass")(np.atleast_1d(omega))
+
+    def damping_at(self, omega) -> np.ndarray:
+        """B_ij(w) (len(omega), N, N) [N m s/rad], each term's curve, the radiation kernels' own."""
+        return self.curve("radiation_damping")(np.atleast_1d(omega))
 
     def coupling(self) -> np.ndarray:
         """Largest |B_ij| / sqrt(B_ii B_jj) over the band, (N, N) [-]: how strongly flap j radiates onto i."""

@@ -28,18 +28,11 @@ from .coefficients import ArrayHydro
 from .layout import FlapArray, row_positions
 
 
-def _interp_matrix(omega, grid, values):
-    """values (nw, N, N) interpolated linearly at omega -> (len(omega), N, N)."""
-    flat = values.reshape(len(grid), -1)
-    return np.stack([np.interp(omega, grid, flat[:, k]) for k in range(flat.shape[1])], axis=1).reshape(
-        (len(omega),) + values.shape[1:])
-
-
 def array_impedance(hydro: ArrayHydro, omega) -> np.ndarray:
     """``Z(w) = B + i (w (diag I_h + A) - diag C_h / w)`` (len(omega), N, N) [N m s/rad]."""
     omega = np.atleast_1d(np.asarray(omega, float))
-    a = _interp_matrix(omega, hydro.omega, hydro.added_mass) + np.diag(hydro.inertia_hinge)
-    b = _interp_matrix(omega, hydro.omega, hydro.radiation_damping)
+    a = hydro.added_mass_at(omega) + np.diag(hydro.inertia_hinge)
+    b = hydro.damping_at(omega)
     c = np.diag(hydro.hydrostatic_stiffness)
     return b + 1j * (omega[:, None, None] * a - c / omega[:, None, None])
 

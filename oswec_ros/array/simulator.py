@@ -24,7 +24,7 @@ from ..dynamics import OUTPUT_FIELDS, DivergenceError, ExcitationSeries, FlapMot
 from ..dynamics.checks import check_hydro, check_wave_band
 from ..dynamics.excitation import CHUNK, component_sum, excitation_source, pto_lever_arm
 from ..dynamics.kernels import OK
-from ..dynamics.radiation import _significant_length, check_time_step
+from ..dynamics.radiation import KERNEL_DURATION, _significant_length, check_time_step
 from ..dynamics.simulator import _CAUSES
 from ..hydro.irf import radiation_irf
 from ..pto import ImpedanceCommand, PtoModel, fixed_command
@@ -49,7 +49,7 @@ class ArrayKernel:
         return self.dt * (self.pitch.shape[0] - 1)
 
 
-def array_radiation_kernel(hydro: ArrayHydro, dt: float, duration: float = 60.0, rel_tol: float = 1e-4) -> ArrayKernel:
+def array_radiation_kernel(hydro: ArrayHydro, dt: float, duration: float = KERNEL_DURATION, rel_tol: float = 1e-4) -> ArrayKernel:
     """Every K_ij of the array, each computed as the single flap's kernel is
     (:func:`oswec_ros.dynamics.radiation_kernel`), cut where all stay below ``rel_tol`` of their peaks."""
     if not (dt > 0 and math.isfinite(dt)):
@@ -149,7 +149,7 @@ class ArraySimulator:
 
     def __init__(self, hydro: ArrayHydro, wave: WaveField | Sequence[ExcitationSeries] | None = None,
                  dt: float = 0.1, *, pitch0=0.0, pitch_rate0=0.0, drag=0.0, kernel: ArrayKernel | None = None,
-                 kernel_duration: float = 60.0, max_pitch: float = math.pi / 2, water_depth: float | None = None):
+                 kernel_duration: float = KERNEL_DURATION, max_pitch: float = math.pi / 2, water_depth: float | None = None):
         n = hydro.n_flaps
         if not (dt > 0 and math.isfinite(dt)):
             raise ValueError(f"time step dt must be > 0 [s], got {dt!r}")

@@ -13,7 +13,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..dynamics import radiation_kernel
+from ..dynamics.radiation import KERNEL_DURATION, radiation_kernel
 from ..hydro.coefficients import HingeHydro
 from ..hydro.irf import fit_state_space
 from ..pto import ImpedanceCommand
@@ -24,7 +24,7 @@ from .loader import load_controller
 
 def plant_description(hydro: HingeHydro, dt: float, *, limits: Limits | None = None,
                       sea_state: WaveField | None = None, upwave_points=(),
-                      kernel_duration: float = 60.0) -> PlantDescription:
+                      kernel_duration: float = KERNEL_DURATION) -> PlantDescription:
     """The :class:`PlantDescription` of a flap stepped at ``dt`` [s] (radiation fitted in state space)."""
     kernel = radiation_kernel(hydro, dt, kernel_duration)
     t = dt * np.arange(kernel.pitch.size)

@@ -34,7 +34,7 @@ def _forcing(hydro, sea):
     """(F_j [N m] complex with the phases, B_j [N m s/rad], Z_j [N m s/rad]) of the sea's components."""
     omega = np.asarray(sea.omega, float)
     f = hydro.excitation_at(omega, sea.direction) * sea.amplitude * np.exp(1j * np.asarray(sea.phase, float))
-    return f, np.interp(omega, hydro.omega, hydro.radiation_damping), intrinsic_impedance(hydro, omega)
+    return f, hydro.damping_at(omega), intrinsic_impedance(hydro, omega)
 
 
 def unconstrained_limit(hydro, sea) -> float:
@@ -51,7 +51,7 @@ def constrained_bound(hydro, sea, *, torque_limit: float = math.inf, stroke_limi
     if not (math.isfinite(torque_limit) or math.isfinite(stroke_limit)):
         return unconstrained_limit(hydro, sea)
     omega, f = _harmonic_grid(hydro, sea, window)
-    b = np.interp(omega, hydro.omega, hydro.radiation_damping)
+    b = hydro.damping_at(omega)
     z = intrinsic_impedance(hydro, omega)
     t = _collocation(omega, window)
     vs = float(np.max(np.abs(f) / (2.0 * b)))  # rate scale [rad/s]

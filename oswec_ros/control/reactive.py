@@ -37,8 +37,7 @@ def tuning_frequency(plant, frequency) -> float:
 
 def conjugate_gains(hydro, omega: float) -> tuple[float, float]:
     """(damping [N m s/rad], stiffness [N m/rad]) of the complex conjugate of Z_i at ``omega`` [rad/s]."""
-    b = float(np.interp(omega, hydro.omega, hydro.radiation_damping))
-    a = float(np.interp(omega, hydro.omega, hydro.added_mass))
+    b, a = float(hydro.damping_at(omega)), float(hydro.added_mass_at(omega))
     return b, omega**2 * (hydro.inertia_hinge + a) - hydro.hydrostatic_stiffness
 
 

@@ -19,6 +19,15 @@ from ..waves import WaveField
 from .kernels import MEMORY_BLOCK, advance_ss, block_memory, run_convolution, run_state_space, step_convolution
 
 HISTORY_ROOM = 4096  # [steps] free room of the convolution history between moves
+#: [s] longest radiation kernel. The kernel is cut where it has decayed (``rel_tol``), which this
+#: cap must not pre-empt: WEC-Sim's 60 s cut the shipped flaps' kernels while still significant,
+#: and their damping at 12 s by 0.2-0.3 % (reactive control then "beat" |F|^2 / (8 B));
+#: decayed to 1e-4 of its peak, every shipped flap's kernel ends within 70 s.
+KERNEL_DURATION = 120.0
+#: R^2 the plant's state-space radiation fit reaches (:func:`oswec_ros.hydro.irf.fit_state_space`): the
+#: fit's low-frequency damping follows its R^2 on the kernel (the shipped flap's kernel at 0.999:
+#: B off by 4-37 % at 10-12 s; at 0.99999: within 2.2 % from 4 to 12 s)
+STATE_SPACE_R2 = 0.99999
 
 
 @dataclass(frozen=True)
@@ -43,11 +52,12 @@ class RadiationKernel:
         return self.dt * (self.pitch.size - 1)
 
 
-def radiation_kernel(hydro: HingeHydro, dt: float, duration: float = 60.0, rel_tol: float = 1e-4) -> RadiationKernel:
+def radiation_kernel(hydro: HingeHydro, dt: float, duration: float = KERNEL_DURATION,
+                     rel_tol: float = 1e-4) -> RadiationKernel:
     """K(t) for pitch and surge from B(w) (:func:`oswec_ros.hydro.irf.radiation_irf`) on t = 0, dt, ..
 
-    ``duration`` [s] caps the kernel (WEC-Sim's default convolution time, 60 s);
-    it is cut earlier where both kernels stay below ``rel_tol`` of their peak.
+    It is cut where both kernels stay below ``rel_tol`` of their peak, at ``duration`` [s] at
+    the latest (:data:`KERNEL_DURATION`; WEC-Sim's default convolution time is 60 s).
     """
     if not (dt > 0 and math.isfinite(dt)):
         raise ValueError(f"time step dt must be > 0 [s], got {dt!r}")
@@ -169,7 +179,7 @@ class StateSpaceRadiation:
 
     def __init__(self, kernel: RadiationKernel, pitch_rate0: float):
         t = kernel.dt * np.arange(kernel.pitch.size)
-        self.fits = (fit_state_space(t, kernel.pitch), fit_state_space(t, kernel.surge))
+        self.fits = tuple(fit_state_space(t, k, r2_target=STATE_SPACE_R2) for k in (kernel.pitch, kernel.surge))
         a = block_diag(*(f.A for f in self.fits))
         b = np.concatenate([f.B.ravel() for f in self.fits])
         n_p = self.fits[0].order

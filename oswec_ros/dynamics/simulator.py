@@ -23,7 +23,7 @@ from .checks import check_hydro, check_wave_band
 from .excitation import CHUNK, ExcitationSeries, excitation_source, pto_lever_arm
 from .kernels import (BAD_EXCITATION, BLOW_UP, NON_FINITE, OK, P_C, P_DRAG, P_M, P_MAX_PITCH, SINGULAR,
                       write_row)
-from .radiation import RADIATION_MODELS, RadiationKernel, check_time_step, radiation_kernel
+from .radiation import KERNEL_DURATION, RADIATION_MODELS, RadiationKernel, check_time_step, radiation_kernel
 
 
 class DivergenceError(RuntimeError):
@@ -171,7 +171,7 @@ class FlapSimulator:
 
     def __init__(self, hydro: HingeHydro, wave: WaveField | ExcitationSeries | None = None, dt: float = 0.1,
                  *, pitch0: float = 0.0, pitch_rate0: float = 0.0, drag: float = 0.0,
-                 kernel: RadiationKernel | None = None, kernel_duration: float = 60.0,
+                 kernel: RadiationKernel | None = None, kernel_duration: float = KERNEL_DURATION,
                  max_pitch: float = math.pi / 2, water_depth: float | None = None,
                  radiation: str = "convolution"):
         if radiation not in RADIATION_MODELS:

@@ -13,8 +13,11 @@ motion (radiation) or by the waves (excitation), for the reported forces.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
+
+from .interpolate import Curve
 
 
 @dataclass(frozen=True)
@@ -102,7 +105,7 @@ class HingeHydro:
 
     def natural_mode(self, *, max_iter: int = 200, tol: float = 1e-10) -> tuple[float, float, float]:
         """Solve ``w_n = sqrt(C_h / (I_h + A(w_n)))`` by fixed-point iteration
-        (A interpolated in the band, A_inf above it, A(w_min) below it).
+        (A from :meth:`added_mass_at` in the band and below it, A_inf above it).
 
         Returns ``(T_n [s], w_n [rad/s], A(w_n) [kg m^2])``; NaNs if ``C_h <= 0``.
         """
@@ -111,9 +114,7 @@ class HingeHydro:
             return float("nan"), float("nan"), float("nan")
 
         def a_of(w):
-            if w > self.omega[-1]:
-                return self.added_mass_inf
-            return float(np.interp(w, self.omega, self.added_mass))
+            return self.added_mass_inf if w > self.omega[-1] else float(self.added_mass_at(w))
 
         w = np.sqrt(c / (i + self.added_mass_inf))
         for _ in range(max_iter):
@@ -124,15 +125,35 @@ class HingeHydro:
             w = 0.5 * (w + w_new)  # damped: A(w) can be steep near the peak
         return float(2 * np.pi / w), float(w), a_of(w)
 
+    # ------------------------------------------------ the coefficients at any frequency
+    _CURVE_KINDS = {"added_mass": "added_mass", "radiation_damping": "damping", "excitation": "excitation",
+                    "excitation_surge": "excitation"}
+
+    @cached_property
+    def _curves(self) -> dict:
+        return {}
+
+    def curve(self, name: str) -> Curve:
+        """The :class:`~oswec_ros.hydro.interpolate.Curve` of the coefficient ``name``, built on first use."""
+        if name not in self._curves:
+            self._curves[name] = Curve(self.omega, getattr(self, name), self._CURVE_KINDS[name])
+        return self._curves[name]
+
+    def added_mass_at(self, omega):
+        """Pitch added mass A(w) [kg m^2] at ``omega`` [rad/s] (:mod:`oswec_ros.hydro.interpolate`)."""
+        return self.curve("added_mass")(omega)
+
+    def damping_at(self, omega):
+        """Pitch radiation damping B(w) [N m s/rad] at ``omega`` [rad/s], the radiation kernel's own
+        curve (:mod:`oswec_ros.hydro.interpolate`)."""
+        return self.curve("radiation_damping")(omega)
+
     def excitation_at(self, omega, direction: float = 0.0, surge: bool = False):
-        """Excitation per unit amplitude at ``omega`` [rad/s] (linear interpolation of
-        real and imaginary parts; zero outside the computed band), [N m/m] or [N/m]."""
-        x = self.excitation_surge if surge else self.excitation
+        """Excitation per unit amplitude at ``omega`` [rad/s] from the wave ``direction`` [rad],
+        [N m/m] (or the surge force [N/m]); zero outside the computed band
+        (:mod:`oswec_ros.hydro.interpolate`). A direction the database lacks is a ValueError."""
         j = int(np.argmin(np.abs(np.asarray(self.wave_direction) - direction)))
         if abs(self.wave_direction[j] - direction) > 1e-6:
             raise ValueError(f"wave direction {direction} rad not in the database "
                              f"(has {list(self.wave_direction)})")
-        col = x[:, j]
-        re = np.interp(omega, self.omega, col.real, left=0.0, right=0.0)
-        im = np.interp(omega, self.omega, col.imag, left=0.0, right=0.0)
-        return re + 1j * im
+        return self.curve("excitation_surge" if surge else "excitation")(omega)[..., j]

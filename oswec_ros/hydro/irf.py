@@ -1,11 +1,11 @@
-"""Impulse response functions from frequency-domain coefficients (numpy; scipy for the spline).
+"""Impulse response functions from frequency-domain coefficients (numpy).
 
 - :func:`radiation_irf`: the radiation memory kernel
-  ``K(t) = (2/pi) int_0^inf B(w) cos(w t) dw``. ``B`` is interpolated on a
-  fine grid from ``B(0) = 0`` and, by default, extended past the last BEM
-  frequency with a power-law tail ``B ~ c w^-p`` fitted to the top of the
-  band (a BEM band cut at 5 rad/s still holds ~10 % of the peak damping of the
-  flap; ignoring it spoils the Ogilvie round trip by ~5 % at high frequency).
+  ``K(t) = (2/pi) int_0^inf B(w) cos(w t) dw``. ``B`` is the one damping curve of
+  :mod:`oswec_ros.hydro.interpolate` on a fine grid: from ``B(0) = 0`` and, by default,
+  past the last BEM frequency with its power-law tail (a BEM band cut at 5 rad/s still holds
+  ~10 % of the peak damping of the flap; ignoring it spoils the Ogilvie round trip by ~5 %
+  at high frequency).
 - :func:`ogilvie_added_mass` / :func:`ogilvie_damping`: the round trip back
   to the frequency domain, ``A(w) = A_inf - (1/w) int_0^T K sin(w t) dt`` and
   ``B(w) = int_0^T K cos(w t) dt``; :func:`ogilvie_round_trip` compares them
@@ -24,60 +24,21 @@ from dataclasses import dataclass
 import numpy as np
 from numpy import trapezoid
 
+from .interpolate import Curve, damping_tail  # noqa: F401 - damping_tail: the tail's fit, re-exported
+
 #: default frequency the damping tail is extended to [rad/s]
 OMEGA_TAIL = 20.0
 
 
-def damping_tail(omega, damping, *, fit_fraction: float = 0.1):
-    """Fit ``B ~ c w^-p`` to the top ``fit_fraction`` of the band.
-
-    Returns ``(c, p)``; ``p`` is clipped to [1, 8] (radiation damping decays
-    at least like 1/w at high frequency). The fit is on |B| when the top of
-    the band has one sign (c then carries it, for coupling terms); a tail
-    that changes sign gives c = 0.
-    """
-    omega = np.asarray(omega, float)
-    damping = np.asarray(damping, float)
-    n = min(len(omega), max(3, int(round(fit_fraction * len(omega)))))
-    w, b = omega[-n:], damping[-n:]
-    sign = np.sign(b[-1])
-    if len(w) < 2 or sign == 0 or np.any(np.sign(b) != sign):
-        return 0.0, 1.0
-    slope, _ = np.polyfit(np.log(w), np.log(np.abs(b)), 1)
-    p = float(np.clip(-slope, 1.0, 8.0))
-    c = float(b[-1] * w[-1] ** p)  # anchored on the last BEM value: continuous tail
-    return c, p
-
-
 def fine_damping(omega, damping, *, n_fine: int = 4000, tail: bool = True,
                  omega_tail: float = OMEGA_TAIL):
-    """``(w, B)`` on a fine grid from 0, with ``B(0) = 0`` and the optional tail.
-
-    Inside the band B is interpolated with an Akima spline (clipped at 0):
-    linear interpolation between BEM points cuts the damping peak and costs
-    ~1 % in the Ogilvie round trip at 60 frequencies.
-    """
-    from scipy.interpolate import Akima1DInterpolator
-
+    """``(w, B)`` on a fine grid from 0 to the band's top or ``omega_tail`` [rad/s], B from the one
+    damping curve of :mod:`oswec_ros.hydro.interpolate` (B(0) = 0, a cubic spline in the band, the
+    power-law tail above it with ``tail``)."""
     omega = np.asarray(omega, float)
-    damping = np.asarray(damping, float)
     w_end = max(omega_tail, omega[-1]) if tail else omega[-1]
     w = np.linspace(0.0, w_end, n_fine)
-    wk = np.concatenate([[0.0], omega]) if omega[0] > 0 else omega
-    bk = np.concatenate([[0.0], damping]) if omega[0] > 0 else damping
-    inside = w <= omega[-1]
-    b = np.zeros_like(w)
-    if len(wk) >= 3:
-        b[inside] = Akima1DInterpolator(wk, bk)(w[inside])
-        if np.all(bk >= 0):  # a diagonal damping: keep it non-negative
-            b[inside] = np.clip(b[inside], 0.0, None)
-    else:
-        b[inside] = np.interp(w[inside], wk, bk)
-    if tail and w_end > omega[-1]:
-        c, p = damping_tail(omega, damping)
-        hi = w > omega[-1]
-        b[hi] = c * w[hi] ** (-p)
-    return w, b
+    return w, Curve(omega, np.asarray(damping, float), "damping", tail=tail)(w)
 
 
 def _trapezoid_weights(x):
@@ -175,20 +136,18 @@ def excitation_irf(omega, excitation, t, *, n_fine: int = 2000):
 
     ``excitation`` (nw,) or (nw, nb) complex in the ``e^{+i w t}`` convention
     [N m/m or N/m]; t [s] (negative values allowed: the kernel is non-causal)
-    -> f (nt,) or (nt, nb) [N m/(m s)]. Real and imaginary parts are
-    interpolated linearly on ``n_fine`` points over [w_min, w_max], as BEMIO.
+    -> f (nt,) or (nt, nb) [N m/(m s)]. X is the excitation curve of
+    :mod:`oswec_ros.hydro.interpolate` on ``n_fine`` points over [w_min, w_max].
     """
     omega = np.asarray(omega, float)
     x = np.asarray(excitation)
     squeeze = x.ndim == 1
     x = x.reshape(len(omega), -1)
     w = np.linspace(omega[0], omega[-1], n_fine)
-    q = _trapezoid_weights(w)[:, None] / np.pi
-    re = np.stack([np.interp(w, omega, x[:, j].real) for j in range(x.shape[1])], axis=1) * q
-    im = np.stack([np.interp(w, omega, x[:, j].imag) for j in range(x.shape[1])], axis=1) * q
+    xw = Curve(omega, x, "excitation")(w) * (_trapezoid_weights(w)[:, None] / np.pi)
     t = np.asarray(t, float)
     wt = np.outer(t, w)
-    out = np.cos(wt) @ re - np.sin(wt) @ im
+    out = np.cos(wt) @ xw.real - np.sin(wt) @ xw.imag
     return out[:, 0] if squeeze else out
 
 

@@ -72,10 +72,8 @@ def wamit_comparison(hydro) -> dict:
     against WAMIT ``oswec.1`` moved to the hinge.
 
     Band errors: largest |BEM - WAMIT| over the database's frequencies in :data:`BAND`,
-    as a fraction of WAMIT's largest value there; T = 8 s: the BEM curve interpolated
-    (cubic spline) to 2 pi / 8 rad/s, WAMIT (500 frequencies) linearly."""
-    from scipy.interpolate import CubicSpline
-
+    as a fraction of WAMIT's largest value there; T = 8 s: the database's curves
+    (:mod:`oswec_ros.hydro.interpolate`) at 2 pi / 8 rad/s, WAMIT (500 frequencies) linearly."""
     from .wamit import read_wamit_1, to_hinge
 
     wam = read_wamit_1(data_dir() / "oswec.1", rho=hydro.rho)
@@ -86,8 +84,8 @@ def wamit_comparison(hydro) -> dict:
     a, b = hydro.added_mass[band], hydro.radiation_damping[band]
     a_w, b_w = np.interp(omega, wam["omega"], a_ref), np.interp(omega, wam["omega"], b_ref)
     w8 = 2 * np.pi / T_CHECK
-    at8 = {k: float(CubicSpline(hydro.omega, v)(w8)) for k, v in
-           (("A", hydro.added_mass), ("B", hydro.radiation_damping), ("X", np.abs(hydro.excitation[:, 0])))}
+    at8 = {"A": float(hydro.added_mass_at(w8)), "B": float(hydro.damping_at(w8)),
+           "X": float(abs(hydro.excitation_at(w8, float(hydro.wave_direction[0]))))}
     a_inf_w = float(to_hinge(wam["A_inf"], lever))
     return {"omega": omega, "A": a, "B": b, "A_wamit": a_w, "B_wamit": b_w,
             "A_inf": hydro.added_mass_inf, "A_inf_wamit": a_inf_w,

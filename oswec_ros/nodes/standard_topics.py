@@ -38,7 +38,7 @@ from oswec_interfaces.msg import FlapState, PowerReport, PtoCommand, SeaState
 
 from ..messages import RunGate, from_time, invalid_flap_state
 from ..record.schema import PER_FLAP_TOPICS, STANDARD_TOPICS, expand_topics, flap_topic, topic_type
-from ..viz import FlapScene
+from ..viz_scene import FlapScene
 from .base import STEP_QOS, Param, TwinNode, positive, run
 from .convert import FLAP_STATE, PTO_COMMAND, SEA_STATE
 from .follow import FOLLOW_PARAMS, FOLLOW_QOS, FollowsRun
