@@ -25,7 +25,7 @@ from oswec_ros.array.layout import FlapArray, row_positions
 from oswec_ros.array.simulator import ArraySimulator
 from oswec_ros.config import CONFIG_DIR, load_device
 from oswec_ros.dynamics import FlapSimulator
-from oswec_ros.pto import ImpedanceCommand, LinearDamper
+from oswec_ros.pto import ImpedanceCommand
 from oswec_ros.waves import irregular_wave
 
 DEVICE = CONFIG_DIR / "devices" / "wecsim_oswec.yaml"
@@ -73,7 +73,7 @@ def bench_time_domain(repeat: int) -> None:
                             progress=lambda d, n, label: print(f"  5-flap BEM: {d}/{n}", flush=True) if d % 10 == 0 else None)
     wave = irregular_wave(2.5, 8.0, seed=1, water_depth=hydro.water_depth, ramp_time=100.0,
                           omega_min=float(hydro.omega[0]), omega_max=float(hydro.omega[-1]))
-    ptos = [LinearDamper(DAMPING)] * 5
+    ptos = [ImpedanceCommand(damping=DAMPING)] * 5
     first = ArraySimulator(hydro, wave, DT)
     t0 = time.perf_counter()
     first.run(ptos, 10)
@@ -90,7 +90,7 @@ def bench_time_domain(repeat: int) -> None:
         sim.step(cmds)
     us_step = 1e6 * (time.perf_counter() - t0) / N_STEPS
     single = hydro.flap(0)
-    t_single = median_time(lambda: FlapSimulator(single, wave, DT), lambda s: s.run(LinearDamper(DAMPING), N_STEPS),
+    t_single = median_time(lambda: FlapSimulator(single, wave, DT), lambda s: s.run(ImpedanceCommand(damping=DAMPING), N_STEPS),
                            repeat)
     print(f"5-flap row, {N_STEPS} steps at {DT} s, {wave.omega.size} components, kernel "
           f"{kernel.pitch.shape[0]} samples x 5 x 5:")

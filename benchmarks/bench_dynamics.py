@@ -36,7 +36,8 @@ from oswec_ros.dynamics import OUTPUT_FIELDS, FlapSimulator, radiation_kernel
 from oswec_ros.dynamics.excitation import excitation_source
 from oswec_ros.hydro import get_hydro
 from oswec_ros.hydro.analytic import analytic_hydro
-from oswec_ros.pto import LinearDamper, pto_from_config
+from oswec_ros.control import Limits, controller_pto, pto_controller
+from oswec_ros.pto import ImpedanceCommand
 from oswec_ros.waves import irregular_wave, ramp
 
 N_STEPS, DT = 4000, 0.1
@@ -118,7 +119,7 @@ def device_case():
     dev = load_device(CONFIG_DIR / "devices" / "wecsim_oswec.yaml")
     hydro = get_hydro(dev)
     wave = irregular_wave(2.5, 8.0, seed=1, water_depth=dev.water_depth, ramp_time=100.0)
-    return dev, hydro, wave, pto_from_config(dev.pto, hydro)
+    return dev, hydro, wave, controller_pto(*pto_controller(dev.pto), hydro, DT, wave, Limits.of_pto(dev.pto))
 
 
 def main(repeat: int) -> None:
@@ -155,10 +156,10 @@ def main(repeat: int) -> None:
     asims = []
     ivp_repeat = max(1, repeat // 5)  # seconds per call: few repeats
     asims.extend(FlapSimulator(ahydro, awave, DT) for _ in range(ivp_repeat))
-    ta = alternating({"core": lambda: asims.pop().run(LinearDamper(ANALYTIC_DAMPING), N_STEPS),
+    ta = alternating({"core": lambda: asims.pop().run(ImpedanceCommand(damping=ANALYTIC_DAMPING), N_STEPS),
                       "ivp": solve_ivp_run(ahydro, awave, 1e-8)}, ivp_repeat)
     ivp = solve_ivp_run(ahydro, awave, 1e-8)()
-    apitch = FlapSimulator(ahydro, awave, DT).run(LinearDamper(ANALYTIC_DAMPING), N_STEPS)[:, 1]
+    apitch = FlapSimulator(ahydro, awave, DT).run(ImpedanceCommand(damping=ANALYTIC_DAMPING), N_STEPS)[:, 1]
     accuracy = np.max(np.abs(apitch - ivp.y[0])) / np.max(np.abs(ivp.y[0]))
 
     def ms(x):

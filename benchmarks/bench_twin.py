@@ -171,8 +171,6 @@ def node_python(device: Path, steps: int) -> None:
     the plant's SteppingPolicy, readers and frames and the controller's law stepped ``steps`` times,
     beside rclpy's own conversions of the same messages (serialise_message / deserialize_message,
     what publish and a take cost a node using message objects). Medians per step [us]."""
-    import math
-
     from rclpy.serialization import deserialize_message, serialize_message
 
     from oswec_interfaces.msg import FlapState, PtoCommand
@@ -181,7 +179,7 @@ def node_python(device: Path, steps: int) -> None:
     from oswec_ros.messages import command_from_msg, flap_motion, invalid_flap_state
     from oswec_ros.nodes.convert import FLAP_STATE, PTO_COMMAND, CommandMessage, RunGate, StepMessages
     from oswec_ros.nodes.wire import Reader
-    from oswec_ros.pto import pto_from_config
+    from oswec_ros.control import Limits, controller_pto, pto_controller
     from oswec_ros.stepping import SteppingPolicy
     from oswec_ros.waves import SeaAtSteps, irregular_wave
 
@@ -189,9 +187,10 @@ def node_python(device: Path, steps: int) -> None:
     hydro, run_id = get_hydro(dev), "0" * 32
     wave = irregular_wave(2.5, 8.0, seed=1, water_depth=dev.water_depth, ramp_time=100.0)
     policy = SteppingPolicy(hydro, wave, 0.1, steps, now=time.monotonic(), run_id=run_id, foreign={},
-                            torque_limit=math.inf, energy_flux=1e4, width=dev.flap.width, mode="lockstep",
+                            energy_flux=1e4, width=dev.flap.width, mode="lockstep",
                             command_timeout=2.0, fallback="zero")
-    writer, sea, gate, law = StepMessages(run_id, wave), SeaAtSteps(wave, 0.1), RunGate(run_id), pto_from_config(dev.pto, hydro)
+    writer, sea, gate, law = StepMessages(run_id, wave), SeaAtSteps(wave, 0.1), RunGate(run_id), \
+        controller_pto(*pto_controller(dev.pto), hydro, 0.1, wave, Limits.of_pto(dev.pto))
     answers, states, commands = CommandMessage(), Reader(FLAP_STATE), Reader(PTO_COMMAND)
     times: dict[str, list[int]] = {}
     clock = time.perf_counter_ns

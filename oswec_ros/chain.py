@@ -17,12 +17,14 @@ from typing import Callable
 import numpy as np
 import xarray as xr
 
-from .dynamics import OUTPUT_FIELDS, OUTPUT_UNITS, ExcitationSeries, FlapSimulator, RadiationKernel
+from .dynamics import OUTPUT_FIELDS, OUTPUT_UNITS, ExcitationSeries, RadiationKernel
 from .dynamics.excitation import elevation_series
+from .dynamics.plant import Plant
+from .frequency import optimal_passive_damping, passive_mean_power
 from .hydro.coefficients import HingeHydro
 from .power import PowerSummary, capture_factor, cumulative_energy, incident_energy_flux, max_abs, running_mean, summarize
 from .progress import Progress
-from .pto import PtoModel, optimal_passive_damping, passive_mean_power
+from .pto import Limits, PtoModel
 from .waves import WaveField
 
 _DESCRIPTIONS = {
@@ -143,12 +145,13 @@ def _elevation(wave, t, dt):
 
 
 def simulate(hydro: HingeHydro, wave: WaveField | ExcitationSeries | None, pto_model: PtoModel,
-             duration: float = 400.0, dt: float = 0.1, *, window_start: float | None = None,
-             drag: float = 0.0, pitch0: float = 0.0, pitch_rate0: float = 0.0,
+             duration: float = 400.0, dt: float = 0.1, *, limits: Limits | None = None,
+             window_start: float | None = None, drag: float = 0.0, pitch0: float = 0.0, pitch_rate0: float = 0.0,
              kernel: RadiationKernel | None = None, water_depth: float | None = None,
              rho: float | None = None, g: float | None = None, radiation: str = "convolution",
              progress: Progress | None = None) -> SimulationResult:
-    """Run ``duration`` [s] at step ``dt`` [s] under ``pto_model``; see :class:`FlapSimulator`.
+    """Run ``duration`` [s] at step ``dt`` [s] under ``pto_model`` on the :class:`Plant` of one flap
+    with the machine's ``limits`` (:class:`oswec_ros.pto.Limits`; default: none).
 
     ``window_start`` [s]: start of the window for the mean power (default: the
     wave's ramp time, i.e. the steady part). ``rho``/``g`` for the incident energy
@@ -159,14 +162,21 @@ def simulate(hydro: HingeHydro, wave: WaveField | ExcitationSeries | None, pto_m
     n_steps = int(round(duration / dt))
     if n_steps < 1 or abs(n_steps * dt - duration) > 1e-6 * dt:
         raise ValueError(f"duration ({duration} s) must be a positive multiple of dt ({dt} s)")
-    sim = FlapSimulator(hydro, wave, dt, pitch0=pitch0, pitch_rate0=pitch_rate0, drag=drag,
-                        kernel=kernel, water_depth=water_depth, radiation=radiation)
-    rows = np.empty((n_steps + 1, len(OUTPUT_FIELDS)))
-    rows[0] = sim.initial_row
-    _run(sim, pto_model, n_steps, progress, rows[1:])
-    return result_from_rows(rows, hydro, wave, dt, pto_name=pto_model.name, pto_gains=pto_model.gains,
+    plant = Plant(hydro, wave, dt, limits=limits, pitch0=pitch0, pitch_rate0=pitch_rate0, drag=drag,
+                  kernel=kernel, water_depth=water_depth, radiation=radiation)
+    rows = np.empty((n_steps + 1, 1, len(OUTPUT_FIELDS)))
+    rows[0] = plant.initial_rows
+    _run(plant, pto_model, n_steps, progress, rows[1:])
+    surge = plant.deferred_surge
+    return result_from_rows(rows[:, 0], hydro, wave, dt, pto_name=pto_model_name(pto_model),
+                            pto_gains={**getattr(pto_model, "gains", {}), **plant.limits[0].gains},
                             window_start=window_start, rho=rho, g=g, radiation=radiation,
-                            complete_rows=sim.deferred_surge and sim.deferred_surge.fill)
+                            complete_rows=surge and surge.fill)
+
+
+def pto_model_name(model) -> str:
+    """The name a run's summary gives its PTO law (a bare command: 'command')."""
+    return getattr(model, "name", "command")
 
 
 def result_from_rows(rows: np.ndarray, hydro: HingeHydro, wave: WaveField | ExcitationSeries | None,
@@ -208,13 +218,13 @@ def _col(name: str) -> int:
     return OUTPUT_FIELDS.index(name)
 
 
-def _run(sim: FlapSimulator, pto_model, n_steps: int, progress: Progress | None, out: np.ndarray) -> None:
+def _run(plant: Plant, pto_model, n_steps: int, progress: Progress | None, out: np.ndarray) -> None:
     if progress is None:
-        sim.run(pto_model, n_steps, out=out, surge=False)
+        plant.run([pto_model], n_steps, out=out, surge=False)
         return
     progress(0, n_steps, "time stepping")
-    sim.run(pto_model, n_steps, progress=lambda done: progress(done, n_steps, "time stepping"), out=out,
-            surge=False)
+    plant.run([pto_model], n_steps, progress=lambda done: progress(done, n_steps, "time stepping"), out=out,
+              surge=False)
 
 
 def _dataset(rows, wave, dt: float, summary: RunSummary, hydro: HingeHydro, radiation: str) -> xr.Dataset:

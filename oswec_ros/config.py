@@ -28,7 +28,6 @@ from typing import Any, Literal, Mapping, TypeVar, get_args, get_origin
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from .pto import PTO_KINDS
 from .waves import DISCRETISATIONS, SPECTRA
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
@@ -59,8 +58,11 @@ def resolve_data_path(path: str | Path) -> Path:
             return root / path
     return path
 
+#: the passive laws of the controller registry a device file's ``pto.kind`` names
+#: (:func:`oswec_ros.control.registry.pto_controller`; tests/test_schema.py checks the two agree)
+PTO_KINDS = ("damper", "spring_damper", "optimal_passive")
 #: the names of the registries, as the types of the fields that choose from them
-PtoKind = Literal[tuple(PTO_KINDS)]
+PtoKind = Literal[PTO_KINDS]
 SpectrumKind = Literal[tuple(SPECTRA)]
 DiscretisationKind = Literal[tuple(DISCRETISATIONS)]
 
@@ -157,14 +159,21 @@ class MassProperties(StrictModel):
     pitch_inertia_cog: float = Field(gt=0, description="pitch inertia about the centre of gravity [kg m^2]")
 
 
-class PtoConfig(StrictModel):
-    """Power take-off at the hinge: a law of :data:`oswec_ros.pto.PTO_KINDS` and its limits."""
+class PtoLaw(StrictModel):
+    """A device's PTO law: one of the passive laws of the controller registry
+    (:mod:`oswec_ros.control.registry`) and its gains."""
 
     kind: PtoKind = Field("damper", description="control law [-]")
     damping: float = Field(12000.0, ge=0, description="damping c [N m s/rad]")
     stiffness: float = Field(0.0, description="stiffness k (spring_damper) [N m/rad]")
+
+
+class PtoConfig(PtoLaw):
+    """Power take-off at the hinge: its law and the machine's limits (the plant applies them,
+    :class:`oswec_ros.pto.Limits`)."""
+
     torque_limit: float | None = Field(None, gt=0, description="saturation of the PTO torque [N m]")
-    stroke_limit: float | None = Field(None, gt=0, description="pitch end stop [rad]")
+    stroke_limit: float | None = Field(None, gt=0, lt=1.5707963267948966, description="pitch end stop [rad]")
 
 
 class HydroSettings(StrictModel):

@@ -154,15 +154,13 @@ class WidthResult:
 
 def evaluate_width(hydro, sea: SeaState, *, n_components: int = 200) -> WidthResult:
     """Frequency-domain mean power of a flap with the optimal passive PTO in the sea state."""
-    from .frequency import frequency_response
+    from .frequency import optimal_passive_damping, passive_mean_power
     from .power import capture_factor, capture_width, incident_energy_flux
-    from .pto import optimal_passive_damping
     from .waves import irregular_wave
 
     wave = irregular_wave(sea.hm0, sea.tp, n_components=n_components, water_depth=sea.depth, ramp_time=0.0)
     c = optimal_passive_damping(hydro, wave)
-    response = frequency_response(hydro, wave.omega, damping=c)
-    power = float(np.sum(0.5 * c * (wave.omega * np.abs(response) * wave.amplitude) ** 2))
+    power = passive_mean_power(hydro, wave, c)
     flux = incident_energy_flux(wave, water_depth=sea.depth, rho=hydro.rho, g=hydro.g)
     return WidthResult(width=hydro.flap_width, natural_period=hydro.natural_period, damping=c,
                        power=power, capture_width=capture_width(power, flux),

@@ -19,6 +19,7 @@ import numpy as np
 from .chain import RunSummary, result_from_rows
 from .dynamics import OUTPUT_FIELDS, StepOutput
 from .hydro.coefficients import HingeHydro
+from .pto import Limits
 from .waves import WaveField
 
 FAULTS = ("fallback", "late", "stale", "rejected", "refused")  # refused: the run was ended (why: examples)
@@ -135,6 +136,7 @@ class RunRecord:
     wall_end: float | None = None  # set when the last step is done (post-processing excluded)
     run_id: str = ""
     foreign: dict = field(default_factory=dict)  # topic -> foreign messages ignored (a node's RunGate)
+    limits: Limits = field(default_factory=Limits)  # the plant's, in the summary's gains as a headless run's
 
     def append(self, out: StepOutput) -> None:
         self.outputs.append(out)
@@ -151,7 +153,7 @@ class RunRecord:
 
     def result(self):
         return result_from_rows(self.rows(), self.hydro, self.wave, self.dt,
-                                pto_name=self.pto_name, pto_gains=self.pto_gains)
+                                pto_name=self.pto_name, pto_gains={**self.pto_gains, **self.limits.gains})
 
     def summary(self, complete: bool, result=None) -> TwinSummary:
         """The run's summary; ``result`` (from :meth:`result`) is reused when given."""

@@ -1,8 +1,8 @@
 """The twin's stepping policy: when the flaps step, with which PTO commands, and what is a fault (no ROS).
 
-:class:`SteppingPolicy` owns one run's plant, a :class:`oswec_ros.dynamics.FlapSimulator` (one
-flap) or an :class:`oswec_ros.array.ArraySimulator` (an array: N coupled flaps, each with its own
-controller), and a :class:`oswec_ros.run.RunRecord` per flap. Its inputs are the events the
+:class:`SteppingPolicy` owns one run's plant, a :class:`oswec_ros.dynamics.plant.Plant` (one flap,
+or an array: N coupled flaps, each with its own controller), and a :class:`oswec_ros.run.RunRecord`
+per flap. Its inputs are the events the
 flap_dynamics node sees: a PTO command for a flap arrived (:meth:`SteppingPolicy.on_command`),
 a timer tick (:meth:`SteppingPolicy.on_tick`, with which flaps have a controller connected).
 Wall time [s] comes in as an argument, so tests drive it by hand. Each input answers with the
@@ -26,7 +26,8 @@ Modes
 Fallback ``zero`` is no PTO torque, ``hold`` the last command applied. Commands
 with invalid gains are counted as *rejected*, commands for another step as
 *stale*; both are ignored. A controller that comes back rejoins at the next step.
-Every command is clipped to the plant's ``torque_limit`` (the PTO machine's, if set).
+The plant applies the PTO machine's limits to every command (``limits``: the torque limit and
+the end stop, :class:`oswec_ros.pto.Limits`), as in a headless run.
 A second command for a step that already has one means two controllers command the
 flap at once: the run ends there, counted *refused* and incomplete, rather than let
 them race (:meth:`SteppingPolicy.refuse` ends a run so for any reason).
@@ -38,19 +39,19 @@ The policy is also the plant's power meter: :attr:`SteppingPolicy.reading` is th
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
 from .array.coefficients import ArrayHydro
 from .array.run import ArrayResult, array_result
-from .array.simulator import ArraySimulator
 from .chain import SimulationResult
-from .dynamics import FlapSimulator, StepOutput
+from .dynamics import StepOutput
+from .dynamics.plant import Plant
 from .hydro.coefficients import HingeHydro
 from .power import PowerMeter, PowerReading, meter_reading
-from .pto import ImpedanceCommand
+from .pto import ImpedanceCommand, Limits
 from .run import RunRecord, TwinSummary, array_twin_summary
 from .waves import WaveField
 
@@ -83,56 +84,38 @@ class Advance:
         return self.commands[0]
 
 
-class _OneFlap:
-    """A :class:`FlapSimulator` seen as a plant of one flap (the array simulator's interface)."""
-
-    n_flaps = 1
-
-    def __init__(self, hydro: HingeHydro, wave: WaveField, dt: float):
-        self.sim, self.dt, self.flaps = FlapSimulator(hydro, wave, dt), dt, (hydro,)
-
-    @property
-    def step_index(self) -> int:
-        return self.sim.step_index
-
-    @property
-    def output(self) -> tuple[StepOutput]:
-        return (self.sim.output,)
-
-    def step(self, commands: Sequence[ImpedanceCommand]) -> tuple[StepOutput]:
-        return (self.sim.step(commands[0]),)
-
-
 class SteppingPolicy:
     """One twin run's stepping and fault policy; starts at wall time ``now`` [s] at step 0.
 
     hydro: a :class:`HingeHydro` (one flap) or an :class:`ArrayHydro` (N flaps); wave, dt [s]:
     the simulation; n_steps: run length [-]; mode: 'lockstep' | 'realtime'; command_timeout [s]
     of wall time; fallback: 'zero' | 'hold'; run_id: the run's id; foreign: the node's live count
-    of other runs' messages (topic -> n), reported in the summary; torque_limit [N m]: the
-    plant's (inf: none); energy_flux [W/m] and width [m]: the incident flux and flap width of
-    the power meters' capture figures. Flaps are numbered from 0 here (1 in topic names).
+    of other runs' messages (topic -> n), reported in the summary; limits: the PTO machine's
+    (:class:`oswec_ros.pto.Limits`, one or one per flap; the plant applies them); energy_flux
+    [W/m] and width [m]: the incident flux and flap width of the power meters' capture figures.
+    Flaps are numbered from 0 here (1 in topic names).
     """
 
     def __init__(self, hydro: HingeHydro | ArrayHydro, wave: WaveField, dt: float, n_steps: int, *, now: float,
                  mode: str = "lockstep", command_timeout: float = 2.0, fallback: str = "zero",
-                 run_id: str = "", foreign: dict | None = None, torque_limit: float = math.inf,
+                 run_id: str = "", foreign: dict | None = None, limits: Limits | Sequence[Limits] | None = None,
                  energy_flux: float = math.nan, width: float = math.nan):
         if mode not in MODES:
             raise ValueError(f"stepping mode must be one of {', '.join(MODES)}, got {mode!r}")
         if fallback not in FALLBACKS:
             raise ValueError(f"fallback must be one of {', '.join(FALLBACKS)}, got {fallback!r}")
         self.array = hydro if isinstance(hydro, ArrayHydro) else None
-        self.sim = ArraySimulator(hydro, wave, dt) if self.array is not None else _OneFlap(hydro, wave, dt)
+        self.sim = Plant(hydro, wave, dt, limits=limits)
         self.n_flaps = self.sim.n_flaps
-        self.records = [RunRecord(h, wave, dt, mode=mode, run_id=run_id) for h in self.sim.flaps]
+        self.records = [RunRecord(h, wave, dt, mode=mode, run_id=run_id, limits=lim)
+                        for h, lim in zip(self.sim.flaps, self.sim.limits)]
         self.record = self.records[0]  # the run's: the stepping faults of a single flap
         for r in self.records if foreign is not None else ():
             r.foreign = foreign  # the node's gate keeps counting into it
-        self.torque_limit, self.flux, self.width = torque_limit, energy_flux, width
+        self.flux, self.width = energy_flux, width
         self.meters = [PowerMeter() for _ in range(self.n_flaps)]
         self.readings: list[PowerReading] = [None] * self.n_flaps
-        self._append(self.sim.output)
+        self._append(self.sim.outputs)
         self.n_steps, self.mode = n_steps, mode
         self.command_timeout, self.fallback_kind = command_timeout, fallback
         self.finished = False
@@ -146,12 +129,12 @@ class SteppingPolicy:
     @property
     def outputs(self) -> tuple[StepOutput, ...]:
         """The current state of every flap (at start: step 0, to publish before any command)."""
-        return self.sim.output
+        return self.sim.outputs
 
     @property
     def output(self) -> StepOutput:
         """Flap 1's current state (the single flap's)."""
-        return self.sim.output[0]
+        return self.sim.outputs[0]
 
     @property
     def reading(self) -> PowerReading:
@@ -163,7 +146,7 @@ class SteppingPolicy:
         construction (building the simulator can take seconds on a loaded machine). Returns them."""
         self.waiting_since = now
         self.last_heard = [now] * self.n_flaps
-        return self.sim.output
+        return self.sim.outputs
 
     @property
     def steps_per_tick(self) -> int:
@@ -274,9 +257,6 @@ class SteppingPolicy:
             self.readings[i] = meter_reading(self.meters[i], out.t, out.power, flux=self.flux, width=self.width)
 
     def _advance(self, commands: list, now: float, fallback: str = "") -> Advance:
-        if self.torque_limit < math.inf:
-            commands = [replace(c, torque_limit=self.torque_limit) if c.torque_limit > self.torque_limit else c
-                        for c in commands]
         commands = tuple(commands)
         outputs = self.sim.step(commands)
         self.last_commands = list(commands)

@@ -127,7 +127,7 @@ def test_design_lists():
 
 def test_frequency_domain_power_of_a_regular_wave():
     """One component: P = c w^2 |X a|^2 / (2 |i w (Z_i + c)|^2), the closed form of a damped oscillator."""
-    from oswec_ros.frequency import intrinsic_impedance
+    from oswec_ros.frequency import intrinsic_impedance, passive_mean_power
     from oswec_ros.waves import regular_wave
 
     h = analytic_hydro()
@@ -135,7 +135,7 @@ def test_frequency_domain_power_of_a_regular_wave():
     w = 2 * np.pi / 8.0
     x = abs(h.excitation_at(w)[()])
     expected = 0.5 * c * (x * 1.0 / abs(intrinsic_impedance(h, w) + c)) ** 2
-    assert S.frequency_domain_power(h, wave, c) == pytest.approx(expected, rel=1e-12)
+    assert passive_mean_power(h, wave, c) == pytest.approx(expected, rel=1e-12)
 
 
 def test_components_above_the_hydro_band_are_dropped_not_the_flux():

@@ -21,14 +21,15 @@ import pytest
 from oswec_ros.array.bem import array_from_dataset, dof_name, run_array_bem
 from oswec_ros.array.coefficients import ArrayHydro
 from oswec_ros.array.database import get_array_hydro, with_array_attrs
-from oswec_ros.array.interaction import array_mean_power, array_response, interaction_factor, isolated_mean_power
+from oswec_ros.array.interaction import array_mean_power, array_response, interaction_factor
 from oswec_ros.array.layout import FlapArray, load_array, row_positions, single_flap_array
 from oswec_ros.array.run import simulate_array
 from oswec_ros.array.simulator import ArraySimulator
 from oswec_ros.config import CONFIG_DIR, ConfigError, load_device
 from oswec_ros.dynamics import OUTPUT_FIELDS, FlapSimulator
 from oswec_ros.hydro import get_hydro
-from oswec_ros.pto import ImpedanceCommand, LinearDamper, TorqueLimit
+from oswec_ros.frequency import passive_mean_power
+from oswec_ros.pto import ImpedanceCommand
 from oswec_ros.waves import group_velocity, irregular_wave, regular_wave
 
 DEVICES = CONFIG_DIR / "devices"
@@ -228,7 +229,7 @@ def same_to_roundoff(actual, desired, err_msg=""):
     np.testing.assert_array_less(np.max(np.abs(actual - desired), axis=0), 1e-12 * scale + 1e-300, err_msg=err_msg)
 
 
-@pytest.mark.parametrize("pto", [LinearDamper(1.2e7), TorqueLimit(LinearDamper(3e7), 2.0e6)], ids=["damper", "limit"])
+@pytest.mark.parametrize("pto", [ImpedanceCommand(damping=1.2e7), ImpedanceCommand(damping=3e7, torque_limit=2.0e6)], ids=["damper", "limit"])
 def test_one_flap_is_the_single_flap_to_roundoff(wecsim, pto):
     wave = irregular_wave(2.5, 8.0, seed=1, water_depth=wecsim.water_depth, ramp_time=50.0)
     single = FlapSimulator(wecsim, wave, 0.1)
@@ -256,8 +257,8 @@ def test_one_flap_simulate_equals_chain(wecsim):
     from oswec_ros.chain import simulate
 
     wave = irregular_wave(2.0, 9.0, seed=4, water_depth=wecsim.water_depth, ramp_time=40.0)
-    ref = simulate(wecsim, wave, LinearDamper(1e7), 300.0, 0.1)
-    res = simulate_array(ArrayHydro.from_hinge(wecsim), wave, [LinearDamper(1e7)], 300.0, 0.1)
+    ref = simulate(wecsim, wave, ImpedanceCommand(damping=1e7), 300.0, 0.1)
+    res = simulate_array(ArrayHydro.from_hinge(wecsim), wave, [ImpedanceCommand(damping=1e7)], 300.0, 0.1)
     flap = res.dataset.sel(flap=1)
     for name in ref.dataset.data_vars:
         same_to_roundoff(flap[name].values, ref.dataset[name].values, err_msg=name)
@@ -271,7 +272,7 @@ def test_energy_balance_of_the_array(pair):
     _, h, _ = pair
     wave = irregular_wave(2.0, 8.0, seed=2, n_components=150, water_depth=h.water_depth, ramp_time=40.0,
                           omega_max=3.5)
-    ptos = [LinearDamper(8e6), TorqueLimit(LinearDamper(2e7), 1.5e6)]
+    ptos = [ImpedanceCommand(damping=8e6), ImpedanceCommand(damping=2e7, torque_limit=1.5e6)]
     sim = ArraySimulator(h, wave, 0.1)
     rows = np.concatenate([sim.initial_rows[None], sim.run(ptos, 3000)])
     t = rows[:, 0, 0]
@@ -311,7 +312,7 @@ def test_coupled_time_domain_matches_frequency_domain(pair):
     b = np.array([[ogilvie_damping(t, sim.kernel.pitch[:, i, j], w) for j in range(2)] for i in range(2)]).transpose(2, 0, 1)
     same = dataclasses.replace(h, omega=w[0] * np.array([0.999, 1.0, 1.001]), added_mass=np.repeat(a, 3, 0),
                                radiation_damping=np.repeat(b, 3, 0), excitation=np.repeat(h.excitation_at(w)[:, None], 3, 0))
-    rows = sim.run([LinearDamper(ci) for ci in c], 6000)
+    rows = sim.run([ImpedanceCommand(damping=ci) for ci in c], 6000)
     rao = array_response(same, w, damping=c)[0] * wave.amplitude[0] * np.exp(1j * wave.phase[0])
     time = rows[:, 0, 0]
     late = time > 200.0
@@ -330,7 +331,7 @@ def test_q_of_one_flap_is_one(wecsim):
     wave = irregular_wave(2.0, 8.0, water_depth=wecsim.water_depth)
     r = interaction_factor(ArrayHydro.from_hinge(wecsim), wecsim, wave)
     assert r.q == pytest.approx(1.0, rel=1e-12)
-    assert r.power[0] == pytest.approx(isolated_mean_power(wecsim, wave, r.damping[0]), rel=1e-12)
+    assert r.power[0] == pytest.approx(passive_mean_power(wecsim, wave, r.damping[0]), rel=1e-12)
     assert array_mean_power(ArrayHydro.from_hinge(wecsim), wave, r.damping)[0] > 0
 
 
@@ -360,15 +361,25 @@ def test_each_flap_its_own_controller(pair):
     """One Controller instance per flap through ControllerPto (asked every step, each with its own flap's
     observation): the same numbers as the compiled batch run of the same dampers; instances stay apart."""
     from oswec_ros.control.adapter import ControllerPto, plant_description
-    from oswec_ros.control.passive import PassiveDamper
+    from oswec_ros.control.base import Controller
+
+    class AskedDamper(Controller):  # no fixed command: the plant asks it every step
+        name = "asked_damper"
+
+        def __init__(self, damping):
+            super().__init__()
+            self.damping = damping
+
+        def command(self, obs):
+            return ImpedanceCommand(damping=self.damping)
 
     _, h, _ = pair
     wave = irregular_wave(1.5, 8.0, seed=5, n_components=100, water_depth=h.water_depth, ramp_time=30.0,
                           omega_max=3.5)
     dampings = (6e6, 1.5e7)
-    ptos = [ControllerPto(PassiveDamper(damping=c), plant_description(h.flap(i), 0.1)) for i, c in enumerate(dampings)]
+    ptos = [ControllerPto(AskedDamper(c), plant_description(h.flap(i), 0.1)) for i, c in enumerate(dampings)]
     rows = ArraySimulator(h, wave, 0.1).run(ptos, 600)
-    np.testing.assert_array_equal(rows, ArraySimulator(h, wave, 0.1).run([LinearDamper(c) for c in dampings], 600))
+    np.testing.assert_array_equal(rows, ArraySimulator(h, wave, 0.1).run([ImpedanceCommand(damping=c) for c in dampings], 600))
     assert [len(p.step_times) for p in ptos] == [600, 600] and ptos[0].controller is not ptos[1].controller
 
 

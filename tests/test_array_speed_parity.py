@@ -23,7 +23,7 @@ from oswec_ros.array.simulator import ArraySimulator
 from oswec_ros.config import CONFIG_DIR, load_device
 from oswec_ros.dynamics import OUTPUT_FIELDS
 from oswec_ros.hydro import get_hydro
-from oswec_ros.pto import ImpedanceCommand, LinearDamper, TorqueLimit
+from oswec_ros.pto import ImpedanceCommand
 from oswec_ros.waves import irregular_wave
 
 COL = {name: i for i, name in enumerate(OUTPUT_FIELDS)}
@@ -67,8 +67,8 @@ def coupled_row(n: int, ratio: float = 0.35, spacing: float = 12.0) -> ArrayHydr
 
 def laws(n: int):
     """Different dampers, one of them torque-limited (the coupled sweeps)."""
-    out = [LinearDamper(6e6 + 3e6 * k) for k in range(n)]
-    out[1] = TorqueLimit(LinearDamper(2.5e7), 1.5e6)
+    out = [ImpedanceCommand(damping=6e6 + 3e6 * k) for k in range(n)]
+    out[1] = ImpedanceCommand(damping=2.5e7, torque_limit=1.5e6)
     return out
 
 
@@ -122,7 +122,7 @@ def test_step_api_is_the_batch_run(run):
     h = sim.hydro
     wave = sim.wave
     stepper = ArraySimulator(h, wave, 0.1, pitch_rate0=0.01)
-    cmds = [law.fixed_command(wave) for law in laws(n)]
+    cmds = laws(n)
     stepped = np.array([[[o.t, *dataclasses.astuple(o)[2:]] for o in stepper.step(cmds)] for _ in range(300)])
     np.testing.assert_array_equal(stepped, rows[1:301])
 

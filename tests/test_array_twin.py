@@ -92,13 +92,14 @@ def test_the_policy_steps_the_array_as_the_headless_run_does(pair):
     """Lockstep through the policy, each flap's law asked with its own state = simulate_array."""
     array, hydro, _ = pair
     sea, n = wave(hydro), 200
-    laws = array_ptos(array, hydro)
-    p = SteppingPolicy(hydro, sea, DT, n, now=0.0)
+    laws, limits = array_ptos(array, hydro, DT, sea)
+    p = SteppingPolicy(hydro, sea, DT, n, now=0.0, limits=limits)
     for k in range(n):
         for i, (law, state) in enumerate(zip(laws, p.outputs)):
             p.on_command(k, law.command(state, sea), 0.0, law.name, law.gains, flap=i)
     result, summary = p.outcome()
-    headless = simulate_array(hydro, sea, array_ptos(array, hydro), n * DT, DT)
+    laws, limits = array_ptos(array, hydro, DT, sea)
+    headless = simulate_array(hydro, sea, laws, n * DT, DT, limits=limits)
     for twin_flap, ref in zip(result.flaps, headless.flaps):
         np.testing.assert_allclose(twin_flap.dataset["pitch"].values, ref.dataset["pitch"].values, rtol=0, atol=1e-12)
     assert summary.total_mean_power == pytest.approx(headless.total_mean_power, rel=1e-12)

@@ -16,7 +16,8 @@ from oswec_ros.config import CONFIG_DIR
 from oswec_ros.dynamics import OUTPUT_FIELDS
 from oswec_ros.frequency import frequency_response, intrinsic_impedance
 from oswec_ros.hydro.analytic import analytic_hydro
-from oswec_ros.pto import LinearDamper, OptimalPassiveDamper
+from oswec_ros.control import Limits, controller_pto
+from oswec_ros.pto import ImpedanceCommand
 from oswec_ros.run import TwinSummary
 from oswec_ros.waves import group_velocity, irregular_wave, regular_wave
 
@@ -26,7 +27,7 @@ DEVICE = CONFIG_DIR / "devices" / "wecsim_oswec.yaml"
 
 def test_regular_run_dataset_and_summary():
     c, h, period = 5e6, 2.0, 8.0
-    result = simulate(HYDRO, regular_wave(h, period, ramp_time=48.0, water_depth=10.9), LinearDamper(c), 400.0)
+    result = simulate(HYDRO, regular_wave(h, period, ramp_time=48.0, water_depth=10.9), ImpedanceCommand(damping=c), 400.0)
     ds, s = result.dataset, result.summary
     assert ds.sizes["time"] == 4001 and float(ds.time[-1]) == pytest.approx(400.0)
     for name in OUTPUT_FIELDS[1:] + ("power_mean", "energy", "capture_factor_step", "elevation"):
@@ -55,8 +56,9 @@ def test_optimal_passive_capture_factor_matches_an_optimal_passive_run():
     = 300 s, so the cross terms between components average out of the time-domain mean."""
     wave = irregular_wave(1.0, 6.0, seed=4, n_components=150, omega_min=0.3, omega_max=0.3 + math.pi,
                           ramp_time=40.0, water_depth=10.9)
-    study = simulate(HYDRO, wave, LinearDamper(12000.0), 340.0).summary
-    best = simulate(HYDRO, wave, OptimalPassiveDamper(HYDRO), 340.0).summary
+    study = simulate(HYDRO, wave, controller_pto("damper", {"damping": 12000.0}, HYDRO, 0.1, wave, Limits()),
+                     340.0).summary
+    best = simulate(HYDRO, wave, controller_pto("optimal_passive", {}, HYDRO, 0.1, wave, Limits()), 340.0).summary
     assert study.power.capture_factor < 0.01 * best.power.capture_factor  # the estimate is needed
     assert study.optimal_passive_capture_factor == pytest.approx(best.power.capture_factor, rel=0.02)
     assert best.optimal_passive_capture_factor == study.optimal_passive_capture_factor  # a property of the sea
@@ -64,12 +66,12 @@ def test_optimal_passive_capture_factor_matches_an_optimal_passive_run():
                        steps_per_second=1.0, faults={}, fault_examples={})
     assert (f"capture factor {100 * study.power.capture_factor:.4g} % (with its optimal passive damping: "
             f"{100 * study.optimal_passive_capture_factor:.3g} %)") in twin.text()
-    assert math.isnan(simulate(HYDRO, None, LinearDamper(12000.0), 10.0).summary.optimal_passive_capture_factor)
+    assert math.isnan(simulate(HYDRO, None, ImpedanceCommand(damping=12000.0), 10.0).summary.optimal_passive_capture_factor)
 
 
 def test_netcdf_round_trip(tmp_path):
-    result = simulate(HYDRO, irregular_wave(1.5, 6.0, seed=2, water_depth=10.9, ramp_time=20.0,
-                                            n_components=100), LinearDamper(3e6), 60.0)
+    wave = irregular_wave(1.5, 6.0, seed=2, water_depth=10.9, ramp_time=20.0, n_components=100)
+    result = simulate(HYDRO, wave, controller_pto("damper", {"damping": 3e6}, HYDRO, 0.1, wave, Limits()), 60.0)
     result.to_netcdf(tmp_path / "run.nc")
     back = xr.load_dataset(tmp_path / "run.nc")
     xr.testing.assert_allclose(back, result.dataset)
@@ -79,7 +81,7 @@ def test_netcdf_round_trip(tmp_path):
 
 def test_duration_must_be_a_multiple_of_dt():
     with pytest.raises(ValueError, match="multiple of dt"):
-        simulate(HYDRO, regular_wave(1.0, 8.0, water_depth=10.9), LinearDamper(), 10.05, 0.1)
+        simulate(HYDRO, regular_wave(1.0, 8.0, water_depth=10.9), ImpedanceCommand(damping=12000.0), 10.05, 0.1)
 
 
 # ----------------------------------------------------------------- the CLI

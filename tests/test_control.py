@@ -23,7 +23,7 @@ DT = 0.1
 
 def _run(hydro, wave, spec, params=None, limits=None, duration=300.0):
     pto = ControllerPto(load_controller(spec, params), plant_description(hydro, DT, limits=limits, sea_state=wave))
-    return simulate(hydro, wave, pto, duration, DT, water_depth=hydro.water_depth), pto
+    return simulate(hydro, wave, pto, duration, DT, limits=limits, water_depth=hydro.water_depth), pto
 
 
 def test_reactive_reaches_the_unconstrained_limit_in_regular_waves():

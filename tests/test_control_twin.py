@@ -231,12 +231,12 @@ def test_the_scorecard_runs_through_the_recorded_lockstep_twin_with_the_headless
 
 
 def test_set_values_read_numbers_as_python_does():
-    """`--set pto_controller.pto.torque_limit=2e6` is a number (YAML 1.1 alone reads a string)."""
+    """`--set /**.torque_limit=2e6` is a number (YAML 1.1 alone reads a string)."""
     from oswec_ros.commands.twin import DEFAULT_CONFIG
     from oswec_ros.nodes.launch import TwinConfig, TwinError
 
-    data = TwinConfig(DEFAULT_CONFIG, ["pto_controller.pto.torque_limit=2e6", "flap_dynamics.wait_for=[a, b]"]).parameters()
-    assert data["pto_controller"]["ros__parameters"]["pto"]["torque_limit"] == 2.0e6
+    data = TwinConfig(DEFAULT_CONFIG, ["/**.torque_limit=2e6", "flap_dynamics.wait_for=[a, b]"]).parameters()
+    assert data["/**"]["ros__parameters"]["torque_limit"] == 2.0e6
     assert data["flap_dynamics"]["ros__parameters"]["wait_for"] == ["a", "b"]
     with pytest.raises(TwinError, match="neither a number nor valid YAML"):
         TwinConfig(DEFAULT_CONFIG, ["flap_dynamics.duration=[1"]).parameters()

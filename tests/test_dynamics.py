@@ -9,7 +9,8 @@ import pytest
 from oswec_ros.dynamics import OUTPUT_FIELDS, FlapSimulator, excitation_from_elevation, radiation_kernel
 from oswec_ros.frequency import frequency_response
 from oswec_ros.hydro.analytic import analytic_hydro, analytic_kernel
-from oswec_ros.pto import LinearDamper, ImpedanceCommand, SpringDamper, StrokeLimit, TorqueLimit
+from oswec_ros.dynamics.plant import Plant
+from oswec_ros.pto import ImpedanceCommand, Limits
 from oswec_ros.waves import regular_wave, wave_from_elevation, wave_from_spectrum, pierson_moskowitz
 
 PARAMS = dict(inertia=5.0e6, added_mass_inf=17.0e6, stiffness=6.44e6, radiation_gain=40.0e6,
@@ -54,8 +55,8 @@ def test_state_space_fit_recovers_the_second_order_model():
 @pytest.mark.parametrize("period", [4.0, 8.0, 12.0])
 def test_state_space_radiation_matches_the_convolution(period):
     omega, wave = 2 * math.pi / period, regular_wave(2.5, period, ramp_time=60.0, water_depth=10.9)
-    conv = run(wave, LinearDamper(1e7), 3000)
-    ss = run(wave, LinearDamper(1e7), 3000, radiation="state_space")
+    conv = run(wave, ImpedanceCommand(damping=1e7), 3000)
+    ss = run(wave, ImpedanceCommand(damping=1e7), 3000, radiation="state_space")
     amplitudes = [steady_amplitude(r[:, 0], r[:, COL["pitch"]], omega, 150.0) for r in (conv, ss)]
     assert amplitudes[1] == pytest.approx(amplitudes[0], rel=0.015)
 
@@ -82,7 +83,7 @@ def test_kernel_matches_closed_form():
 def test_regular_wave_amplitude_and_power_match_frequency_domain(period):
     """Steady amplitude and mean power within 1 % of the frequency-domain response."""
     omega, amp, c = 2 * math.pi / period, 1.25, 1.0e7
-    rows = run(regular_wave(2 * amp, period, ramp_time=60.0, water_depth=10.9), LinearDamper(c), 4000)
+    rows = run(regular_wave(2 * amp, period, ramp_time=60.0, water_depth=10.9), ImpedanceCommand(damping=c), 4000)
     t = rows[:, 0]
     rao = abs(exact_pitch_rao(omega, damping=c)) * amp
     assert steady_amplitude(t, rows[:, COL["pitch"]], omega, 200.0) == pytest.approx(rao, rel=0.01)
@@ -104,23 +105,25 @@ def test_step_and_batch_agree(radiation):
     sim = FlapSimulator(HYDRO, wave, 0.1, radiation=radiation)
     outputs = [sim.step(ImpedanceCommand(damping=2e6)) for _ in range(2500)]  # crosses a chunk boundary
     stepped = np.array([[getattr(out, f) for f in OUTPUT_FIELDS] for out in outputs])
-    batch = FlapSimulator(HYDRO, wave, 0.1, radiation=radiation).run(LinearDamper(2e6), 2500)
+    batch = FlapSimulator(HYDRO, wave, 0.1, radiation=radiation).run(ImpedanceCommand(damping=2e6), 2500)
     scale = np.max(np.abs(batch), axis=0) + 1e-300
     assert np.max(np.abs(stepped - batch) / scale) < 1e-12
 
 
 def test_stateful_law_batch_equals_step_api():
+    """The plant's end stop makes the damper state-dependent: the batch run asks every step, as the step API."""
     wave = regular_wave(3.0, 9.0, ramp_time=20.0, water_depth=10.9)
-    law = StrokeLimit(LinearDamper(1e6), stroke=0.15, stop_stiffness=5e7, stop_damping=1e7)
-    batch = FlapSimulator(HYDRO, wave, 0.1).run(law, 1500)
-    sim = FlapSimulator(HYDRO, wave, 0.1)
+    law, limits = ImpedanceCommand(damping=1e6), Limits(stroke_limit=0.15)
+    batch = Plant(HYDRO, wave, 0.1, limits=limits).run([law], 1500)[:, 0]
+    plant = Plant(HYDRO, wave, 0.1, limits=limits)
     for k in range(1500):
-        out = sim.step(law.command(sim.state, wave))
+        out, = plant.step([law])
     assert out.pitch == batch[-1, COL["pitch"]] and out.power == batch[-1, COL["power"]]
+    assert np.max(np.abs(batch[:, COL["pitch"]])) > 0.15  # the stop acted
 
 
 def test_torque_total_is_inertia_times_acceleration():
-    rows = run(regular_wave(2.0, 6.0, ramp_time=20.0, water_depth=10.9), LinearDamper(5e6), 600, drag=1e6)
+    rows = run(regular_wave(2.0, 6.0, ramp_time=20.0, water_depth=10.9), ImpedanceCommand(damping=5e6), 600, drag=1e6)
     np.testing.assert_allclose(rows[:, COL["torque_total"]], PARAMS["inertia"] * rows[:, COL["pitch_acc"]],
                                rtol=1e-9, atol=1e-6 * np.max(np.abs(rows[:, COL["torque_total"]])))
 
@@ -176,7 +179,7 @@ def test_energy_balance(drag):
     """Excitation work = PTO energy + radiated energy + drag losses + change of stored energy, within 1 %."""
     wave = wave_from_spectrum(lambda w: pierson_moskowitz(w, 2.5, 8.0), 0.3, 3.0, seed=3, n_components=120,
                               ramp_time=50.0, water_depth=10.9)
-    rows = run(wave, LinearDamper(8e6), 3000, drag=drag)
+    rows = run(wave, ImpedanceCommand(damping=8e6), 3000, drag=drag)
     t = rows[:, 0]
     excitation = work(rows, "torque_excitation", t)
     radiated = -work(rows, "torque_radiation", t)
@@ -195,15 +198,15 @@ def test_irregular_pitch_variance_matches_spectral_estimate():
     wave = wave_from_spectrum(lambda w: pierson_moskowitz(w, 2.0, 8.0), 0.3, 0.3 + 90 * dw, seed=7,
                               n_components=90, ramp_time=60.0, water_depth=10.9)
     c = 6e6
-    rows = run(wave, LinearDamper(c), 4000)
+    rows = run(wave, ImpedanceCommand(damping=c), 4000)
     sel = rows[:, 0] > 200.0
     spectral = np.sum(0.5 * wave.amplitude**2 * np.abs(exact_pitch_rao(wave.omega, damping=c)) ** 2)
     assert np.var(rows[sel, COL["pitch"]]) == pytest.approx(spectral, rel=0.02)
 
 
 def test_linearity_twice_the_height_twice_the_response():
-    small = run(regular_wave(1.0, 7.0, ramp_time=30.0, water_depth=10.9), LinearDamper(4e6), 1500)
-    large = run(regular_wave(2.0, 7.0, ramp_time=30.0, water_depth=10.9), LinearDamper(4e6), 1500)
+    small = run(regular_wave(1.0, 7.0, ramp_time=30.0, water_depth=10.9), ImpedanceCommand(damping=4e6), 1500)
+    large = run(regular_wave(2.0, 7.0, ramp_time=30.0, water_depth=10.9), ImpedanceCommand(damping=4e6), 1500)
     for name in ("pitch", "pitch_rate", "torque_radiation", "force_surge_total"):
         np.testing.assert_allclose(large[:, COL[name]], 2 * small[:, COL[name]], rtol=1e-9,
                                    atol=1e-12 * np.max(np.abs(large[:, COL[name]])))
@@ -214,8 +217,8 @@ def test_time_step_independence():
     """dt = 0.05 s and 0.1 s give the same steady response within 0.5 %."""
     omega = 2 * math.pi / 6.0
     wave = regular_wave(2.0, 6.0, ramp_time=60.0, water_depth=10.9)
-    coarse = run(wave, SpringDamper(5e6, -1e6), 3000, dt=0.1)
-    fine = run(wave, SpringDamper(5e6, -1e6), 6000, dt=0.05)
+    coarse = run(wave, ImpedanceCommand(damping=5e6, stiffness=-1e6), 3000, dt=0.1)
+    fine = run(wave, ImpedanceCommand(damping=5e6, stiffness=-1e6), 6000, dt=0.05)
     a_coarse = steady_amplitude(coarse[:, 0], coarse[:, COL["pitch"]], omega, 150.0)
     a_fine = steady_amplitude(fine[:, 0], fine[:, COL["pitch"]], omega, 150.0)
     assert a_coarse == pytest.approx(a_fine, rel=0.005)
@@ -225,7 +228,7 @@ def test_time_step_independence():
 def test_quadratic_drag_matches_harmonic_balance():
     """Regular wave with drag d v|v|: amplitude vs the equivalent linear damping 8 d w |Theta| / (3 pi)."""
     omega, amp, d = 2 * math.pi / 8.0, 1.5, 2e7
-    rows = run(regular_wave(2 * amp, 8.0, ramp_time=60.0, water_depth=10.9), LinearDamper(1e6), 4000, drag=d)
+    rows = run(regular_wave(2 * amp, 8.0, ramp_time=60.0, water_depth=10.9), ImpedanceCommand(damping=1e6), 4000, drag=d)
     theta = abs(exact_pitch_rao(omega, damping=1e6)) * amp
     for _ in range(50):  # fixed point of the Lorentz linearisation
         theta = abs(exact_pitch_rao(omega, damping=1e6 + 8 * d * omega * theta / (3 * math.pi))) * amp
@@ -235,22 +238,22 @@ def test_quadratic_drag_matches_harmonic_balance():
 
 def test_torque_limit_saturates_inside_the_step():
     wave = regular_wave(2.5, 8.0, ramp_time=30.0, water_depth=10.9)
-    free = run(wave, LinearDamper(2e7), 2000)
+    free = run(wave, ImpedanceCommand(damping=2e7), 2000)
     peak = np.max(np.abs(free[:, COL["torque_pto"]]))
-    limited = run(wave, TorqueLimit(LinearDamper(2e7), 0.5 * peak), 2000)
+    limited = run(wave, ImpedanceCommand(damping=2e7, torque_limit=0.5 * peak), 2000)
     assert np.max(np.abs(limited[:, COL["torque_pto"]])) == pytest.approx(0.5 * peak, rel=1e-12)
     assert np.trapezoid(limited[:, COL["power"]]) < np.trapezoid(free[:, COL["power"]])
-    loose = run(wave, TorqueLimit(LinearDamper(2e7), 2 * peak), 2000)
+    loose = run(wave, ImpedanceCommand(damping=2e7, torque_limit=2 * peak), 2000)
     np.testing.assert_array_equal(loose, free)
 
 
 def test_stroke_limit_bounds_the_pitch():
     wave = regular_wave(3.0, 10.0, ramp_time=30.0, water_depth=10.9)
-    free = run(wave, LinearDamper(1e6), 2000)
+    free = run(wave, ImpedanceCommand(damping=1e6), 2000)
     stroke = 0.5 * np.max(np.abs(free[:, COL["pitch"]]))
-    # stop: natural period ~0.5 s against I_h + A_inf = 22e6 kg m^2, critically damped
-    limited = run(wave, StrokeLimit(LinearDamper(1e6), stroke, stop_stiffness=3.5e9, stop_damping=5.5e8), 2000)
-    assert np.max(np.abs(limited[:, COL["pitch"]])) < 1.2 * stroke
+    # the plant's end stop: natural period 1 s against I_h + A_inf, critically damped
+    limited = Plant(HYDRO, wave, 0.1, limits=Limits(stroke_limit=stroke)).run([ImpedanceCommand(damping=1e6)], 2000)
+    assert np.max(np.abs(limited[:, 0, COL["pitch"]])) < 1.2 * stroke
 
 
 def test_excitation_from_elevation_matches_components():
@@ -267,8 +270,8 @@ def test_excitation_from_elevation_matches_components():
     assert np.sqrt(np.mean((series.pitch[mid] - direct[mid]) ** 2)) < 0.01 * rms
     # and a simulation driven by it matches one driven by the wave's DFT components
     measured = wave_from_elevation(t, wave.elevation(t), water_depth=10.9)
-    by_irf = run(series, LinearDamper(5e6), 3000)
-    by_components = run(measured, LinearDamper(5e6), 3000)
+    by_irf = run(series, ImpedanceCommand(damping=5e6), 3000)
+    by_components = run(measured, ImpedanceCommand(damping=5e6), 3000)
     sel = slice(1000, 3000)
     scale = np.max(np.abs(by_components[sel, COL["pitch"]]))
     assert np.max(np.abs(by_irf[sel, COL["pitch"]] - by_components[sel, COL["pitch"]])) < 0.02 * scale

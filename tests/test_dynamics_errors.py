@@ -8,7 +8,7 @@ import pytest
 
 from oswec_ros.dynamics import DivergenceError, ExcitationSeries, FlapSimulator, HydroError, radiation_kernel
 from oswec_ros.hydro.analytic import analytic_hydro
-from oswec_ros.pto import LinearDamper, ImpedanceCommand, SpringDamper
+from oswec_ros.pto import ImpedanceCommand
 from oswec_ros.waves import regular_wave
 
 HYDRO = analytic_hydro()
@@ -19,7 +19,7 @@ def test_unstable_pto_diverges_with_step_and_cause():
     # a negative PTO spring larger than the restoring stiffness makes the flap fall over
     sim = FlapSimulator(HYDRO, WAVE, 0.1)
     with pytest.raises(DivergenceError, match=r"step \d+ \(t = .* s\): \|pitch\| exceeded max_pitch") as e:
-        sim.run(SpringDamper(0.0, -3.0 * HYDRO.hydrostatic_stiffness), 4000)
+        sim.run(ImpedanceCommand(damping=0.0, stiffness=-3.0 * HYDRO.hydrostatic_stiffness), 4000)
     assert 0 < e.value.step < 4000 and e.value.t == pytest.approx(0.1 * e.value.step)
     assert "stiffness" in str(e.value)  # the command is named in the cause
 
@@ -32,7 +32,7 @@ def test_step_api_reports_the_same_divergence():
             sim.step(cmd)
     batch = FlapSimulator(HYDRO, WAVE, 0.1)
     with pytest.raises(DivergenceError) as e_batch:
-        batch.run(SpringDamper(0.0, cmd.stiffness), 4000)
+        batch.run(ImpedanceCommand(damping=0.0, stiffness=cmd.stiffness), 4000)
     assert e.value.step == e_batch.value.step
     assert sim.step_index == e.value.step - 1  # the state is left at the last good step
 
@@ -49,13 +49,13 @@ def test_nan_excitation_series_stops_at_its_step():
     pitch[37] = np.nan
     series = ExcitationSeries(0.1, pitch, np.zeros(100), np.zeros(100))
     with pytest.raises(DivergenceError, match=r"step 37 .*excitation is not finite"):
-        FlapSimulator(HYDRO, series, 0.1).run(LinearDamper(), 99)
+        FlapSimulator(HYDRO, series, 0.1).run(ImpedanceCommand(damping=12000.0), 99)
 
 
 def test_running_past_an_excitation_series():
     series = ExcitationSeries(0.1, np.zeros(50), np.zeros(50), np.zeros(50))
     with pytest.raises(DivergenceError, match="step 50 .*past the end"):
-        FlapSimulator(HYDRO, series, 0.1).run(LinearDamper(), 60)
+        FlapSimulator(HYDRO, series, 0.1).run(ImpedanceCommand(damping=12000.0), 60)
 
 
 def test_dt_too_coarse_for_the_kernel():

@@ -11,7 +11,7 @@ import pytest
 
 from oswec_ros.dynamics import OUTPUT_FIELDS, FlapSimulator
 from oswec_ros.hydro.coefficients import HingeHydro
-from oswec_ros.pto import LinearDamper
+from oswec_ros.pto import ImpedanceCommand
 from oswec_ros.waves import group_velocity, regular_wave
 
 SHARED = Path(__file__).resolve().parents[2] / "shared"
@@ -54,7 +54,7 @@ def test_time_domain_matches_the_wamit_frequency_response(wamit_hydro, period, d
          + 1j * (omega * (h.inertia_hinge + np.interp(omega, h.omega, h.added_mass)) - h.hydrostatic_stiffness / omega))
     theta = abs(h.excitation_at(omega) * amp / (1j * omega * z))
     sim = FlapSimulator(h, regular_wave(2 * amp, period, ramp_time=60.0, water_depth=10.9), 0.1)
-    rows = sim.run(LinearDamper(damping), 4000)
+    rows = sim.run(ImpedanceCommand(damping=damping), 4000)
     t, pitch = rows[:, 0], rows[:, OUTPUT_FIELDS.index("pitch")]
     sel = t >= 400.0 - int(200 / period) * period - 1e-9
     basis = np.c_[np.cos(omega * t[sel]), np.sin(omega * t[sel]), np.ones(sel.sum())]

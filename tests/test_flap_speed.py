@@ -20,7 +20,7 @@ from oswec_ros.dynamics.excitation import component_sum, excitation_source
 from oswec_ros.dynamics.kernels import MEMORY_BLOCK, block_memory
 from oswec_ros.dynamics.radiation import HISTORY_ROOM
 from oswec_ros.hydro import get_hydro
-from oswec_ros.pto import ImpedanceCommand, LinearDamper
+from oswec_ros.pto import ImpedanceCommand
 from oswec_ros.waves import irregular_wave, ramp
 
 DT = 0.1
@@ -50,7 +50,7 @@ def test_the_radiation_memory_is_its_convolution_sum(case):
     weights w (1/2 at m = 0 and at the t = 0 sample), from the run's own pitch rates (numpy)."""
     kernel = case[3]
     rate0 = 0.05
-    rows = simulator(case, pitch_rate0=rate0).run(LinearDamper(CMD.damping), 3000)
+    rows = simulator(case, pitch_rate0=rate0).run(ImpedanceCommand(damping=CMD.damping), 3000)
     rates = np.concatenate([[0.5 * rate0], rows[:, COL["pitch_rate"]]])  # weight 1/2 at t = 0
     for name, k in (("torque_radiation", kernel.pitch), ("force_surge_radiation", kernel.surge)):
         weights = DT * k
@@ -63,7 +63,7 @@ def test_the_radiation_memory_is_its_convolution_sum(case):
 def test_the_step_api_is_the_batch_loop_to_the_bit(case):
     """Every column of every step, past two moves of the step API's history (HISTORY_ROOM)."""
     n = 2 * HISTORY_ROOM + 500
-    batch = simulator(case, pitch_rate0=0.02).run(LinearDamper(CMD.damping), n)
+    batch = simulator(case, pitch_rate0=0.02).run(ImpedanceCommand(damping=CMD.damping), n)
     stepped = simulator(case, pitch_rate0=0.02)
     outputs = [stepped.step(CMD) for _ in range(n)]
     rows = np.array([[getattr(o, f) for f in OUTPUT_FIELDS] for o in outputs])
@@ -73,7 +73,7 @@ def test_the_step_api_is_the_batch_loop_to_the_bit(case):
 def test_a_run_in_pieces_is_one_run_to_the_bit(case):
     """The carried memory crosses run() calls, their chunks and the step API, each cut inside a
     block: 3 steps + 1000 + 3497 steps == 4500 steps."""
-    law = LinearDamper(CMD.damping)
+    law = ImpedanceCommand(damping=CMD.damping)
     whole = simulator(case).run(law, 4500)
     pieces = simulator(case)
     outputs = [pieces.step(CMD) for _ in range(3)]
@@ -115,9 +115,9 @@ def test_a_run_without_the_surge_memory_fills_the_same_surge_forces_later(case, 
     """run(surge=False): the pitch columns bitwise, the surge columns NaN (but the last row) until
     DeferredSurge.fill, then the step loop's to 1e-12 of their largest value (FFT vs direct sum)."""
     make = _wave_simulator if source == "wave" else simulator
-    full = make(case, pitch_rate0=0.02).run(LinearDamper(CMD.damping), 3000)
+    full = make(case, pitch_rate0=0.02).run(ImpedanceCommand(damping=CMD.damping), 3000)
     sim = make(case, pitch_rate0=0.02)
-    rows = sim.run(LinearDamper(CMD.damping), 3000, surge=False)
+    rows = sim.run(ImpedanceCommand(damping=CMD.damping), 3000, surge=False)
     deferred = [COL[n] for n in DEFERRED_SURGE_FIELDS]
     others = [i for i in range(len(OUTPUT_FIELDS)) if i not in deferred]
     np.testing.assert_array_equal(rows[:, others], full[:, others])
@@ -132,7 +132,7 @@ def test_a_run_without_the_surge_memory_fills_the_same_surge_forces_later(case, 
 def test_steps_after_a_run_without_the_surge_memory_are_the_same_to_the_bit(case):
     """The carried surge memory is rebuilt at the end of a surge=False run: what follows (a run,
     the step API) is exactly what follows a full run."""
-    law = LinearDamper(CMD.damping)
+    law = ImpedanceCommand(damping=CMD.damping)
     after_full, after_deferred = _wave_simulator(case), _wave_simulator(case)
     after_full.run(law, 1003)  # (the run ends inside a block: its surge sums are rebuilt)
     after_deferred.run(law, 1003, surge=False)
@@ -145,7 +145,7 @@ def test_simulate_leaves_the_surge_forces_to_the_rows_and_dataset_that_read_them
     from oswec_ros.chain import simulate
 
     hydro, wave, _, kernel = case
-    law = LinearDamper(CMD.damping)
+    law = ImpedanceCommand(damping=CMD.damping)
     full = FlapSimulator(hydro, wave, DT, kernel=kernel).run(law, 2000)
     result = simulate(hydro, wave, law, 200.0, DT, kernel=kernel)
     rate = COL["force_surge_radiation"]
@@ -158,5 +158,5 @@ def test_simulate_leaves_the_surge_forces_to_the_rows_and_dataset_that_read_them
 def test_the_state_space_model_always_gives_complete_rows(case):
     hydro, wave, _, kernel = case
     sim = FlapSimulator(hydro, wave, DT, kernel=kernel, radiation="state_space")
-    rows = sim.run(LinearDamper(CMD.damping), 500, surge=False)
+    rows = sim.run(ImpedanceCommand(damping=CMD.damping), 500, surge=False)
     assert sim.deferred_surge is None and np.isfinite(rows).all()

@@ -58,5 +58,8 @@ def test_the_shipped_database_is_derived_by_todays_code(path, tmp_path):
 
     h = get_hydro(load_device(path), cache_dir=tmp_path)
     now = compute_irf(h)
-    assert np.array_equal(h.irf.K, now.K) and np.array_equal(h.irf.f_excitation, now.f_excitation)
+    # to round-off: another CPU's FFT and BLAS paths differ in the last bits
+    np.testing.assert_allclose(now.K, h.irf.K, rtol=1e-9, atol=1e-12 * np.max(np.abs(h.irf.K)))
+    fe = h.irf.f_excitation
+    np.testing.assert_allclose(now.f_excitation, fe, rtol=1e-9, atol=1e-12 * np.max(np.abs(fe)))
     assert h.meta["natural_period_s"] == h.natural_period

@@ -26,7 +26,8 @@ from oswec_ros.config import CONFIG_DIR, PtoConfig, load_device
 from oswec_ros.dynamics import FlapSimulator
 from oswec_ros.dynamics.excitation import component_sum
 from oswec_ros.hydro import get_hydro
-from oswec_ros.pto import pto_from_config
+from oswec_ros.control import controller_pto, pto_controller
+from oswec_ros.pto import Limits
 from oswec_ros.waves import irregular_wave, regular_wave
 
 REFERENCE = Path(__file__).parent / "data" / "performance_parity.npz"
@@ -55,13 +56,13 @@ def case_inputs(device_name: str, wave_kind: str, pto: dict | None):
     else:
         wave = irregular_wave(1.5, 7.0, seed=3, ramp_time=20.0, water_depth=dev.water_depth)
     cfg = dev.pto if pto is None else PtoConfig(**pto)
-    return hydro, wave, pto_from_config(cfg, hydro)
+    return hydro, wave, controller_pto(*pto_controller(cfg), hydro, DT, wave, Limits.of_pto(cfg)), Limits.of_pto(cfg)
 
 
 def run_case(device_name, wave_kind, pto, radiation, drag):
     """(pitch [rad], power [W], mean power [W]) of one case through chain.simulate."""
-    hydro, wave, law = case_inputs(device_name, wave_kind, pto)
-    result = simulate(hydro, wave, law, DURATION, DT, drag=drag, radiation=radiation)
+    hydro, wave, law, limits = case_inputs(device_name, wave_kind, pto)
+    result = simulate(hydro, wave, law, DURATION, DT, limits=limits, drag=drag, radiation=radiation)
     ds = result.dataset
     return ds.pitch.values, ds.power.values, result.summary.power.mean_power
 
@@ -86,7 +87,7 @@ def test_pitch_and_power_are_todays_to_round_off(case, reference):
 @pytest.mark.parametrize("device_name", DEVICES)
 def test_the_step_api_gives_the_batch_run_numbers(device_name):
     """FlapSimulator.step (the twin's path) against FlapSimulator.run, same law and sea: identical rows."""
-    hydro, wave, law = case_inputs(device_name, "irregular", None)
+    hydro, wave, law, _ = case_inputs(device_name, "irregular", None)
     n = int(round(DURATION / DT))
     rows = FlapSimulator(hydro, wave, DT).run(law, n)
     stepped = FlapSimulator(hydro, wave, DT)

@@ -1,4 +1,5 @@
-"""PTO laws: the impedance command, linear laws, the optimal passive damping, limits, factory."""
+"""The PTO machine and the registry's linear laws: the impedance command, the passive controllers,
+the optimal passive damping, the limits (applied by the plant, one place), the device file's PTO block."""
 
 import math
 
@@ -7,15 +8,21 @@ import pytest
 
 from oswec_ros.chain import simulate
 from oswec_ros.config import PtoConfig
+from oswec_ros.control import ControllerPto, load_controller, plant_description, pto_controller
+from oswec_ros.control.passive import Damper, OptimalPassive, SpringDamper
 from oswec_ros.dynamics import FlapMotion
+from oswec_ros.dynamics.plant import Plant
+from oswec_ros.frequency import optimal_passive_damping
 from oswec_ros.hydro.analytic import analytic_hydro
-from oswec_ros.pto import (LinearDamper, OptimalPassiveDamper, ImpedanceCommand, PtoModel, SpringDamper,
-                           StrokeLimit, TorqueLimit, fixed_command, optimal_passive_damping,
-                           pto_from_config)
+from oswec_ros.pto import EndStop, ImpedanceCommand, Limits, PtoModel, fixed_command
 from oswec_ros.waves import irregular_wave, regular_wave
 
 HYDRO = analytic_hydro()
 STATE = FlapMotion(t=1.0, step=10, pitch=0.1, pitch_rate=-0.2, pitch_acc=0.0)
+
+
+def _law(controller, wave=None, limits=None):
+    return ControllerPto(controller, plant_description(HYDRO, 0.1, sea_state=wave, limits=limits))
 
 
 def test_command_torque_is_the_clipped_impedance_law():
@@ -34,16 +41,22 @@ def test_command_rejects_garbage(kwargs):
         ImpedanceCommand(**kwargs)
 
 
-def test_linear_laws():
-    assert LinearDamper().command(STATE) == ImpedanceCommand(damping=12000.0)  # the study's damper
-    assert SpringDamper(3e6, -1e6).command(STATE) == ImpedanceCommand(damping=3e6, stiffness=-1e6)
-    for law in (LinearDamper(), SpringDamper(1.0, 2.0), OptimalPassiveDamper(HYDRO)):
-        assert isinstance(law, PtoModel)
+def test_linear_laws_are_controllers_with_a_fixed_command():
+    assert _law(Damper()).command(STATE) == ImpedanceCommand(damping=12000.0)  # the study's damper
+    assert _law(SpringDamper(3e6, -1e6)).command(STATE) == ImpedanceCommand(damping=3e6, stiffness=-1e6)
+    wave = regular_wave(2.0, 8.0, water_depth=10.9)
+    for law in (_law(Damper()), _law(SpringDamper(1.0, 2.0)), _law(OptimalPassive(), wave)):
+        assert isinstance(law, PtoModel) and fixed_command(law, wave) == law.command(STATE, wave)
     with pytest.raises(ValueError, match="damping must be >= 0"):
-        LinearDamper(-1.0)
+        Damper(-1.0)
     # a damper absorbs c theta'^2: power -M theta' > 0
-    cmd = LinearDamper(5e5).command(STATE)
+    cmd = _law(Damper(5e5)).command(STATE)
     assert -cmd.torque(STATE.pitch, STATE.pitch_rate) * STATE.pitch_rate == pytest.approx(5e5 * 0.04)
+
+
+def test_old_names_load_with_a_warning_naming_the_new():
+    with pytest.warns(FutureWarning, match="old name of 'damper'"):
+        assert isinstance(load_controller("passive_damper", {"damping": 5.0}), Damper)
 
 
 def test_optimal_damping_of_a_regular_wave_is_the_impedance_modulus():
@@ -54,7 +67,7 @@ def test_optimal_damping_of_a_regular_wave_is_the_impedance_modulus():
     s = 1j * w
     z = s * (p["inertia"] + p["added_mass_inf"]) + 40e6 * s / (s**2 + 1.6 * s + 1.0) + p["stiffness"] / s
     assert optimal_passive_damping(HYDRO, wave) == pytest.approx(abs(z), rel=2e-3)
-    assert OptimalPassiveDamper(HYDRO).command(STATE, wave).damping == pytest.approx(abs(z), rel=2e-3)
+    assert _law(OptimalPassive(), wave).command(STATE, wave).damping == pytest.approx(abs(z), rel=2e-3)
 
 
 def test_spectral_optimum_beats_the_shortcuts_in_the_time_domain():
@@ -66,47 +79,49 @@ def test_spectral_optimum_beats_the_shortcuts_in_the_time_domain():
     for label, c in {"best": best, "low": 0.7 * best, "high": 1.4 * best,
                      "peak": optimal_passive_damping(HYDRO, wave, "peak"),
                      "energy": optimal_passive_damping(HYDRO, wave, "energy")}.items():
-        power[label] = simulate(HYDRO, wave, LinearDamper(c), 300.0).summary.power.mean_power
+        power[label] = simulate(HYDRO, wave, _law(Damper(c)), 300.0).summary.power.mean_power
     assert power["best"] >= max(power["low"], power["high"])
     assert power["best"] >= 0.999 * max(power["peak"], power["energy"])
 
 
 def test_optimal_damper_needs_a_sea_state():
-    with pytest.raises(ValueError, match="needs the sea state"):
-        OptimalPassiveDamper(HYDRO).command(STATE)
-    with pytest.raises(ValueError, match="unknown optimal-damping method"):
-        OptimalPassiveDamper(HYDRO, "best")
+    with pytest.raises(ValueError, match="tuned to the sea state"):
+        _law(OptimalPassive())
+    with pytest.raises(ValueError, match="method must be"):
+        OptimalPassive("best")
 
 
-def test_torque_limit_wraps_the_command():
-    law = TorqueLimit(LinearDamper(1e6), 5e4)
+def test_the_plant_saturates_the_torque_whatever_the_controller():
+    plant = Plant(HYDRO, None, 0.1, limits=Limits(torque_limit=5e4))
+    law = plant.limited([_law(Damper(1e6))])[0]
     assert law.command(STATE) == ImpedanceCommand(damping=1e6, torque_limit=5e4)
-    assert fixed_command(law) == ImpedanceCommand(damping=1e6, torque_limit=5e4)
-    assert law.gains == {"damping": 1e6, "torque_limit": 5e4}
+    assert law.fixed_command() == ImpedanceCommand(damping=1e6, torque_limit=5e4)
+    out = Plant(HYDRO, None, 0.1, pitch_rate0=1.0, limits=Limits(torque_limit=5e4)).step(
+        [ImpedanceCommand(damping=1e9)])
+    assert abs(out[0].torque_pto) == pytest.approx(5e4)
     with pytest.raises(ValueError):
-        TorqueLimit(LinearDamper(), 0.0)
+        Limits(torque_limit=0.0)
 
 
-def test_stroke_limit_adds_an_end_stop_beyond_the_stroke():
-    law = StrokeLimit(LinearDamper(1e6), stroke=0.05, stop_stiffness=1e9, stop_damping=1e8)
-    assert fixed_command(law) is None  # depends on the state: the batch asks every step
-    inside = FlapMotion(0.0, 0, 0.04, 0.3, 0.0)
-    assert law.command(inside) == ImpedanceCommand(damping=1e6)
-    beyond = FlapMotion(0.0, 0, -0.06, -0.3, 0.0)
-    cmd = law.command(beyond)
+def test_the_plants_end_stop_acts_beyond_the_stroke():
+    stop = EndStop(stroke=0.05, stiffness=1e9, damping=1e8)
+    inside, beyond = FlapMotion(0.0, 0, 0.04, 0.3, 0.0), FlapMotion(0.0, 0, -0.06, -0.3, 0.0)
+    assert stop.apply(ImpedanceCommand(damping=1e6), inside.pitch) == ImpedanceCommand(damping=1e6)
+    cmd = stop.apply(ImpedanceCommand(damping=1e6), beyond.pitch)
     # stop torque: -k_s (theta + stroke) - c_s theta', restoring towards the stroke
     assert cmd.torque(-0.06, -0.3) == pytest.approx(-1e9 * (-0.06 + 0.05) - (1e6 + 1e8) * (-0.3))
-
-
-def test_factory_from_config():
-    assert pto_from_config(PtoConfig()) == LinearDamper(12000.0)
-    law = pto_from_config(PtoConfig(kind="spring_damper", damping=1e6, stiffness=-2e5, torque_limit=1e5,
-                                    stroke_limit=0.3), HYDRO)
-    assert isinstance(law, TorqueLimit) and isinstance(law.inner, StrokeLimit)
+    law = Plant(HYDRO, None, 0.1, limits=Limits(stroke_limit=0.3)).limited([_law(Damper(1e6))])[0]
+    assert law.fixed_command() is None  # depends on the state: the batch asks every step
     inertia = HYDRO.inertia_hinge + HYDRO.added_mass_inf
-    assert law.inner.stop_stiffness == pytest.approx((2 * math.pi) ** 2 * inertia)  # 1 s stop period
-    with pytest.raises(ValueError, match="needs the hydro data"):
-        pto_from_config(PtoConfig(kind="optimal_passive"))
+    assert law.stop.stiffness == pytest.approx((2 * math.pi) ** 2 * inertia)  # 1 s stop period
+
+
+def test_a_device_files_pto_block_is_a_registry_law_and_the_plants_limits():
+    cfg = PtoConfig(kind="spring_damper", damping=1e6, stiffness=-2e5, torque_limit=1e5, stroke_limit=0.3)
+    assert pto_controller(cfg) == ("spring_damper", {"damping": 1e6, "stiffness": -2e5})
+    assert pto_controller(PtoConfig()) == ("damper", {"damping": 12000.0})
+    assert Limits.of_pto(cfg) == Limits(torque_limit=1e5, stroke_limit=0.3)
+    assert Limits.of_pto(PtoConfig()) == Limits()
 
 
 def test_custom_law_without_fixed_command_is_asked_every_step():

@@ -168,7 +168,7 @@ def _set(ros, node: str, name: str, value):
 
 @pytest.mark.parametrize("node, name, value", [("flap_dynamics", "duration", 60.0), ("flap_dynamics", "dt", 0.05),
                                                ("sea_state", "wave.hs", 1.0), ("pto_controller", "device", "x.yaml"),
-                                               ("pto_controller", "pto.stroke_limit", 0.3)])
+                                               ("flap_dynamics", "stroke_limit", 0.3)])
 def test_parameters_that_cannot_change_in_a_run_are_read_only(live, ros, node, name, value):
     result = _set(ros, node, name, value)
     assert not result.successful and "read-only" in result.reason, result

@@ -12,9 +12,9 @@ from pydantic import BaseModel
 from typer.testing import CliRunner
 
 from oswec_ros.config import (CONFIG_DIR, BaseGeometry, DeviceConfig, FlapGeometry, HydroSettings, MassProperties,
-                              PtoConfig, WaveSpec, field_schemas, load_device)
+                              PtoConfig, PtoLaw, WaveSpec, field_schemas, load_device)
 from oswec_ros.dynamics import RADIATION_MODELS
-from oswec_ros.pto import PTO_KINDS
+from oswec_ros.config import PTO_KINDS
 from oswec_ros.site.readers import READERS
 from oswec_ros.waves import DISCRETISATIONS, SPECTRA
 
@@ -33,8 +33,13 @@ def _option_choices(command, parameter: str) -> tuple:
 def test_choices_are_the_registries():
     from oswec_ros.commands import aep, simulate, site
 
+    from oswec_ros.control import builtin_controllers, pto_controller
+
     kinds = {f.name: f.choices for f in field_schemas(PtoConfig)}
     assert kinds["kind"] == tuple(PTO_KINDS)
+    for kind in PTO_KINDS:  # a device file's law is the registry's controller of that name
+        name, params = pto_controller(PtoConfig(kind=kind))
+        assert name == kind and isinstance(builtin_controllers()[name](**params), builtin_controllers()[name])
     wave = {f.name: f.choices for f in field_schemas(WaveSpec)}
     assert wave["spectrum"] == tuple(SPECTRA) and wave["discretisation"] == tuple(DISCRETISATIONS)
     assert _option_choices(simulate.command, "pto") == tuple(PTO_KINDS)
@@ -74,7 +79,8 @@ def test_every_field_is_a_parameter_with_type_unit_and_range(model, prefix):
         lows = [v for op, v in p.schema.bounds if op in (">", ">=")]
         if p.schema.kind is float and lows:
             assert d.floating_point_range[0].from_value == min(lows + [0] * p.schema.optional)
-            assert d.floating_point_range[0].to_value == math.inf
+            highs = [v for op, v in p.schema.bounds if op in ("<", "<=")]
+            assert d.floating_point_range[0].to_value == min(highs + [math.inf])
         if p.schema.kind is int and lows:
             assert d.integer_range[0].from_value == lows[0]
         if not p.schema.bounds:
@@ -161,8 +167,9 @@ def test_pto_controller_runs_the_device_files_pto(tmp_path):
     rclpy.init(args=["test", "--ros-args", "-p", f"device:={device}"])
     try:
         node = PtoControllerNode()
-        assert node.cfg == load_device(device).pto
-        assert node.law.gains == {"damping": 4.0e5, "stiffness": -1.0e4, "torque_limit": 2.0e5}
+        pto = load_device(device).pto
+        assert node.cfg == PtoLaw(**{name: getattr(pto, name) for name in PtoLaw.model_fields})
+        assert node.law.gains == {"damping": 4.0e5, "stiffness": -1.0e4}  # the torque limit is the plant's
         assert node.get_parameter("pto.kind").value == "spring_damper"
         node.destroy_node()
     finally:

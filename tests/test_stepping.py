@@ -9,14 +9,14 @@ import pytest
 from oswec_ros.chain import simulate
 from oswec_ros.dynamics import FlapSimulator
 from oswec_ros.hydro.analytic import analytic_hydro
-from oswec_ros.pto import LinearDamper, ImpedanceCommand
+from oswec_ros.pto import ImpedanceCommand, Limits
 from oswec_ros.stepping import FALLBACK_BURST, SteppingPolicy
 from oswec_ros.waves import regular_wave
 
 HYDRO = analytic_hydro()
 WAVE = regular_wave(2.0, 8.0, ramp_time=20.0, water_depth=HYDRO.water_depth)
 DT = 0.1  # [s]
-DAMPER = LinearDamper(4.0e6)
+DAMPER = ImpedanceCommand(damping=4.0e6)
 GOOD = ImpedanceCommand(damping=4.0e6)
 ZERO = ImpedanceCommand()
 
@@ -205,7 +205,7 @@ def test_policy_driven_run_equals_the_batch_core(mode):
     t = 0.0
     while not p.finished:
         k = p.sim.step_index
-        step = p.on_command(k, GOOD, ms(t + 1), DAMPER.name, DAMPER.gains)
+        step = p.on_command(k, GOOD, ms(t + 1), "damper", {"damping": DAMPER.damping})
         if mode == "realtime":
             step = p.on_tick(ms(t + 100), controller_connected=True)
         assert step.command == GOOD
@@ -247,7 +247,7 @@ def test_a_second_command_for_one_step_ends_the_run_refused(mode):
 
 
 def test_the_plant_clips_every_command_to_its_torque_limit():
-    p = SteppingPolicy(HYDRO, WAVE, DT, 300, now=0.0, torque_limit=1.0e5)
+    p = SteppingPolicy(HYDRO, WAVE, DT, 300, now=0.0, limits=Limits(torque_limit=1.0e5))
     torques = [p.on_command(k, ImpedanceCommand(torque_offset=(-1) ** k * 3.0e5), ms(k)).output.torque_pto
                for k in range(300)]
     assert max(abs(t) for t in torques) == pytest.approx(1.0e5, rel=1e-12)

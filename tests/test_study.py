@@ -134,7 +134,7 @@ def test_twin_runs_are_the_headless_core_in_the_stated_sea_state(study_run):
     from oswec_ros.chain import simulate
     from oswec_ros.design import read_sea_state
     from oswec_ros.hydro import get_hydro
-    from oswec_ros.pto import LinearDamper
+    from oswec_ros.pto import ImpedanceCommand
     from oswec_ros.study.pipeline import sea_wave
 
     cfg = load_study_config(CI_CONFIG)
@@ -143,7 +143,7 @@ def test_twin_runs_are_the_headless_core_in_the_stated_sea_state(study_run):
     live = json.loads((_run_dir(study_run, row) / "summary.json").read_text())["run"]
     device = load_device(study_run["out"] / "devices" / "anzali.yaml")
     hydro = get_hydro(device, cache_dir=study_run["cache"])
-    ref = simulate(hydro, sea_wave(cfg, sea, device.water_depth), LinearDamper(12000.0),
+    ref = simulate(hydro, sea_wave(cfg, sea, device.water_depth), ImpedanceCommand(damping=12000.0),
                    duration=cfg.runs.duration, dt=cfg.runs.dt).summary.power
     assert live["mean_power"] == pytest.approx(ref.mean_power, rel=1e-8)
     assert live["incident_power"] == pytest.approx(ref.incident_power, rel=1e-9)

@@ -135,12 +135,13 @@ def test_the_plants_and_the_controllers_bytes_carry_their_fields():
     from oswec_ros.messages import FLAP_FIELDS, command_from_msg, step_output
     from oswec_ros.nodes.convert import CommandMessage, StepMessages, to_time
     from oswec_ros.power import PowerMeter, meter_reading
-    from oswec_ros.pto import LinearDamper
+    from oswec_ros.control import controller_pto
+    from oswec_ros.pto import Limits
     from oswec_ros.waves import irregular_wave
 
     hydro = analytic_hydro()
     wave = irregular_wave(1.5, 7.0, seed=2, water_depth=hydro.water_depth)
-    law = LinearDamper(3e6)
+    law = controller_pto("damper", {"damping": 3e6}, hydro, 0.1, wave, Limits())
     sim = FlapSimulator(hydro, wave, 0.1)
     for _ in range(7):
         out = sim.step(law.command(sim.state, wave))

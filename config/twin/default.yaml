@@ -28,4 +28,5 @@ flap_dynamics:
 
 # pto_controller: the PTO is the device file's own `pto` block (the wecsim device's is the
 # study's 12000 N m s/rad damper). Override a field with its `pto.*` parameter, e.g.
-# `oswec twin --set pto_controller.pto.kind=optimal_passive` (pto.torque_limit: 0 = none).
+# `oswec twin --set pto_controller.pto.kind=optimal_passive`. The PTO machine's limits are the
+# plant's, shared by every node: `--set /**.torque_limit=2e6` (0 = none, -1 = the device file's).

@@ -10,11 +10,11 @@ from .engine import SCHEDULER_ENV, ChunkStore, Engine, EngineError, EngineStats,
 from .matrices import (HOURS_PER_YEAR, AepError, Bins, SeaStateRecords, annual_energy,
                        annual_energy_uncertainty, mean_power_matrix, occurrence_matrix, port_records,
                        seed_statistics)
-from .sweep import (OPTIMAL, AepSettings, DesignModel, SweepResult, frequency_domain_power, parse_dampings,
+from .sweep import (OPTIMAL, AepSettings, DesignModel, SweepResult, parse_dampings,
                     parse_widths, run_sweep, study_flap_hydro)
 
 __all__ = ["SCHEDULER_ENV", "Task", "ChunkStore", "Engine", "EngineError", "EngineStats", "HOURS_PER_YEAR",
            "AepError", "Bins", "SeaStateRecords", "annual_energy", "annual_energy_uncertainty",
            "mean_power_matrix", "occurrence_matrix", "port_records", "seed_statistics", "OPTIMAL",
-           "AepSettings", "DesignModel", "SweepResult", "frequency_domain_power", "parse_dampings",
+           "AepSettings", "DesignModel", "SweepResult", "parse_dampings",
            "parse_widths", "run_sweep", "study_flap_hydro"]

@@ -5,8 +5,8 @@ the study's sizing rule, :func:`oswec_ros.design.flap_device` at the point's
 depth, through the cached BEM :func:`oswec_ros.hydro.get_hydro`); with its
 radiation kernel it travels to the workers as one :class:`DesignModel`.
 
-A run is one time-domain simulation (:class:`oswec_ros.dynamics.FlapSimulator`
-with a linear damper :class:`oswec_ros.pto.LinearDamper`) of a seeded irregular
+A run is one time-domain simulation (:class:`oswec_ros.dynamics.plant.Plant`
+with the registry's damper, :class:`oswec_ros.control.passive.Damper`) of a seeded irregular
 sea (:func:`oswec_ros.waves.irregular_wave`) at the bin centre: Hm0, and
 Tp = Te / alpha for the spectral shape. Its capture width is the mean absorbed
 power after the ramp over the incident flux of the simulated sea (the shared
@@ -14,10 +14,10 @@ figures of :mod:`oswec_ros.power`). Components above the hydro band carry no
 excitation (none is known there); their share of the flux is reported per bin
 (``flux_in_band``) and counted in J, so the capture width is conservative.
 Damping "optimal" is each bin's optimal constant damping
-(:func:`oswec_ros.pto.optimal_passive_damping`, spectral). Every design sees the
+(:func:`oswec_ros.frequency.optimal_passive_damping`, spectral). Every design sees the
 same wave seeds in a bin (common random numbers: design differences are not
 seed noise). The frequency-domain power of the same components and damping is
-the cross-check.
+the cross-check (:func:`oswec_ros.frequency.passive_mean_power`).
 """
 
 from __future__ import annotations
@@ -32,12 +32,14 @@ from typing import Callable, Sequence
 import numpy as np
 import xarray as xr
 
-from ..dynamics import OUTPUT_FIELDS, DivergenceError, FlapSimulator, RadiationKernel, check_time_step, radiation_kernel
-from ..frequency import frequency_response
+from ..control import ControllerPto, plant_description
+from ..control.passive import Damper
+from ..dynamics import OUTPUT_FIELDS, DivergenceError, RadiationKernel, check_time_step, radiation_kernel
+from ..dynamics.plant import Plant
+from ..frequency import optimal_passive_damping, passive_mean_power
 from ..hydro.coefficients import HingeHydro
 from ..power import incident_energy_flux, max_abs, summarize
 from ..progress import Progress
-from ..pto import LinearDamper, optimal_passive_damping
 from ..waves import WaveField, energy_period_factor, irregular_wave
 from .engine import ChunkStore, Engine, EngineStats, Task
 from .matrices import (BIN_DIMS, HOURS_PER_YEAR, SECONDS_PER_HOUR, AepError, Bins, SeaStateRecords, annual_energy, annual_energy_uncertainty,
@@ -190,12 +192,6 @@ def within_band(wave: WaveField, hydro: HingeHydro) -> WaveField:
                                phase=wave.phase[keep])
 
 
-def frequency_domain_power(hydro: HingeHydro, wave: WaveField, damping: float) -> float:
-    """Expected mean power [W] of a linear damper c [N m s/rad]: sum_j c (w_j |Theta_j| a_j)^2 / 2."""
-    rao = frequency_response(hydro, wave.omega, damping=damping, direction=wave.direction)
-    return float(np.sum(0.5 * damping * (wave.omega * np.abs(rao) * wave.amplitude) ** 2))
-
-
 def bin_wave(hydro: HingeHydro, hm0: float, tp: float, seed: int, settings: AepSettings) -> WaveField:
     """The seeded sea of a run, in the hydro's depth."""
     return irregular_wave(hm0, tp, spectrum=settings.spectrum, gamma=settings.gamma, seed=int(seed),
@@ -222,7 +218,7 @@ def sea_figures(model: DesignModel, hm0: float, tp: float, damping: float, setti
     sea = within_band(wave, h)
     c = optimal_passive_damping(h, sea) if math.isnan(damping) else float(damping)
     in_band = incident_energy_flux(sea, water_depth=h.water_depth, rho=h.rho, g=h.g) / flux
-    return SeaFigures(flux, in_band, c, frequency_domain_power(h, sea, c))
+    return SeaFigures(flux, in_band, c, passive_mean_power(h, sea, c))
 
 
 def simulate_run(model: DesignModel, hm0: float, tp: float, seed: int, damping: float,
@@ -237,14 +233,16 @@ def simulate_run(model: DesignModel, hm0: float, tp: float, seed: int, damping: 
     h = model.hydro
     fig = sea_figures(model, hm0, tp, damping, settings) if figures is None else figures
     sea = within_band(bin_wave(h, hm0, tp, seed, settings), h)
-    rows = np.empty((settings.n_steps + 1, len(OUTPUT_FIELDS))) if rows is None else rows
-    sim = FlapSimulator(h, sea, settings.dt, kernel=model.kernel)
-    rows[0] = sim.initial_row
+    rows = np.empty((settings.n_steps + 1, 1, len(OUTPUT_FIELDS))) if rows is None else rows
+    plant = Plant(h, sea, settings.dt, kernel=model.kernel)
+    rows[0] = plant.initial_rows
+    damper = ControllerPto(Damper(fig.damping), plant_description(h, settings.dt, sea_state=sea))
     try:
-        sim.run(LinearDamper(fig.damping), settings.n_steps, out=rows[1:], surge=False)  # power only
+        plant.run([damper], settings.n_steps, out=rows[1:], surge=False)  # power only
     except DivergenceError:
         return np.array([math.nan, fig.flux, math.nan, fig.in_band, math.nan, math.nan, fig.damping,
                          fig.fd_power, 1.0])
+    rows = rows[:, 0]
     power = summarize(rows[:, 0], rows[:, _POWER], flux=fig.flux, width=h.flap_width, window_start=settings.ramp_time)
     return np.array([power.mean_power, fig.flux, power.capture_width, fig.in_band,
                      max_abs(rows[:, _TORQUE_PTO]), max_abs(rows[:, _PITCH]), fig.damping,
@@ -261,7 +259,7 @@ def simulate_chunk(model: DesignModel, runs: np.ndarray, settings: AepSettings) 
     (:func:`process_sea_figures`), and one block of output rows serves every run: no time
     series outlives its run.
     """
-    rows = np.empty((settings.n_steps + 1, len(OUTPUT_FIELDS)))
+    rows = np.empty((settings.n_steps + 1, 1, len(OUTPUT_FIELDS)))
     out = np.empty((len(runs), len(RUN_FIELDS)))
     for i, (hm0, tp, seed, damping) in enumerate(runs):
         out[i] = simulate_run(model, hm0, tp, seed, damping, settings,

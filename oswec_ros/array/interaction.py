@@ -19,10 +19,9 @@ from typing import Sequence
 import numpy as np
 import xarray as xr
 
-from ..frequency import frequency_response
+from ..frequency import optimal_passive_damping, passive_mean_power
 from ..hydro.coefficients import HingeHydro
 from ..progress import Progress, report
-from ..pto import optimal_passive_damping
 from ..waves import WaveField
 from .coefficients import ArrayHydro
 from .layout import FlapArray, row_positions
@@ -55,12 +54,6 @@ def array_mean_power(hydro: ArrayHydro, wave: WaveField, damping, stiffness=0.0)
     return 0.5 * c * np.sum((wave.omega[:, None] * np.abs(rao) * wave.amplitude[:, None]) ** 2, axis=0)
 
 
-def isolated_mean_power(hydro: HingeHydro, wave: WaveField, damping: float) -> float:
-    """Mean absorbed power [W] of one flap alone with a damper ``damping`` [N m s/rad]."""
-    rao = frequency_response(hydro, wave.omega, damping=damping, direction=wave.direction)
-    return float(np.sum(0.5 * damping * (wave.omega * np.abs(rao) * wave.amplitude) ** 2))
-
-
 @dataclass(frozen=True)
 class Interaction:
     """q [-] of one sea state; ``power`` (N,) [W] per flap in the array, ``isolated`` (N,) [W] each
@@ -74,12 +67,12 @@ class Interaction:
 
 def interaction_factor(hydro: ArrayHydro, isolated: HingeHydro, wave: WaveField, damping=None) -> Interaction:
     """q = sum P_array / sum P_isolated in ``wave``; ``damping`` (value or per flap) defaults to the
-    isolated flap's optimal passive damping in that sea (:func:`oswec_ros.pto.optimal_passive_damping`)."""
+    isolated flap's optimal passive damping in that sea (:func:`oswec_ros.frequency.optimal_passive_damping`)."""
     if damping is None:
         damping = optimal_passive_damping(isolated, wave)
     c = np.broadcast_to(np.asarray(damping, float), (hydro.n_flaps,)).copy()
     power = array_mean_power(hydro, wave, c)
-    alone = np.array([isolated_mean_power(isolated, wave, ci) for ci in c])
+    alone = np.array([passive_mean_power(isolated, wave, ci) for ci in c])
     return Interaction(float(np.sum(power) / np.sum(alone)), power, alone, c)
 
 

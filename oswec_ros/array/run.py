@@ -1,10 +1,10 @@
 """Headless array runs: waves -> N coupled flaps -> per-flap PTO -> per-flap and array power (no ROS).
 
-:func:`simulate_array` runs a whole record with :class:`ArraySimulator` and returns an
+:func:`simulate_array` runs a whole record on the N-flap :class:`oswec_ros.dynamics.plant.Plant` and returns an
 :class:`ArrayResult`: each flap's :class:`oswec_ros.chain.SimulationResult` (the single
 flap's figures and time series, made by :func:`oswec_ros.chain.result_from_rows` from that
 flap's rows: torque and surge-force breakdown, power, capture factor), their Dataset along
-a ``flap`` dimension, and the array's totals. :func:`array_ptos` makes one PTO law per flap.
+a ``flap`` dimension, and the array's totals. :func:`array_ptos` makes each flap's PTO law and limits.
 """
 
 from __future__ import annotations
@@ -19,11 +19,12 @@ import xarray as xr
 from ..chain import SimulationResult, result_from_rows
 from ..dynamics import ExcitationSeries
 from ..progress import Progress
-from ..pto import PtoModel, pto_from_config
+from ..dynamics.plant import Plant
+from ..pto import Limits, PtoModel
 from ..waves import WaveField
 from .coefficients import ArrayHydro
 from .layout import FlapArray
-from .simulator import ArrayKernel, ArraySimulator
+from .simulator import ArrayKernel
 
 
 @dataclass(frozen=True)
@@ -56,30 +57,37 @@ class ArrayResult:
                 "flaps": [r.summary.to_dict() for r in self.flaps]}
 
 
-def array_ptos(array: FlapArray, hydro: ArrayHydro) -> list[PtoModel]:
-    """Each flap's own PTO law (:func:`oswec_ros.pto.pto_from_config` of its PtoConfig on its own
-    coefficients, :meth:`ArrayHydro.flap`), a fresh instance per flap."""
-    return [pto_from_config(cfg, hydro.flap(i)) for i, cfg in enumerate(array.ptos)]
+def array_ptos(array: FlapArray, hydro: ArrayHydro, dt: float = 0.1, wave: WaveField | None = None
+               ) -> tuple[list[PtoModel], list[Limits]]:
+    """Each flap's own PTO law (its PtoConfig's controller of the registry, reset on its own
+    coefficients, :meth:`ArrayHydro.flap`) and the machine's limits of each flap."""
+    from ..control import controller_pto, pto_controller
+    limits = [Limits.of_pto(cfg) for cfg in array.ptos]
+    return ([controller_pto(*pto_controller(cfg), hydro.flap(i), dt, wave, lim)
+             for i, (cfg, lim) in enumerate(zip(array.ptos, limits))], limits)
 
 
 def simulate_array(hydro: ArrayHydro, wave: WaveField | Sequence[ExcitationSeries] | None,
                    pto_models: Sequence[PtoModel], duration: float = 400.0, dt: float = 0.1, *,
-                   window_start: float | None = None, drag=0.0, pitch0=0.0, pitch_rate0=0.0,
-                   kernel: ArrayKernel | None = None, water_depth: float | None = None,
+                   limits: Limits | Sequence[Limits] | None = None, window_start: float | None = None, drag=0.0,
+                   pitch0=0.0, pitch_rate0=0.0, kernel: ArrayKernel | None = None, water_depth: float | None = None,
                    progress: Progress | None = None) -> ArrayResult:
-    """Run ``duration`` [s] at ``dt`` [s] with one PTO law per flap; options as :func:`oswec_ros.chain.simulate`."""
+    """Run ``duration`` [s] at ``dt`` [s] with one PTO law per flap under ``limits`` (one, or one
+    per flap); options as :func:`oswec_ros.chain.simulate`."""
     n_steps = int(round(duration / dt))
     if n_steps < 1 or abs(n_steps * dt - duration) > 1e-6 * dt:
         raise ValueError(f"duration ({duration} s) must be a positive multiple of dt ({dt} s)")
-    sim = ArraySimulator(hydro, wave, dt, pitch0=pitch0, pitch_rate0=pitch_rate0, drag=drag, kernel=kernel,
-                         water_depth=water_depth)
+    plant = Plant(hydro, wave, dt, limits=limits, pitch0=pitch0, pitch_rate0=pitch_rate0, drag=drag, kernel=kernel,
+                  water_depth=water_depth)
     if progress is not None:
         progress(0, n_steps, "time stepping")
-    rows = sim.run(pto_models, n_steps, progress=None if progress is None else
-                   (lambda done: progress(done, n_steps, "time stepping")))
-    rows = np.concatenate([sim.initial_rows[None], rows])
-    results = tuple(result_from_rows(rows[:, i], sim.flaps[i], _flap_wave(wave, i), dt, pto_name=m.name,
-                                     pto_gains=m.gains, window_start=window_start)
+    rows = plant.run(pto_models, n_steps, progress=None if progress is None else
+                     (lambda done: progress(done, n_steps, "time stepping")))
+    rows = np.concatenate([plant.initial_rows[None], rows])
+    results = tuple(result_from_rows(rows[:, i], plant.flaps[i], _flap_wave(wave, i), dt,
+                                     pto_name=getattr(m, "name", "command"),
+                                     pto_gains={**getattr(m, "gains", {}), **plant.limits[i].gains},
+                                     window_start=window_start)
                     for i, m in enumerate(pto_models))
     return array_result(results, hydro)
 

@@ -122,8 +122,9 @@ def simulate_command(
     The sea options are ``oswec simulate``'s (a :class:`oswec_ros.config.WaveSpec`), as the twin's sea_state."""
     from ..array.run import array_ptos, simulate_array
     from ..chain import simulate
+    from ..control import controller_pto, pto_controller
     from ..dynamics import DivergenceError
-    from ..pto import pto_from_config
+    from ..pto import Limits
     from .simulate import wave_spec
 
     try:
@@ -131,9 +132,10 @@ def simulate_command(
         wave = wave_spec(wave, height=height, period=period, hs=hs, tp=tp, spectrum=spectrum, seed=seed,
                          n_components=n_components, ramp_time=ramp, direction=direction
                          ).build(water_depth=hydro.water_depth)
-        result = simulate_array(hydro, wave, array_ptos(array, hydro), duration, dt)
-        alone = [simulate(isolated, wave, pto_from_config(cfg, isolated), duration, dt).summary.power.mean_power
-                 for cfg in array.ptos]
+        laws, limits = array_ptos(array, hydro, dt, wave)
+        result = simulate_array(hydro, wave, laws, duration, dt, limits=limits)
+        alone = [simulate(isolated, wave, controller_pto(*pto_controller(cfg), isolated, dt, wave, Limits.of_pto(cfg)),
+                          duration, dt, limits=Limits.of_pto(cfg)).summary.power.mean_power for cfg in array.ptos]
     except DivergenceError as e:
         _fail(str(e), 1)
     except _errors() as e:

@@ -51,11 +51,9 @@ class TwinRunner:
         overrides = [f"/**.device={self.device.resolve()}", f"/**.dt={dt}", f"flap_dynamics.duration={total}",
                      f"flap_dynamics.output_path={work / 'series.nc'}", "flap_dynamics.mode=lockstep"]
         overrides += [f"sea_state.wave.{k}={json.dumps(v)}" for k, v in sea.model_dump().items()]
-        for field in ("torque_limit", "stroke_limit"):  # the controller's limits (pto.*: 0 = none)
+        for field in ("torque_limit", "stroke_limit"):  # the plant's limits, told the controller (0 = none)
             value = getattr(limits, field)
-            overrides.append(f"pto_controller.pto.{field}={value if math.isfinite(value) else 0.0}")
-        if math.isfinite(limits.torque_limit):  # and the plant's: every command held to it
-            overrides.append(f"flap_dynamics.torque_limit={limits.torque_limit}")
+            overrides.append(f"/**.{field}={value if math.isfinite(value) else 0.0}")
         overrides += controller_overrides(spec, self.pairs, False)
         bag = self.bags / name
         try:

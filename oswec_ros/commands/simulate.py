@@ -129,13 +129,11 @@ def summary_rows(device_name: str, result, wall_time: float) -> list[tuple[str, 
 
 
 def _law(pto_cfg, hydro, dt: float, sea, controller: str | None, controller_params):
-    """The device's PTO law (its ``pto`` block with the options), or the controller ``controller``
-    (:mod:`oswec_ros.control.loader`) under that PTO's limits."""
-    if controller is None:
-        from ..pto import pto_from_config
-        return pto_from_config(pto_cfg, hydro)
-    from ..control import Limits, controller_pto, parse_params
-    return controller_pto(controller, parse_params(controller_params), hydro, dt, sea, Limits.of_pto(pto_cfg))
+    """The controller ``controller`` (:mod:`oswec_ros.control.registry`), else the device's PTO law
+    (its ``pto`` block with the options), reset on the plant under that PTO's limits."""
+    from ..control import Limits, controller_pto, parse_params, pto_controller
+    name, params = (controller, parse_params(controller_params)) if controller else pto_controller(pto_cfg)
+    return controller_pto(name, params, hydro, dt, sea, Limits.of_pto(pto_cfg))
 
 
 def run(device: Path, *, wave: str = "regular", height=None, period=None, hs=None, tp=None, spectrum=None,
@@ -169,7 +167,7 @@ def run(device: Path, *, wave: str = "regular", height=None, period=None, hs=Non
         with progress_bar(err, enabled=progress) as bars:
             h = hydro_pkg.get_hydro(dev, cache_dir=cache_dir, progress=bars)
             law = _law(pto_cfg, h, dt, sea, controller, controller_params)
-            result = simulate(h, sea, law, duration, dt, drag=drag,
+            result = simulate(h, sea, law, duration, dt, drag=drag, limits=law.plant.limits,
                               water_depth=dev.water_depth, radiation=radiation, progress=bars)
     except (ConfigError, ValueError, DivergenceError) as e:  # HydroError is a ValueError
         err.print(f"[red]error:[/] {escape(str(e))}")

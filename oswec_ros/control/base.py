@@ -1,5 +1,8 @@
 """The controller API: what a user's PTO controller receives and returns (no ROS).
 
+Every PTO law is a controller, the built-in ones (:mod:`oswec_ros.control.registry`) as much as
+a user's.
+
 A controller subclasses :class:`Controller` and implements ``command(obs)``:
 once per time step it receives an :class:`Observation` and returns the PTO
 torque on the flap [N m] (a float, held over the step) or a richer
@@ -12,11 +15,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..pto import ImpedanceCommand
+from ..pto import ImpedanceCommand, Limits
 
 if TYPE_CHECKING:
     from ..hydro.coefficients import HingeHydro
@@ -43,35 +47,17 @@ class Observation:
 
 
 @dataclass(frozen=True)
-class Limits:
-    """The PTO's limits: torque_limit [N m] (the machine saturates there), stroke_limit [rad]
-    (|pitch| the controller must respect; counted, not enforced). ``inf``: none."""
-
-    torque_limit: float = math.inf
-    stroke_limit: float = math.inf
-
-    @classmethod
-    def of_pto(cls, pto) -> "Limits":
-        """The limits of a :class:`oswec_ros.config.PtoConfig` (its None: no limit)."""
-        return cls(torque_limit=pto.torque_limit or math.inf, stroke_limit=pto.stroke_limit or math.inf)
-
-    def __post_init__(self):
-        for name in ("torque_limit", "stroke_limit"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"limits.{name} must be > 0 (inf for none), got {getattr(self, name)!r}")
-
-
-@dataclass(frozen=True)
 class PlantDescription:
     """What a controller may know of the plant before the first step.
 
     dt [s]: control step; hydro: the :class:`HingeHydro` (coefficients about the hinge);
     inertia [kg m^2] = I_h + A_inf; stiffness [N m/rad] = C_h; natural_period [s];
-    radiation: the state-space fit of the radiation kernel (:class:`StateSpace`,
-    ``K(t) ~ C e^{At} B``); excitation_omega [rad/s] and excitation_rao [N m/m]
-    (complex, e^{+iwt}, head seas); limits: :class:`Limits`; sea_state: the
-    :class:`WaveField` forecast for the run (spectrum, Hs, Tp) or None;
-    upwave_points [m]: distances up-wave of the flap where the elevation is observed.
+    excitation_omega [rad/s] and excitation_rao [N m/m] (complex, e^{+iwt}, head seas);
+    limits: the plant's :class:`oswec_ros.pto.Limits` (the plant applies them whatever the
+    controller commands); sea_state: the :class:`WaveField` forecast for the run (spectrum,
+    Hs, Tp) or None; upwave_points [m]: distances up-wave of the flap where the elevation is
+    observed; radiation: the state-space fit of the plant's radiation kernel
+    (:class:`StateSpace`, ``K(t) ~ C e^{At} B``), fitted on first use (a fit costs ~0.1 s).
     """
 
     dt: float
@@ -79,12 +65,18 @@ class PlantDescription:
     inertia: float
     stiffness: float
     natural_period: float
-    radiation: StateSpace
     excitation_omega: np.ndarray
     excitation_rao: np.ndarray
     limits: Limits = field(default_factory=Limits)
     sea_state: WaveField | None = None
     upwave_points: tuple[float, ...] = ()
+
+    @cached_property
+    def radiation(self) -> StateSpace:
+        from ..dynamics.radiation import radiation_kernel
+        from ..hydro.irf import fit_state_space
+        kernel = radiation_kernel(self.hydro, self.dt)
+        return fit_state_space(self.dt * np.arange(kernel.pitch.size), kernel.pitch, dt=self.dt)
 
     @property
     def peak_frequency(self) -> float:
@@ -120,6 +112,12 @@ class Controller:
     def command(self, obs: Observation) -> float | ImpedanceCommand:
         """The PTO command for this step: a torque on the flap [N m] or an ImpedanceCommand."""
         raise NotImplementedError(f"{type(self).__name__} must implement command(obs)")
+
+    def fixed_command(self) -> ImpedanceCommand | None:
+        """After :meth:`reset`: the command of every step when it depends on nothing the steps
+        observe (a linear law), else None (the default). A fixed command lets a batch run stay
+        in compiled code; the twin asks every step either way."""
+        return None
 
     @property
     def gains(self) -> dict[str, float]:

@@ -24,7 +24,8 @@ from __future__ import annotations
 
 import math
 
-from ..pto import ImpedanceCommand, optimal_passive_damping
+from ..frequency import optimal_passive_damping
+from ..pto import ImpedanceCommand
 from .base import Controller
 
 LATCH_PERIOD_STEPS = 4  # natural period of the latch spring, in steps

@@ -1,48 +1,63 @@
-"""Passive built-in controllers: the laws of :mod:`oswec_ros.pto` under the controller API.
+"""Passive built-in controllers: the linear PTO laws.
 
-- ``passive_damper``: ``M = -c theta'`` (the study's c = 12000 N m s/rad);
+- ``damper``: ``M = -c theta'`` (the study's c = 12000 N m s/rad);
 - ``spring_damper``: ``M = -(c theta' + k theta)``;
-- ``optimal_passive``: the damper tuned to the sea state (:func:`oswec_ros.pto.optimal_passive_damping`,
-  'spectral' by default: the constant damping that maximises the linear mean power over the
-  sea's components; Falnes, *Ocean Waves and Oscillating Systems*, 2002, sec. 6.2).
+- ``optimal_passive``: the damper tuned to the sea state
+  (:func:`oswec_ros.frequency.optimal_passive_damping`, 'spectral' by default: the constant
+  damping that maximises the linear mean power over the sea's components; Falnes, *Ocean Waves
+  and Oscillating Systems*, 2002, sec. 6.2).
 
-All return an :class:`ImpedanceCommand`, applied inside the step without a sample delay.
+All return an :class:`ImpedanceCommand`, applied inside the step without a sample delay, and
+the same one every step (:meth:`Controller.fixed_command`): a batch run stays compiled.
 """
 
 from __future__ import annotations
 
-from ..pto import ImpedanceCommand, optimal_passive_damping
+from ..frequency import OPTIMAL_METHODS, optimal_passive_damping
+from ..pto import ImpedanceCommand
 from .base import Controller
 
 
-class PassiveDamper(Controller):
-    """Linear damper ``M = -damping theta'``, damping [N m s/rad]."""
+def _damping(name: str, value) -> float:
+    if not float(value) >= 0:
+        raise ValueError(f"{name}: damping must be >= 0 [N m s/rad], got {value!r}")
+    return float(value)
 
-    name = "passive_damper"
+
+class Damper(Controller):
+    """Linear damper ``M = -damping theta'``, damping [N m s/rad] (the device files' ``pto.kind: damper``)."""
+
+    name = "damper"
 
     def __init__(self, damping: float = 12000.0, **params):
         super().__init__(**params)
-        if not damping >= 0:
-            raise ValueError(f"passive_damper: damping must be >= 0 [N m s/rad], got {damping!r}")
-        self.damping = float(damping)
+        self.damping = _damping(self.name, damping)
+
+    def fixed_command(self) -> ImpedanceCommand:
+        return ImpedanceCommand(damping=self.damping)
 
     def command(self, obs) -> ImpedanceCommand:
-        return ImpedanceCommand(damping=self.damping)
+        return self.fixed_command()
 
 
 class SpringDamper(Controller):
-    """``M = -(damping theta' + stiffness theta)``: damping [N m s/rad], stiffness [N m/rad]."""
+    """``M = -(damping theta' + stiffness theta)``: damping [N m s/rad], stiffness [N m/rad]
+    (k < 0 cancels part of the restoring torque)."""
 
     name = "spring_damper"
 
     def __init__(self, damping: float = 12000.0, stiffness: float = 0.0, **params):
         super().__init__(**params)
-        if not damping >= 0:
-            raise ValueError(f"spring_damper: damping must be >= 0 [N m s/rad], got {damping!r}")
-        self.damping, self.stiffness = float(damping), float(stiffness)
+        self.damping = _damping(self.name, damping)
+        self.stiffness = float(stiffness)
+        if not abs(self.stiffness) < float("inf"):
+            raise ValueError(f"{self.name}: stiffness must be finite [N m/rad], got {stiffness!r}")
+
+    def fixed_command(self) -> ImpedanceCommand:
+        return ImpedanceCommand(damping=self.damping, stiffness=self.stiffness)
 
     def command(self, obs) -> ImpedanceCommand:
-        return ImpedanceCommand(damping=self.damping, stiffness=self.stiffness)
+        return self.fixed_command()
 
 
 class OptimalPassive(Controller):
@@ -52,8 +67,8 @@ class OptimalPassive(Controller):
 
     def __init__(self, method: str = "spectral", **params):
         super().__init__(**params)
-        if method not in ("spectral", "peak", "energy"):
-            raise ValueError(f"optimal_passive: method must be 'spectral', 'peak' or 'energy', got {method!r}")
+        if method not in OPTIMAL_METHODS:
+            raise ValueError(f"{self.name}: method must be 'spectral', 'peak' or 'energy', got {method!r}")
         self.method = method
         self.damping = 0.0
 
@@ -61,5 +76,8 @@ class OptimalPassive(Controller):
         super().reset(plant)
         self.damping = optimal_passive_damping(plant.hydro, plant.require_sea_state(), self.method)
 
-    def command(self, obs) -> ImpedanceCommand:
+    def fixed_command(self) -> ImpedanceCommand:
         return ImpedanceCommand(damping=self.damping)
+
+    def command(self, obs) -> ImpedanceCommand:
+        return self.fixed_command()

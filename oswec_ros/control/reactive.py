@@ -84,8 +84,11 @@ class Reactive(Controller):
         self.damping = c if sea is None else stroke_damping(plant.hydro, sea, c, self.stiffness,
                                                             plant.limits.stroke_limit)
 
-    def command(self, obs) -> ImpedanceCommand:
+    def fixed_command(self) -> ImpedanceCommand:
         return ImpedanceCommand(damping=self.damping, stiffness=self.stiffness)
+
+    def command(self, obs) -> ImpedanceCommand:
+        return self.fixed_command()
 
 
 class PIVelocity(Controller):

@@ -20,9 +20,9 @@ import yaml
 from ..chain import simulate
 from ..config import WaveSpec
 from .adapter import ControllerPto, plant_description
-from .base import Limits
+from ..pto import Limits
 from .limits import constrained_bound, unconstrained_limit
-from .loader import ControllerError, load_controller
+from .registry import ControllerError, load_controller
 
 
 @dataclass(frozen=True)
@@ -106,8 +106,8 @@ def headless_runner(hydro, sea: WaveSpec, wave, name: str, spec: str, params: di
     :func:`oswec_ros.chain.simulate`."""
     plant = plant_description(hydro, dt, limits=limits, sea_state=wave)
     pto = ControllerPto(load_controller(spec, params), plant)
-    result = simulate(hydro, wave, pto, total, dt, water_depth=wave.water_depth)
-    times = np.asarray(pto.step_times)
+    result = simulate(hydro, wave, pto, total, dt, limits=limits, water_depth=wave.water_depth)
+    times = np.asarray(pto.step_times or [0.0])  # (a fixed command is not computed per step)
     return ScoredRun(result.dataset, result.summary.power.mean_power, float(times.mean()), float(times.max()))
 
 

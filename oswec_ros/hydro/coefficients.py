@@ -98,7 +98,7 @@ class HingeHydro:
     meta: dict = field(default_factory=dict)
     irf: "HingeIrf | None" = None
 
-    @property
+    @cached_property
     def natural_period(self) -> float:
         """Natural pitch period T_n [s] of :meth:`natural_mode` (NaN if the net restoring is not positive)."""
         return self.natural_mode()[0]

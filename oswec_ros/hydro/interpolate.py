@@ -36,6 +36,7 @@ from collections import OrderedDict
 import numpy as np
 
 _KEEP = 8  # evaluations a curve keeps (distinct frequency sets)
+_CACHED_SIZE = 16  # frequency sets of at least this many are kept
 
 
 def damping_tail(omega, damping, *, fit_fraction: float = 0.1):
@@ -92,6 +93,8 @@ class Curve:
 
     def __call__(self, omega) -> np.ndarray:
         omega = np.asarray(omega, float)
+        if omega.size < _CACHED_SIZE:  # a point or a few: evaluated, not kept (they would push out a sea's)
+            return self._evaluate(omega.ravel()).reshape(omega.shape + self.shape)
         key = (omega.shape, omega.tobytes())
         hit = self._cache.get(key)
         if hit is None:

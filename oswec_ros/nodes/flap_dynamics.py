@@ -23,7 +23,6 @@ already, and publishes the sea after the flap state, while the controller comput
 """
 
 import json
-import math
 import os
 import time
 from pathlib import Path
@@ -35,12 +34,13 @@ from oswec_interfaces.msg import FlapState, PowerReport, PtoCommand, SeaState, W
 from ..record.schema import flap_topic
 from ..stepping import Advance, SteppingPolicy
 from ..waves import SeaAtSteps
-from .base import (LATCHED_READER_QOS, STEP_QOS, Param, TwinNode, non_negative, not_yet_listening, one_of, positive,
+from .base import (LATCHED_READER_QOS, STEP_QOS, Param, TwinNode, not_yet_listening, one_of, positive,
                    run, unmatched)
 from .convert import PTO_COMMAND, RunGate, StepMessages, admit_spectrum, command_from_msg, wave_from_msg
 from .wire import Reader, WireError
-from .params import (ARRAY_PARAM, DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, load_array_hydro_param,
-                     load_array_param, load_device_param, load_hydro_param)
+from .params import (ARRAY_PARAM, DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, STROKE_LIMIT_PARAM,
+                     TORQUE_LIMIT_PARAM, load_array_hydro_param, load_array_param, load_device_param,
+                     load_hydro_param, plant_limits)
 
 NAME = "flap_dynamics"
 PTO_TOPIC = "/pto_command"
@@ -50,7 +50,7 @@ POLL_PERIOD = 0.005  # [s] the start's checks; lockstep: the command watchdog an
 class FlapDynamicsNode(TwinNode):
     """Steps the flap (Cummins equation) and publishes /clock and /flap_state."""
 
-    PARAMS = (DEVICE_PARAM, ARRAY_PARAM, DT_PARAM, RUN_ID_PARAM, HYDRO_CACHE_PARAM,
+    PARAMS = (DEVICE_PARAM, ARRAY_PARAM, DT_PARAM, RUN_ID_PARAM, HYDRO_CACHE_PARAM, TORQUE_LIMIT_PARAM, STROKE_LIMIT_PARAM,
         Param("duration", 400.0, "simulated time [s]", positive, "> 0 [s]"),
         Param("mode", "lockstep", "lockstep | realtime", one_of("lockstep", "realtime"),
               "'lockstep' or 'realtime'"),
@@ -64,14 +64,13 @@ class FlapDynamicsNode(TwinNode):
               "threads (0 = normal scheduling)", lambda v: 0 <= v <= 99, "0-99"),
         Param("wait_for", ["pto_controller"],
               "nodes that must be subscribed to /clock or /flap_state before the run starts"),
-        Param("torque_limit", 0.0, "the PTO machine's torque limit, applied to every command whatever the "
-              "controller [N m]; 0 = none (a PTO law's own limit still applies)", non_negative, ">= 0 [N m]"),
     )
 
     def __init__(self):
         super().__init__(NAME)
         array = load_array_param(self.p["array"])
         self.device = array.device if array else load_device_param(self.p["device"])
+        self.limits = [plant_limits(self.p, pto) for pto in (array.ptos if array else [self.device.pto])]
         self.hydro = (load_array_hydro_param(array, self.p["hydro_cache"]) if array
                       else load_hydro_param(self.device, self.p["hydro_cache"]))
         # flap numbers in topic names: None (the single flap: /flap_state) or 1..N (/flap_i/flap_state)
@@ -150,7 +149,7 @@ class FlapDynamicsNode(TwinNode):
         self.sea = SeaAtSteps(wave, self.dt)
         self.policy = SteppingPolicy(self.hydro, wave, self.dt, self.n_steps,
                                      now=time.monotonic(), run_id=self.gate.run_id,
-                                     foreign=self.gate.foreign, torque_limit=self.p["torque_limit"] or math.inf,
+                                     foreign=self.gate.foreign, limits=self.limits,
                                      energy_flux=self.wave_msg.energy_flux, width=self.device.flap.width, **rules)
         self.messages = [StepMessages(self.gate.run_id, wave) for _ in self.flaps]
         flaps = f" of {len(self.flaps)} flaps" if self.flaps[0] else ""

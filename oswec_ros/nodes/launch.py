@@ -36,7 +36,7 @@ from pathlib import Path
 
 import yaml
 
-from ..config import ConfigError, PtoConfig, WaveSpec, load_device, read_yaml, yaml_value
+from ..config import ConfigError, PtoLaw, WaveSpec, load_device, read_yaml, yaml_value
 from ..domain import HOLDER_ENV, DomainError, hold_domain_id, holder_pid, reserve_domain_id
 from ..messages import new_run_id
 from ..progress import Progress
@@ -53,7 +53,7 @@ FOLLOW_GRACE = 15.0  # [s] for the followers to take the run's last messages and
 POLL = 0.1  # [s] between the launcher's looks at its nodes
 # One value for every node, set once under /** (or an option): a per-node dt would label one
 # node's steps with another's times, a per-node device would mix two flaps in one run.
-SHARED = ("device", "array", "dt", "hydro_cache", "run_id")
+SHARED = ("device", "array", "dt", "hydro_cache", "run_id", "torque_limit", "stroke_limit")
 
 
 class TwinError(RuntimeError):
@@ -182,7 +182,7 @@ def _node_models(node: str, device) -> list:
     if node == "sea_state":
         return [(WaveSpec, "wave.", None)]
     if node == "pto_controller":
-        return [(PtoConfig, "pto.", device.pto)]
+        return [(PtoLaw, "pto.", device.pto)]
     return []
 
 

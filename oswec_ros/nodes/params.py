@@ -35,6 +35,15 @@ ARRAY_PARAM = Param("array", "", "array file (N flaps of one design, config/devi
                     "the single flap of 'device'. Each flap's topics are in its namespace /flap_N")
 # Every node of a run shares it (params file /** section): messages of another run are ignored.
 RUN_ID_PARAM = Param("run_id", "", "the run's id; empty = sea_state makes one, the others adopt it")
+# The PTO machine's limits: the plant applies them (flap_dynamics), the controller is told them
+# (pto_controller): one value for both. DEVICE_LIMIT: the device file's pto block (each flap's, in an array).
+DEVICE_LIMIT = -1.0
+TORQUE_LIMIT_PARAM = Param("torque_limit", DEVICE_LIMIT, "the PTO machine's torque limit, applied by the plant "
+                           "whatever the controller [N m]; 0 = none, -1 = the device file's pto.torque_limit",
+                           lambda v: v == DEVICE_LIMIT or v >= 0, ">= 0 [N m] or -1")
+STROKE_LIMIT_PARAM = Param("stroke_limit", DEVICE_LIMIT, "the pitch beyond which the plant's end stop acts [rad]; "
+                           "0 = none, -1 = the device file's pto.stroke_limit",
+                           lambda v: v == DEVICE_LIMIT or 0 <= v < math.pi / 2, "in [0, pi/2) [rad] or -1")
 
 INT64_MAX = 2**63 - 1  # the end of a ROS IntegerRange open upwards
 
@@ -60,6 +69,19 @@ def load_hydro_param(device: DeviceConfig, cache: str):
     starts, so for its nodes this is a cache hit."""
     from ..hydro import get_hydro
     return get_hydro(device, cache_dir=cache or None)
+
+
+def plant_limits(p: dict, pto):
+    """The :class:`oswec_ros.pto.Limits` of the ``torque_limit`` and ``stroke_limit`` parameters in
+    ``p`` over a device's (or an array flap's) PtoConfig ``pto``."""
+    from ..pto import Limits
+    device = Limits.of_pto(pto)
+
+    def value(name: str, own: float) -> float:
+        return own if p[name] == DEVICE_LIMIT else (p[name] or math.inf)
+
+    return Limits(torque_limit=value("torque_limit", device.torque_limit),
+                  stroke_limit=value("stroke_limit", device.stroke_limit))
 
 
 def load_array_param(value: str):

@@ -4,19 +4,21 @@ Subscribes to ``/flap_state`` (and ``/wave_spectrum`` for laws tuned to the sea)
 flap state with a ``/pto_command`` (PtoCommand). The power meter is the plant's (flap_dynamics
 publishes ``/power``), so replacing this node loses nothing.
 
-Two ways to say what answers:
-- ``controller`` empty (default): the PTO law of its :class:`oswec_ros.config.PtoConfig`, whose
-  fields are the node's ``pto.*`` parameters (``pto.kind``, ``pto.damping``, ``pto.stiffness``,
-  ``pto.torque_limit``, ``pto.stroke_limit``; 0 = no limit) with the device file's ``pto`` block
-  as defaults. During a run ``pto.kind``, ``pto.damping``, ``pto.stiffness`` and
-  ``pto.torque_limit`` may be changed (``ros2 param set /pto_controller pto.damping 20000.0``):
-  checked by PtoConfig as at start-up (a bad one is refused with the reason), used from the next
-  /flap_state on; every /pto_command carries its law and gains, so a bag shows the change.
+Every law is a controller of the one registry (:mod:`oswec_ros.control.registry`), run as
+``oswec simulate`` runs it (:func:`oswec_ros.control.controller_pto`), so the numbers are the same.
+Two ways to say which:
+- ``controller`` empty (default): the device's PTO law (:class:`oswec_ros.config.PtoLaw`), whose
+  fields are the node's ``pto.*`` parameters (``pto.kind``, ``pto.damping``, ``pto.stiffness``)
+  with the device file's ``pto`` block as defaults. During a run they may be changed
+  (``ros2 param set /pto_controller pto.damping 20000.0``): checked as at start-up (a bad one is
+  refused with the reason), used from the next /flap_state on; every /pto_command carries its
+  law and gains, so a bag shows the change.
 - ``controller``: a built-in controller name, ``path/to/file.py:ClassName`` or
   ``package.module:ClassName`` (docs/control.md), built with ``controller_params``
-  (``['KEY=VALUE', ...]``) and reset with the plant's description once the sea is known, under the
-  limits of ``pto.torque_limit`` / ``pto.stroke_limit``: the same object ``oswec simulate
-  --controller`` runs, so the numbers are the same.
+  (``['KEY=VALUE', ...]``) and reset with the plant's description once the sea is known.
+
+The PTO machine's limits are the shared ``torque_limit`` and ``stroke_limit`` parameters: the
+plant (flap_dynamics) applies them to every command; the controller is told them.
 
 A flap state with NaN fields, or one whose command would not be finite, is rejected and
 counted; so is an unusable ``/wave_spectrum``. Messages of another run (``run_id``) are ignored
@@ -41,35 +43,34 @@ from rcl_interfaces.msg import SetParametersResult
 
 from oswec_interfaces.msg import FlapState, PtoCommand, WaveSpectrum
 
-from ..config import PtoConfig
-from ..pto import fixed_command, pto_from_config
+from ..config import PtoLaw
 from .base import LATCHED_READER_QOS, STEP_QOS, Param, ParameterError, TwinNode, run
 from .convert import FLAP_STATE, CommandMessage, RunGate, admit_spectrum, flap_motion, invalid_flap_state, wave_from_msg
 from .wire import Reader, WireError
 from ..record.schema import flap_namespace
-from .params import (ARRAY_PARAM, DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, build_model,
-                     declare_model, load_array_hydro_param, load_array_param, load_device_param, load_hydro_param,
-                     model_params)
+from .params import (ARRAY_PARAM, DEVICE_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, STROKE_LIMIT_PARAM,
+                     TORQUE_LIMIT_PARAM, build_model, declare_model, load_array_hydro_param, load_array_param,
+                     load_device_param, load_hydro_param, model_params, plant_limits)
 
 NAME = "pto_controller"
-DYNAMIC_PTO = ("kind", "damping", "stiffness", "torque_limit")  # PtoConfig fields settable in a run
+DYNAMIC_PTO = ("kind", "damping", "stiffness")  # PtoLaw fields settable in a run
 
 
 class PtoControllerNode(TwinNode):
     """Answers each /flap_state with a /pto_command."""
 
-    PARAMS = (DEVICE_PARAM, ARRAY_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM,
+    PARAMS = (DEVICE_PARAM, ARRAY_PARAM, DT_PARAM, HYDRO_CACHE_PARAM, RUN_ID_PARAM, TORQUE_LIMIT_PARAM, STROKE_LIMIT_PARAM,
               Param("controller", "", "a Controller to run instead of the pto.* law: a built-in name, "
                     "path/to/file.py:ClassName or package.module:ClassName (docs/control.md)"),
               Param("controller_params", [], "the controller's parameters, ['KEY=VALUE', ...] "
                     "(values read as YAML, SI units)"),
               Param("summary_path", "", "write the law and its compute time per command here (JSON); "
                     "empty = don't"))
-    PTO_PREFIX = "pto."  # the PtoConfig fields, defaults from the device file
+    PTO_PREFIX = "pto."  # the PtoLaw fields, defaults from the device file
 
     @classmethod
     def help_params(cls):
-        return cls.PARAMS + model_params(PtoConfig, cls.PTO_PREFIX, dynamic=DYNAMIC_PTO)
+        return cls.PARAMS + model_params(PtoLaw, cls.PTO_PREFIX, dynamic=DYNAMIC_PTO)
 
     def __init__(self):
         super().__init__(NAME)
@@ -77,11 +78,14 @@ class PtoControllerNode(TwinNode):
         self.flap = self._flap_number()
         self.device = self.array.device if self.array else load_device_param(self.p["device"])
         self.pto_defaults = self.array.ptos[self.flap - 1] if self.array else self.device.pto
-        self.cfg = declare_model(self, PtoConfig, self.PTO_PREFIX, self.pto_defaults, dynamic=DYNAMIC_PTO)
-        self.hydro, self.wave, self.law = None, None, None
+        self.cfg = declare_model(self, PtoLaw, self.PTO_PREFIX, self.pto_defaults, dynamic=DYNAMIC_PTO)
+        self.limits = plant_limits(self.p, self.pto_defaults)
+        self.hydro = (load_array_hydro_param(self.array, self.p["hydro_cache"]).flap(self.flap - 1) if self.array
+                      else load_hydro_param(self.device, self.p["hydro_cache"]))
+        self.wave, self.law = None, None
         self.controller_params = self.check_params(self.p)
-        if not self.p["controller"]:
-            self.law = pto_from_config(self.cfg, self._hydro_for(self.cfg))
+        if not self.needs_sea:
+            self.law = self._law(self.cfg)
         self.rejected = 0
         self.compute_times: list[float] = []  # [s] per command
         self.gate = RunGate(self.p["run_id"])
@@ -125,17 +129,15 @@ class PtoControllerNode(TwinNode):
             raise ParameterError(f"{NAME}: parameter 'controller': {e}") from None
         return params
 
-    def _hydro_for(self, cfg: PtoConfig):
-        """The hydro data, loaded the first time a law needs it (optimal damping, an end stop, a controller)."""
-        if self.hydro is None and (cfg.kind == "optimal_passive" or cfg.stroke_limit is not None
-                                   or self.p["controller"]):
-            self.hydro = (load_array_hydro_param(self.array, self.p["hydro_cache"]).flap(self.flap - 1) if self.array
-                          else load_hydro_param(self.device, self.p["hydro_cache"]))
-        return self.hydro
+    def _law(self, cfg: PtoLaw):
+        """The ControllerPto of the device's law ``cfg``, or of the ``controller`` parameter's."""
+        from ..control import controller_pto, pto_controller
+        name, params = (self.p["controller"], self.controller_params) if self.p["controller"] else pto_controller(cfg)
+        return controller_pto(name, params, self.hydro, self.p["dt"], self.wave, self.limits)
 
     def on_set_parameters(self, params) -> SetParametersResult:
         """A new PTO law from ``pto.*`` changes, used from the next /flap_state on; refused, with
-        the reason, when PtoConfig or the law rejects it, or when a controller runs."""
+        the reason, when PtoLaw or the law rejects it, or when a controller runs."""
         changes = {p.name: p.value for p in params if p.name.startswith(self.PTO_PREFIX)}
         if not changes:
             return SetParametersResult(successful=True)
@@ -152,28 +154,20 @@ class PtoControllerNode(TwinNode):
         return SetParametersResult(successful=True)
 
     def _law_with(self, changes: dict):
-        """The PtoConfig and law of the current ``pto.*`` values with ``changes`` applied."""
-        specs = model_params(PtoConfig, self.PTO_PREFIX, self.pto_defaults, DYNAMIC_PTO)
+        """The PtoLaw and law of the current ``pto.*`` values with ``changes`` applied."""
+        specs = model_params(PtoLaw, self.PTO_PREFIX, self.pto_defaults, DYNAMIC_PTO)
         values = {p.name: p.validate(NAME, changes[p.name]) if p.name in changes
                   else self.get_parameter(p.name).value for p in specs}
-        cfg = build_model(PtoConfig, specs, values, NAME)
-        law = pto_from_config(cfg, self._hydro_for(cfg))
-        if cfg.kind == "optimal_passive":
-            if self.wave is None:
-                raise ValueError("pto.kind 'optimal_passive' needs the sea state: none received yet")
-            fixed_command(law, self.wave)  # tuned now, not at the next step
-        return cfg, law
+        cfg = build_model(PtoLaw, specs, values, NAME)
+        if cfg.kind == "optimal_passive" and self.wave is None:
+            raise ValueError("pto.kind 'optimal_passive' needs the sea state: none received yet")
+        return cfg, self._law(cfg)  # (tuned now, not at the next step)
 
     def on_wave(self, msg: WaveSpectrum) -> None:
         if not admit_spectrum(self.gate, msg, self.get_logger()) or self.cmd_pub is not None:
             return
         self.wave = wave_from_msg(msg)
-        if self.p["controller"]:
-            from ..control import Limits, controller_pto
-            self.law = controller_pto(self.p["controller"], self.controller_params, self._hydro_for(self.cfg),
-                                      self.p["dt"], self.wave, Limits.of_pto(self.cfg))
-        else:
-            fixed_command(self.law, self.wave)  # tune to the sea now, not on the first step
+        self.law = self._law(self.cfg)  # tuned to the sea now, not on the first step
         self.get_logger().info(f"tuned to the sea state: {self.law.name} {self.law.gains}")
         self.cmd_pub = self.create_publisher(PtoCommand, "pto_command", STEP_QOS)
 
@@ -206,7 +200,7 @@ class PtoControllerNode(TwinNode):
         t0 = time.perf_counter()
         try:
             cmd = self.law.command(state, self.wave)
-        except (ValueError, OverflowError) as e:
+        except (ValueError, TypeError, OverflowError) as e:
             return None, f"step {msg.step}: no valid command ({e})"
         finally:
             self.compute_times.append(time.perf_counter() - t0)

@@ -259,10 +259,12 @@ def _recorded_run(cfg, port, case, device_file, sea, out_dir, cache, env, name, 
     return run
 
 
-def _pto_model(case: PtoCase, hydro):
-    from ..pto import LinearDamper, OptimalPassiveDamper
+def _pto_model(case: PtoCase, hydro, dt: float, wave):
+    """The case's law from the controller registry, reset on the flap in ``wave``."""
+    from ..control import Limits, controller_pto
 
-    return LinearDamper(case.damping) if case.law == "damper" else OptimalPassiveDamper(hydro)
+    return controller_pto(case.law, {"damping": case.damping} if case.law == "damper" else {}, hydro, dt, wave,
+                          Limits())
 
 
 def sea_wave(cfg: StudyConfig, sea, water_depth: float):
@@ -293,7 +295,7 @@ def width_sweep(cfg: StudyConfig, seas: dict, designs: dict, cache: Path, *,
                            cfg.width_sweep.bem)
             hydro = get_hydro(dev, cache_dir=cache)
             for case in cfg.pto_cases:
-                model = _pto_model(case, hydro)
+                model = _pto_model(case, hydro, cfg.runs.dt, wave)
                 res = simulate(hydro, wave, model, duration=cfg.runs.duration, dt=cfg.runs.dt)
                 p = res.summary.power
                 rows.append({"port": port, "width": w, "case": case.name,

@@ -1,5 +1,11 @@
-"""Finding a controller by name: a built-in name, ``path/to/file.py:ClassName`` or
-``package.module:ClassName``; its parameters from ``k=v`` strings or a mapping.
+"""The one registry of PTO laws: every built-in law is a :class:`Controller` with one name; a
+user's controller is ``path/to/file.py:ClassName`` or ``package.module:ClassName``; parameters
+from ``k=v`` strings or a mapping.
+
+Built-in names (:func:`builtin_controllers`): ``damper``, ``spring_damper``, ``optimal_passive``,
+``reactive``, ``pi_velocity``, ``latching``, ``mpc``. Old names still load, with a warning that
+names the new one (:data:`ALIASES`). A device file's ``pto`` block names one of the passive laws
+(:func:`pto_controller`).
 
 Every failure is a :class:`ControllerError` with one line naming the spec, the file,
 the class or the parameter.
@@ -11,6 +17,7 @@ import importlib
 import importlib.util
 import inspect
 import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -24,13 +31,26 @@ class ControllerError(ValueError):
     """A controller that cannot be found, built or is not a Controller (one clear line)."""
 
 
+#: old name -> its registry name (the pto module's ``damper`` and the controllers' ``passive_damper``
+#: were one law under two names before issue 24)
+ALIASES = {"passive_damper": "damper"}
+
+
 def builtin_controllers() -> dict[str, type[Controller]]:
-    """Name -> class of the built-in controllers."""
+    """Name -> class of the built-in controllers (the registry; aliases not included)."""
     from .latching import Latching
     from .mpc import MPC
-    from .passive import OptimalPassive, PassiveDamper, SpringDamper
+    from .passive import Damper, OptimalPassive, SpringDamper
     from .reactive import PIVelocity, Reactive
-    return {c.name: c for c in (PassiveDamper, SpringDamper, OptimalPassive, Reactive, PIVelocity, Latching, MPC)}
+    return {c.name: c for c in (Damper, SpringDamper, OptimalPassive, Reactive, PIVelocity, Latching, MPC)}
+
+
+def pto_controller(pto) -> tuple[str, dict[str, float]]:
+    """(registry name, parameters) of a device file's ``pto`` block (:class:`oswec_ros.config.PtoConfig`):
+    its law; its limits are the plant's (:meth:`oswec_ros.pto.Limits.of_pto`)."""
+    params = {"damper": {"damping": pto.damping}, "spring_damper": {"damping": pto.damping, "stiffness": pto.stiffness},
+              "optimal_passive": {}}
+    return pto.kind, params[pto.kind]
 
 
 def parse_params(pairs: list[str] | tuple[str, ...]) -> dict[str, Any]:
@@ -51,6 +71,9 @@ def parse_params(pairs: list[str] | tuple[str, ...]) -> dict[str, Any]:
 def controller_class(spec: str) -> type[Controller]:
     """The class a spec names (see the module docstring)."""
     builtins = builtin_controllers()
+    if spec in ALIASES:
+        warnings.warn(f"controller {spec!r} is the old name of {ALIASES[spec]!r}", FutureWarning, stacklevel=3)
+        spec = ALIASES[spec]
     if spec in builtins:
         return builtins[spec]
     where, sep, class_name = spec.rpartition(":")
