@@ -28,8 +28,6 @@ from typing import Any, Literal, Mapping, TypeVar, get_args, get_origin
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from .waves import DISCRETISATIONS, SPECTRA
-
 PACKAGE_ROOT = Path(__file__).resolve().parent
 #: where an installed wheel puts the repository's data tree (config/, data/demo/), beside package.xml
 INSTALLED_DATA_ROOT = Path(sysconfig.get_path("data")) / "share" / "oswec_ros"
@@ -61,10 +59,14 @@ def resolve_data_path(path: str | Path) -> Path:
 #: the passive laws of the controller registry a device file's ``pto.kind`` names
 #: (:func:`oswec_ros.control.registry.pto_controller`; tests/test_schema.py checks the two agree)
 PTO_KINDS = ("damper", "spring_damper", "optimal_passive")
+#: the names of :data:`oswec_ros.waves.SPECTRA` and :data:`oswec_ros.waves.DISCRETISATIONS`, here so
+#: that the configuration imports no physics (tests/test_schema.py checks they are the registries')
+SPECTRUM_KINDS = ("pm", "jonswap")
+DISCRETISATION_KINDS = ("fixed", "equal_energy")
 #: the names of the registries, as the types of the fields that choose from them
 PtoKind = Literal[PTO_KINDS]
-SpectrumKind = Literal[tuple(SPECTRA)]
-DiscretisationKind = Literal[tuple(DISCRETISATIONS)]
+SpectrumKind = Literal[SPECTRUM_KINDS]
+DiscretisationKind = Literal[DISCRETISATION_KINDS]
 
 
 class ConfigError(ValueError):
@@ -256,7 +258,8 @@ class WaveSpec(StrictModel):
     """A sea state to synthesise: a regular wave, or an irregular sea from a spectrum.
 
     Used by ``oswec simulate``, the ``sea_state`` node and the studies, so that
-    the same parameters always give the same wave field.
+    the same parameters always give the same wave field
+    (:func:`oswec_ros.waves.wave_field`).
     """
 
     kind: Literal["regular", "irregular"] = Field("irregular", description="wave kind [-]")
@@ -271,17 +274,6 @@ class WaveSpec(StrictModel):
     discretisation: DiscretisationKind = Field("fixed", description="frequency bins of the spectrum [-]")
     ramp_time: float = Field(100.0, ge=0, description="ramp-up time of the wave [s]")
     direction: float = Field(0.0, description="wave direction, 0 = head seas [rad]")
-
-    def build(self, water_depth: float = float("inf")):
-        """The :class:`oswec_ros.waves.WaveField` of this sea state in ``water_depth`` [m]."""
-        from . import waves
-        if self.kind == "regular":
-            return waves.regular_wave(self.height, self.period, direction=self.direction,
-                                      ramp_time=self.ramp_time, water_depth=water_depth)
-        return waves.irregular_wave(self.hs, self.tp, spectrum=self.spectrum, gamma=self.gamma,
-                                    seed=self.seed, n_components=self.n_components,
-                                    discretisation=self.discretisation, ramp_time=self.ramp_time,
-                                    direction=self.direction, water_depth=water_depth)
 
 
 # ------------------------------------------------------- fields as parameters

@@ -411,6 +411,16 @@ def wave_from_elevation(t, eta, *, direction: float = 0.0, ramp_time: float = 0.
                      meta={"mean": float(eta.mean()), "repeat_period": float(n * dt.mean())})
 
 
+def wave_field(spec, water_depth: float = float("inf")) -> WaveField:
+    """The WaveField of a :class:`oswec_ros.config.WaveSpec` in ``water_depth`` [m]."""
+    if spec.kind == "regular":
+        return regular_wave(spec.height, spec.period, direction=spec.direction, ramp_time=spec.ramp_time,
+                            water_depth=water_depth)
+    return irregular_wave(spec.hs, spec.tp, spectrum=spec.spectrum, gamma=spec.gamma, seed=spec.seed,
+                          n_components=spec.n_components, discretisation=spec.discretisation,
+                          ramp_time=spec.ramp_time, direction=spec.direction, water_depth=water_depth)
+
+
 def read_elevation(path: str | Path, **kwargs) -> WaveField:
     """A measured elevation series from CSV (columns ``time`` [s], ``eta`` [m]) as a WaveField."""
     (_, t), (_, eta) = _read_columns(Path(path), [("time", "t"), ("eta", "elevation")])

@@ -16,6 +16,7 @@ from oswec_ros.array.layout import load_array
 from oswec_ros.array.run import array_ptos, simulate_array
 from oswec_ros.cli import app
 from oswec_ros.config import WaveSpec
+from oswec_ros.waves import wave_field
 from oswec_ros.pto import ImpedanceCommand
 from oswec_ros.stepping import SteppingPolicy
 
@@ -35,7 +36,7 @@ def pair(tmp_path_factory):
 
 
 def wave(hydro):
-    return SEA.build(water_depth=hydro.water_depth)
+    return wave_field(SEA, water_depth=hydro.water_depth)
 
 
 # ------------------------------------------------------------------ the stepping policy, N flaps

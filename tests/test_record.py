@@ -17,6 +17,7 @@ from test_twin import DEVICE, REPO, twin_config, wait_for_log
 
 from oswec_ros import viz
 from oswec_ros.config import WaveSpec, load_device
+from oswec_ros.waves import wave_field
 from oswec_ros.nodes import launch
 from oswec_ros.record import Bag, recover
 from oswec_ros.record.summary import bag_summary, compare_runs
@@ -82,7 +83,7 @@ def test_rosbags_reads_every_topic_with_the_values_the_nodes_published(recorded,
 
     # /wave_spectrum and /sea_state: the sea of the config, rebuilt here by the core
     _, hydro = hydro_cache
-    wave = WaveSpec(hs=2.5, tp=8.0, seed=1, n_components=100).build(water_depth=hydro.water_depth)
+    wave = wave_field(WaveSpec(hs=2.5, tp=8.0, seed=1, n_components=100), water_depth=hydro.water_depth)
     spectrum = msgs["/wave_spectrum"][0]
     np.testing.assert_array_equal(spectrum.frequencies, wave.omega)
     np.testing.assert_array_equal(spectrum.phases, wave.phase)
@@ -141,7 +142,7 @@ def test_summary_from_the_bag_alone_equals_the_live_summary(recorded, hydro_cach
     # the same figures as the core on flap_dynamics' own rows over the recorded steps (independent
     # of the bag: its NetCDF time series and the hydro database itself)
     _, hydro = hydro_cache
-    wave = WaveSpec(hs=2.5, tp=8.0, seed=1, n_components=100).build(water_depth=hydro.water_depth)
+    wave = wave_field(WaveSpec(hs=2.5, tp=8.0, seed=1, n_components=100), water_depth=hydro.water_depth)
     rows = np.column_stack([live["time"].values] + [live[f].values for f in OUTPUT_FIELDS[1:]])[:n]
     ref = result_from_rows(rows, hydro, wave, DT, pto_name="damper",
                            pto_gains={"damping": 12000.0}).summary.to_dict()

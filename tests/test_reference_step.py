@@ -33,7 +33,7 @@ from oswec_ros.hydro import get_hydro
 from oswec_ros.hydro.analytic import analytic_hydro
 from oswec_ros.hydro.database import cache_key, shipped_paths
 from oswec_ros.pto import ImpedanceCommand
-from oswec_ros.waves import ramp
+from oswec_ros.waves import ramp, wave_field
 
 DT = 0.1
 TOL = 1e-10
@@ -218,7 +218,7 @@ WAVES = {"regular": dict(kind="regular", height=1.0, period=8.0, ramp_time=20.0)
 
 
 def wave_of(kind, depth):
-    return WaveSpec(**WAVES[kind]).build(water_depth=depth)
+    return wave_field(WaveSpec(**WAVES[kind]), water_depth=depth)
 
 
 def scales(h):

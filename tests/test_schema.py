@@ -16,7 +16,7 @@ from oswec_ros.config import (CONFIG_DIR, BaseGeometry, DeviceConfig, FlapGeomet
 from oswec_ros.dynamics import RADIATION_MODELS
 from oswec_ros.config import PTO_KINDS
 from oswec_ros.site.readers import READERS
-from oswec_ros.waves import DISCRETISATIONS, SPECTRA
+from oswec_ros.waves import DISCRETISATIONS, SPECTRA  # the registries config.py names
 
 REPO = Path(__file__).resolve().parents[1]
 COARSE_DEVICE = REPO / "tests" / "data" / "coarse_device.yaml"

@@ -13,6 +13,7 @@ import xarray as xr
 
 from oswec_ros.chain import simulate
 from oswec_ros.config import WaveSpec, load_device
+from oswec_ros.waves import wave_field
 from oswec_ros.nodes import launch
 from oswec_ros.pto import ImpedanceCommand
 
@@ -60,7 +61,7 @@ def test_lockstep_through_three_processes_equals_the_headless_core(tmp_path, hyd
     assert result.summary["faults"] == {"fallback": 0, "late": 0, "stale": 0, "rejected": 0, "refused": 0}
 
     _, hydro = hydro_cache
-    wave = WaveSpec(hs=2.5, tp=8.0, seed=1, n_components=100).build(water_depth=hydro.water_depth)
+    wave = wave_field(WaveSpec(hs=2.5, tp=8.0, seed=1, n_components=100), water_depth=hydro.water_depth)
     ref = simulate(hydro, wave, ImpedanceCommand(damping=12000.0), duration=60.0, dt=0.1).dataset
     twin = xr.open_dataset(out)
     for name in ("pitch", "pitch_rate", "power", "torque_pto", "torque_excitation"):

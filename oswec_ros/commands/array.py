@@ -125,13 +125,14 @@ def simulate_command(
     from ..control import controller_pto, pto_controller
     from ..dynamics import DivergenceError
     from ..pto import Limits
+    from ..waves import wave_field
     from .simulate import wave_spec
 
     try:
         array, hydro, isolated = _hydro(array_file, cache_dir, progress)
-        wave = wave_spec(wave, height=height, period=period, hs=hs, tp=tp, spectrum=spectrum, seed=seed,
-                         n_components=n_components, ramp_time=ramp, direction=direction
-                         ).build(water_depth=hydro.water_depth)
+        wave = wave_field(wave_spec(wave, height=height, period=period, hs=hs, tp=tp, spectrum=spectrum, seed=seed,
+                                    n_components=n_components, ramp_time=ramp, direction=direction),
+                          water_depth=hydro.water_depth)
         laws, limits = array_ptos(array, hydro, dt, wave)
         result = simulate_array(hydro, wave, laws, duration, dt, limits=limits)
         alone = [simulate(isolated, wave, controller_pto(*pto_controller(cfg), isolated, dt, wave, Limits.of_pto(cfg)),

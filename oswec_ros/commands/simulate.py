@@ -151,6 +151,7 @@ def run(device: Path, *, wave: str = "regular", height=None, period=None, hs=Non
     from ..chain import simulate
     from ..config import ConfigError, load_device
     from ..dynamics import DivergenceError
+    from ..waves import wave_field
     from .progress import progress_bar
 
     err = Console(stderr=True)
@@ -159,9 +160,9 @@ def run(device: Path, *, wave: str = "regular", height=None, period=None, hs=Non
         _check_time("--duration", duration)
         _check_time("--dt", dt)
         dev = load_device(device)
-        sea = wave_spec(wave, height=height, period=period, hs=hs, tp=tp, spectrum=spectrum, gamma=gamma,
-                        seed=seed, n_components=n_components, discretisation=discretisation,
-                        ramp_time=ramp, direction=direction).build(water_depth=dev.water_depth)
+        sea = wave_field(wave_spec(wave, height=height, period=period, hs=hs, tp=tp, spectrum=spectrum, gamma=gamma,
+                                   seed=seed, n_components=n_components, discretisation=discretisation,
+                                   ramp_time=ramp, direction=direction), water_depth=dev.water_depth)
         pto_cfg = pto_config(dev, kind=pto, damping=damping, stiffness=stiffness, torque_limit=torque_limit,
                              stroke_limit=stroke_limit)
         with progress_bar(err, enabled=progress) as bars:

@@ -19,6 +19,7 @@ import yaml
 
 from ..chain import simulate
 from ..config import WaveSpec
+from ..waves import wave_field
 from .adapter import ControllerPto, plant_description
 from ..pto import Limits
 from .limits import constrained_bound, unconstrained_limit
@@ -141,7 +142,7 @@ def score_controller(hydro, spec: str, params: dict, seas_file, limits: Limits, 
     specs, names, duration = read_seas(seas_file)
     out = []
     for i, (s, name) in enumerate(zip(specs, names)):
-        wave = s.build(water_depth=hydro.water_depth)
+        wave = wave_field(s, water_depth=hydro.water_depth)
         total = round((wave.ramp_time + duration) / dt) * dt
         run = runner(hydro, s, wave, name, spec, params, limits, total, dt)
         out.append((score_sea(hydro, wave, name, run, limits, duration), run))

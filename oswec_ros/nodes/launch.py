@@ -205,7 +205,8 @@ def validate_node(node: str, values: dict) -> None:
                                             for q in params}, node)
         if model is WaveSpec:
             try:
-                built.build(water_depth=device.water_depth)
+                from ..waves import wave_field  # (the sea's physics, when checking one)
+                wave_field(built, water_depth=device.water_depth)
             except ValueError as e:
                 raise ParameterError(f"{node}: parameters 'wave.*': {e}") from None
 

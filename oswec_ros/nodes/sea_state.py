@@ -17,6 +17,7 @@ from __future__ import annotations
 from oswec_interfaces.msg import WaveSpectrum
 
 from ..config import WaveSpec
+from ..waves import wave_field
 from ..messages import new_run_id
 from ..power import incident_energy_flux
 from .base import LATCHED_QOS, TwinNode, run
@@ -41,7 +42,7 @@ class SeaStateNode(TwinNode):
         super().__init__(NAME)
         device = load_device_param(self.p["device"])
         spec = declare_model(self, WaveSpec, self.WAVE_PREFIX)
-        self.wave = spec.build(water_depth=device.water_depth)
+        self.wave = wave_field(spec, water_depth=device.water_depth)
         self.run_id = self.p["run_id"] or new_run_id()
         self.spectrum_pub = self.create_publisher(WaveSpectrum, "/wave_spectrum", LATCHED_QOS)
         flux = incident_energy_flux(self.wave, water_depth=device.water_depth, rho=device.hydro.rho,

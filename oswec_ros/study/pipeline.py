@@ -26,6 +26,7 @@ from rich.console import Console
 
 from ..config import ConfigError, HydroSettings, WaveSpec, load_sites
 from ..progress import Progress, report
+from ..waves import wave_field
 from .config import PtoCase, StudyConfig
 
 
@@ -272,7 +273,7 @@ def sea_wave(cfg: StudyConfig, sea, water_depth: float):
     s = cfg.sea_state
     spec = WaveSpec(kind="irregular", hs=sea.hm0, tp=sea.tp, spectrum=s.spectrum, gamma=s.gamma, seed=s.seed,
                     n_components=s.n_components, ramp_time=cfg.runs.ramp_time)
-    return spec.build(water_depth=water_depth)
+    return wave_field(spec, water_depth=water_depth)
 
 
 def width_sweep(cfg: StudyConfig, seas: dict, designs: dict, cache: Path, *,
