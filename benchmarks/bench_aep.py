@@ -26,7 +26,7 @@ import numpy as np
 
 def model(dt: float):
     """The benchmark flap and where it comes from."""
-    from oswec_ros.aep.sweep import design_model
+    from oswec_ros.aep.runs import design_model
     from oswec_ros.design import flap_device
     from oswec_ros.hydro.analytic import analytic_hydro
     from oswec_ros.hydro.bemio import read_hinge_h5
@@ -50,7 +50,7 @@ def workload(m, n_runs: int, settings):
 
 def serial_runner(m, tasks, settings):
     """The runs in this process, without Dask: returns a callable giving (wall, CPU) [s]."""
-    from oswec_ros.aep.sweep import forget_sea_figures, simulate_chunk
+    from oswec_ros.aep.runs import forget_sea_figures, simulate_chunk
 
     payloads = np.stack([t.payload for t in tasks])
     simulate_chunk(m, payloads[:1], settings)  # load the compiled code
@@ -65,7 +65,7 @@ def serial_runner(m, tasks, settings):
 
 
 def _plain_worker_init(m, settings) -> None:
-    from oswec_ros.aep.sweep import simulate_chunk, warm_up
+    from oswec_ros.aep.runs import simulate_chunk, warm_up
 
     global _PLAIN
     warm_up()
@@ -73,7 +73,7 @@ def _plain_worker_init(m, settings) -> None:
 
 
 def _plain_half(payloads) -> None:
-    from oswec_ros.aep.sweep import forget_sea_figures
+    from oswec_ros.aep.runs import forget_sea_figures
 
     m, settings, simulate_chunk = _PLAIN
     forget_sea_figures()
@@ -96,7 +96,7 @@ def plain_pair_runner(pool, tasks):
 
 def dask_runner(engine, m, tasks, settings):
     """The runs on ``engine``: returns a callable giving its EngineStats."""
-    from oswec_ros.aep.sweep import forget_sea_figures, simulate_chunk, warm_up
+    from oswec_ros.aep.runs import forget_sea_figures, simulate_chunk, warm_up
 
     engine.run_on_workers(warm_up)
 
@@ -112,7 +112,7 @@ def main(argv=None) -> None:
     import statistics
 
     from oswec_ros.aep.engine import Engine
-    from oswec_ros.aep.sweep import AepSettings
+    from oswec_ros.aep.settings import AepSettings
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=4000)

@@ -19,12 +19,12 @@ import os
 import statistics
 import time
 
-from oswec_ros.array.bem import run_array_bem
-from oswec_ros.array.database import get_array_hydro
 from oswec_ros.array.layout import FlapArray, row_positions
-from oswec_ros.array.simulator import ArraySimulator
 from oswec_ros.config import CONFIG_DIR, load_device
 from oswec_ros.dynamics import FlapSimulator
+from oswec_ros.dynamics.array_simulator import ArraySimulator
+from oswec_ros.hydro import get_array_hydro
+from oswec_ros.hydro.bem import run_array_bem
 from oswec_ros.pto import ImpedanceCommand
 from oswec_ros.waves import irregular_wave
 

@@ -25,6 +25,7 @@ from .hydro.coefficients import HingeHydro
 from .power import PowerSummary, capture_factor, cumulative_energy, incident_energy_flux, max_abs, running_mean, summarize
 from .progress import Progress
 from .pto import Limits, PtoModel
+from .spec import DEFAULT_SETTINGS
 from .waves import WaveField
 
 _DESCRIPTIONS = {
@@ -46,6 +47,12 @@ _DESCRIPTIONS = {
     "capture_factor_step": "the study's per-step capture factor P(t) / (J W)",
     "elevation": "surface elevation at the flap, ramp included",
 }
+
+
+#: [rad] the pitch beyond which a run is outside linear theory's range: the small-angle model's
+#: restoring torque C_h theta is already 2 % above C_h sin(theta) there, and the flap's wetted
+#: geometry (the BEM's, at theta = 0) has moved by 20 degrees. Summaries count the steps beyond it.
+LINEAR_PITCH = 0.35
 
 
 @dataclass(frozen=True)
@@ -70,11 +77,27 @@ class RunSummary:
     #: [-] what the same flap would capture in the same sea with its optimal passive damping
     #: (frequency domain, :func:`optimal_passive_capture_factor`); NaN without a wave field
     optimal_passive_capture_factor: float = math.nan
+    steps_beyond_linear: int = 0   # [-] steps with |pitch| > LINEAR_PITCH: outside linear theory's range
+    steps_beyond_stroke: int = 0   # [-] steps with |pitch| > the plant's stroke limit (its end stop acting)
+    stroke_limit: float | None = None  # [rad] the plant's; None: none
 
     def to_dict(self) -> dict:
         """Flat JSON-ready dict (power figures at the top level)."""
         d = asdict(self)
         return {**d.pop("power"), **d}
+
+
+def validity_note(summary: dict) -> str:
+    """What a run (:meth:`RunSummary.to_dict` form) says about its own validity; "" when it stayed
+    inside linear theory's range and the stroke."""
+    notes = []
+    if summary.get("steps_beyond_linear"):
+        notes.append(f"{summary['steps_beyond_linear']} steps beyond {math.degrees(LINEAR_PITCH):.0f} deg pitch "
+                     f"(outside linear theory's range)")
+    if summary.get("steps_beyond_stroke"):
+        notes.append(f"{summary['steps_beyond_stroke']} steps beyond the {summary['stroke_limit']:g} rad stroke "
+                     f"limit (the end stop acting)")
+    return "; ".join(notes)
 
 
 class SimulationResult:
@@ -145,9 +168,10 @@ def _elevation(wave, t, dt):
 
 
 def simulate(hydro: HingeHydro, wave: WaveField | ExcitationSeries | None, pto_model: PtoModel,
-             duration: float = 400.0, dt: float = 0.1, *, limits: Limits | None = None,
-             window_start: float | None = None, drag: float = 0.0, pitch0: float = 0.0, pitch_rate0: float = 0.0,
-             kernel: RadiationKernel | None = None, water_depth: float | None = None,
+             duration: float = DEFAULT_SETTINGS.duration, dt: float = DEFAULT_SETTINGS.dt, *,
+             limits: Limits | None = None, window_start: float | None = None, drag: float = 0.0,
+             pitch0: float = 0.0, pitch_rate0: float = 0.0, kernel: RadiationKernel | None = None,
+             water_depth: float | None = None,
              rho: float | None = None, g: float | None = None, radiation: str = "convolution",
              progress: Progress | None = None) -> SimulationResult:
     """Run ``duration`` [s] at step ``dt`` [s] under ``pto_model`` on the :class:`Plant` of one flap
@@ -170,7 +194,7 @@ def simulate(hydro: HingeHydro, wave: WaveField | ExcitationSeries | None, pto_m
     surge = plant.deferred_surge
     return result_from_rows(rows[:, 0], hydro, wave, dt, pto_name=pto_model_name(pto_model),
                             pto_gains={**getattr(pto_model, "gains", {}), **plant.limits[0].gains},
-                            window_start=window_start, rho=rho, g=g, radiation=radiation,
+                            stroke_limit=plant.limits[0].stroke_limit, window_start=window_start, rho=rho, g=g, radiation=radiation,
                             complete_rows=surge and surge.fill)
 
 
@@ -180,7 +204,8 @@ def pto_model_name(model) -> str:
 
 
 def result_from_rows(rows: np.ndarray, hydro: HingeHydro, wave: WaveField | ExcitationSeries | None,
-                     dt: float, *, pto_name: str, pto_gains: dict, window_start: float | None = None,
+                     dt: float, *, pto_name: str, pto_gains: dict, stroke_limit: float = math.inf,
+                     window_start: float | None = None,
                      rho: float | None = None, g: float | None = None,
                      radiation: str = "convolution",
                      complete_rows: Callable[[], None] | None = None) -> SimulationResult:
@@ -189,8 +214,8 @@ def result_from_rows(rows: np.ndarray, hydro: HingeHydro, wave: WaveField | Exci
     Shared by :func:`simulate` and the ROS twin's run record, so both report the
     same figures. Defaults as in :func:`simulate`; ``window_start`` defaults to the
     ramp time, or half the run when the run is shorter than twice the ramp.
-    ``complete_rows``: fills the columns the summary does not read and the run left out
-    (:attr:`SimulationResult.rows`).
+    ``stroke_limit`` [rad]: the plant's, for the count of steps beyond it. ``complete_rows``: fills
+    the columns the summary does not read and the run left out (:attr:`SimulationResult.rows`).
     """
     rho = hydro.rho if rho is None else rho
     g = hydro.g if g is None else g
@@ -202,6 +227,7 @@ def result_from_rows(rows: np.ndarray, hydro: HingeHydro, wave: WaveField | Exci
     power = rows[:, _col("power")]
     psum = summarize(t, power, flux=flux, width=hydro.flap_width, window_start=window_start)
     kind, hs, tp, seed = _wave_info(wave)
+    pitch = np.abs(rows[1:, _col("pitch")])
     summary = RunSummary(
         power=psum, duration=duration, dt=float(dt), n_steps=rows.shape[0] - 1, wave_kind=kind, hs=hs, tp=tp,
         seed=seed, pto=pto_name, pto_gains={k: float(v) for k, v in pto_gains.items()},
@@ -209,6 +235,9 @@ def result_from_rows(rows: np.ndarray, hydro: HingeHydro, wave: WaveField | Exci
         max_abs_torque_pto=max_abs(rows[:, _col("torque_pto")]),
         flap_width=hydro.flap_width, rho=rho, g=g,
         optimal_passive_capture_factor=optimal_passive_capture_factor(hydro, wave, flux),
+        steps_beyond_linear=int(np.count_nonzero(pitch > LINEAR_PITCH)),
+        steps_beyond_stroke=int(np.count_nonzero(pitch > stroke_limit)),
+        stroke_limit=None if math.isinf(stroke_limit) else float(stroke_limit),
     )
     return SimulationResult(rows, summary, partial(_dataset, rows, wave, dt, summary, hydro, radiation),
                             complete_rows)
@@ -243,7 +272,8 @@ def _dataset(rows, wave, dt: float, summary: RunSummary, hydro: HingeHydro, radi
         coords={"time": ("time", t, {"units": "s", "long_name": "simulation time"}),
                 "step": ("time", np.arange(t.size), {"units": "1", "long_name": "step index k"})},
     )
-    attrs = {k: v for k, v in summary.to_dict().items() if k != "pto_gains"}
+    # (netCDF has no None: an absent value, e.g. no stroke limit, is left out)
+    attrs = {k: v for k, v in summary.to_dict().items() if k != "pto_gains" and v is not None}
     attrs.update({f"pto_gain_{k}": v for k, v in summary.pto_gains.items()})
     attrs["hydro_source"] = str(hydro.meta.get("source", ""))
     attrs["water_depth"] = hydro.water_depth

@@ -337,7 +337,8 @@ def field_errors(model: type[BaseModel], err: ValidationError, names: Mapping[st
             problems.append(e["msg"].removeprefix("Value error, "))
         elif field.expected:
             none = f" or {OFF} (none)" if field.optional else ""
-            problems.append(f"{names[field.name]} must be {field.expected}{none} (got {e['input']!r})")
+            finite = "a finite number " if e["type"] == "finite_number" else ""
+            problems.append(f"{names[field.name]} must be {finite}{field.expected}{none} (got {e['input']!r})")
         else:
             problems.append(f"{names[field.name]}: {e['msg']} (got {e['input']!r})")
     return "; ".join(problems)

@@ -227,33 +227,6 @@ class Design:
     target_period: float | None = None
     notes: list[str] = field(default_factory=list)
 
-    def table(self):
-        """Rich tables: the sweep (T_n vs width) and the design beside the study's."""
-        from rich.console import Group
-        from rich.table import Table
-
-        s = self.sea
-        sweep = Table(title=f"{s.port}: width sweep at depth {s.depth:.1f} m, sea state Hm0 {s.hm0:.2f} m, "
-                            f"Tp {s.tp:.2f} s (point {s.point_id}); * = design")
-        for col in ("width [m]", "T_n [s]", "PTO damping [MN m s/rad]", "P [kW]", "capture width [m]",
-                    "capture factor [-]"):
-            sweep.add_column(col, justify="right")
-        for r in sorted([*self.sweep, self.chosen], key=lambda r: (r.width, r is self.chosen)):
-            mark = " *" if r is self.chosen else ""
-            sweep.add_row(f"{r.width:.1f}{mark}", f"{r.natural_period:.2f}", f"{r.damping / 1e6:.3f}",
-                          f"{r.power / 1e3:.1f}", f"{r.capture_width:.2f}", f"{r.capture_factor:.3f}")
-        why = (f"T_n = {self.target_period:g} s" if self.criterion == "natural_period"
-               else "highest capture factor")
-        side = Table(title=f"Design ({why}) beside the study's")
-        for col in ("", "width [m]", "height [m]", "depth [m]"):
-            side.add_column(col, justify="right")
-        side.add_row("oswec_ros", f"{self.device.flap.width:.1f}", f"{self.device.flap_height:.1f}",
-                     f"{self.device.water_depth:.1f}")
-        study = STUDY_DESIGNS.get(s.port)
-        if study:
-            side.add_row("study (Table 4-2)", f"{study[0]:.1f}", f"{study[1]:.1f}", f"{study[1] + 1:.1f}")
-        return Group(sweep, side, *self.notes)
-
 
 def design_for_site(port: str, assessment, *, widths=(10.0, 14.0, 18.0, 22.0, 26.0, 30.0),
                     criterion: str = "natural_period", target_period: float = TARGET_PERIOD,

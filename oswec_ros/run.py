@@ -16,7 +16,7 @@ from operator import attrgetter
 
 import numpy as np
 
-from .chain import RunSummary, result_from_rows
+from .chain import RunSummary, result_from_rows, validity_note
 from .dynamics import OUTPUT_FIELDS, StepOutput
 from .hydro.coefficients import HingeHydro
 from .pto import Limits
@@ -79,7 +79,7 @@ def _power_lines(r: dict) -> list[str]:
         f"(with its optimal passive damping: {100 * r['optimal_passive_capture_factor']:.3g} %)",
         f"  max |pitch| {r['max_abs_pitch']:.4g} rad, max |PTO torque| "
         f"{r['max_abs_torque_pto'] / 1e3:.4g} kN m",
-    ]
+    ] + ([f"  VALIDITY: {validity_note(r)}"] if validity_note(r) else [])
 
 
 def _array_lines(s: dict) -> list[str]:
@@ -153,7 +153,8 @@ class RunRecord:
 
     def result(self):
         return result_from_rows(self.rows(), self.hydro, self.wave, self.dt,
-                                pto_name=self.pto_name, pto_gains={**self.pto_gains, **self.limits.gains})
+                                pto_name=self.pto_name, pto_gains={**self.pto_gains, **self.limits.gains},
+                                stroke_limit=self.limits.stroke_limit)
 
     def summary(self, complete: bool, result=None) -> TwinSummary:
         """The run's summary; ``result`` (from :meth:`result`) is reused when given."""

@@ -44,7 +44,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .array.coefficients import ArrayHydro
+from .hydro.coefficients import ArrayHydro
 from .array.run import ArrayResult, array_result
 from .chain import SimulationResult
 from .dynamics import StepOutput

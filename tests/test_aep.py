@@ -7,7 +7,7 @@ import pytest
 import xarray as xr
 
 from oswec_ros.aep import matrices as M
-from oswec_ros.aep import sweep as S
+import oswec_ros.aep as S
 from oswec_ros.hydro.analytic import analytic_hydro
 from oswec_ros.waves import irregular_wave
 

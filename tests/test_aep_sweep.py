@@ -260,18 +260,18 @@ def test_a_killed_worker_has_its_tasks_retried(reference, engine2):
 def test_a_process_computes_a_sea_states_figures_once_and_keys_them_by_all_they_depend_on(monkeypatch):
     """process_sea_figures = sea_figures; computed once per (model digest, Hm0, Tp, damping, settings),
     a NaN damping (the optimum) matching itself; another model, damping or settings computes anew."""
-    from oswec_ros.aep import sweep
+    from oswec_ros.aep import runs
 
     calls = []
-    real = sweep.sea_figures
-    monkeypatch.setattr(sweep, "sea_figures", lambda *a: calls.append(a) or real(*a))
-    sweep.forget_sea_figures()
-    models = [sweep.design_model(flap_hydro(w), SETTINGS.dt) for w in (14.0, 18.0)]
-    first = sweep.process_sea_figures(models[0], 1.0, 6.0, np.nan, SETTINGS)
+    real = runs.sea_figures
+    monkeypatch.setattr(runs, "sea_figures", lambda *a: calls.append(a) or real(*a))
+    runs.forget_sea_figures()
+    models = [runs.design_model(flap_hydro(w), SETTINGS.dt) for w in (14.0, 18.0)]
+    first = runs.process_sea_figures(models[0], 1.0, 6.0, np.nan, SETTINGS)
     assert first == real(models[0], 1.0, 6.0, np.nan, SETTINGS)
-    assert sweep.process_sea_figures(models[0], 1.0, 6.0, np.nan, SETTINGS) is first and len(calls) == 1
+    assert runs.process_sea_figures(models[0], 1.0, 6.0, np.nan, SETTINGS) is first and len(calls) == 1
     for args in ((models[1], 1.0, 6.0, np.nan, SETTINGS), (models[0], 1.0, 6.0, 1e7, SETTINGS),
                  (models[0], 1.0, 6.0, np.nan, dataclasses.replace(SETTINGS, n_components=100))):
-        assert sweep.process_sea_figures(*args) == real(*args)
+        assert runs.process_sea_figures(*args) == real(*args)
     assert len(calls) == 4
-    sweep.forget_sea_figures()
+    runs.forget_sea_figures()

@@ -3,7 +3,8 @@
 Physics references: reciprocity of the radiation coefficients, the Haskind-Newman relation per
 flap (and for the cross damping), the discrete energy balance of the coupled scheme, the
 coupled frequency domain, a multi-body Capytaine run set up by hand (separate bodies joined by
-capytaine's own Multibody), the single flap (N = 1 to round-off, 1e-12), and two flaps far apart
+capytaine's own Multibody), the single flap (N = 1: bit for bit in the step API and on given
+excitation series, 1e-12 in a batch run on a wave), and two flaps far apart
 (q -> 1, couplings decay). Coarse meshes (1.5 m panels, a few frequencies) keep this under a
 minute or so; the shipped 3-flap rows are checked without BEM.
 """
@@ -12,22 +13,26 @@ from __future__ import annotations
 
 import dataclasses
 import math
-
+import tempfile
 from dataclasses import astuple
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from oswec_ros.array.bem import array_from_dataset, dof_name, run_array_bem
-from oswec_ros.array.coefficients import ArrayHydro
-from oswec_ros.array.database import get_array_hydro, with_array_attrs
 from oswec_ros.array.interaction import array_mean_power, array_response, interaction_factor
 from oswec_ros.array.layout import FlapArray, load_array, row_positions, single_flap_array
 from oswec_ros.array.run import simulate_array
-from oswec_ros.array.simulator import ArraySimulator
 from oswec_ros.config import CONFIG_DIR, ConfigError, load_device
-from oswec_ros.dynamics import OUTPUT_FIELDS, FlapSimulator
+from oswec_ros.dynamics import OUTPUT_FIELDS, ExcitationSeries, FlapSimulator
+from oswec_ros.dynamics.array_simulator import ArraySimulator
+from oswec_ros.dynamics.excitation import excitation_source
+from oswec_ros.dynamics.plant import Plant
 from oswec_ros.hydro import get_hydro
+from oswec_ros.hydro.adapter import array_from_dataset
+from oswec_ros.hydro.bem import dof_name, run_array_bem
+from oswec_ros.hydro.coefficients import ArrayHydro
+from oswec_ros.hydro.database import get_array_hydro, with_array_attrs
 from oswec_ros.frequency import passive_mean_power
 from oswec_ros.pto import ImpedanceCommand
 from oswec_ros.waves import group_velocity, irregular_wave, regular_wave
@@ -219,9 +224,11 @@ def wecsim():
 
 
 def same_to_roundoff(actual, desired, err_msg=""):
-    """Equal to 1e-12 of each column's largest value: N = 1 runs the array's own radiation sum and
-    excitation blocks, whose summation order differs from the single flap's vectorised one
-    (measured differences ~1e-15 of the signal, grown over the run)."""
+    """Equal to 1e-12 of each column's largest value. A batch run of one flap in the array differs
+    from the single flap's only by its excitation: the single flap synthesises a run's excitation in
+    one piece, the array in blocks of CHUNK steps (so that its step API and batch run are the same
+    bits), and the chirp-z sums of other blocks round differently (measured 5e-14 of the excitation,
+    1.3e-13 of the rows after 3000 steps)."""
     actual, desired = np.atleast_2d(np.asarray(actual, float)), np.atleast_2d(np.asarray(desired, float))
     if actual.shape[0] == 1:
         actual, desired = actual.T, desired.T
@@ -239,7 +246,8 @@ def test_one_flap_is_the_single_flap_to_roundoff(wecsim, pto):
     same_to_roundoff(rows_arr, rows)
 
 
-def test_one_flap_step_api_with_drag_to_roundoff(wecsim):
+def test_one_flap_step_api_with_drag_is_the_single_flap(wecsim):
+    """The step API synthesises the excitation in the same chunks for both: the same bits."""
     wave = regular_wave(2.0, 8.0, ramp_time=20.0, water_depth=wecsim.water_depth)
     single = FlapSimulator(wecsim, wave, 0.1, drag=2e6, pitch_rate0=0.02, pitch0=0.01)
     arr = ArraySimulator(ArrayHydro.from_hinge(wecsim), wave, 0.1, drag=2e6, pitch_rate0=0.02, pitch0=0.01)
@@ -249,8 +257,35 @@ def test_one_flap_step_api_with_drag_to_roundoff(wecsim):
         cmd = ImpedanceCommand(damping=1e7, stiffness=-1e6 * (k % 3), torque_limit=1.5e6)
         a.append(astuple(single.step(cmd)))
         b.append(astuple(arr.step([cmd])[0]))
-    same_to_roundoff(b, a)
-    same_to_roundoff(astuple(arr.state[0]), astuple(single.state))
+    np.testing.assert_array_equal(b, a)
+    assert astuple(arr.state[0]) == astuple(single.state)
+
+
+@pytest.fixture(scope="module")
+def shipped_wecsim():
+    """The shipped WEC-Sim flap's database (an empty cache folder: never a user's BEM re-run of it)."""
+    return get_hydro(load_device(DEVICES / "wecsim_oswec.yaml"), cache_dir=Path(tempfile.mkdtemp()))
+
+
+def test_one_flap_plant_is_the_fast_path(shipped_wecsim):
+    """The N = 1 path of the array plant (the array's kernel, which takes the single flap's step on
+    its ring of rates) against the single-flap fast path, same wave, same damper: the step API and a
+    batch run on the wave's excitation series bit for bit. A batch run on the WaveField itself to
+    1e-12 (:func:`same_to_roundoff`: the excitation is synthesised in other blocks)."""
+    h, n, damper = shipped_wecsim, 3000, ImpedanceCommand(damping=1.2e7)
+    wave = irregular_wave(2.5, 8.0, seed=1, water_depth=h.water_depth, ramp_time=50.0)
+    one = ArrayHydro.from_hinge(h)
+
+    def steps(plant):
+        return np.array([[astuple(o) for o in plant.step([damper])] for _ in range(700)])
+
+    np.testing.assert_array_equal(steps(Plant(one, wave, 0.1)), steps(Plant(h, wave, 0.1)))
+    pitch, surge = excitation_source(h, wave, 0.1).series(0, n + 1)
+    series = ExcitationSeries(0.1, pitch, surge, np.zeros_like(pitch))
+    np.testing.assert_array_equal(Plant(one, [series], 0.1).run([damper], n), Plant(h, series, 0.1).run([damper], n))
+    rows, rows_one = Plant(h, wave, 0.1).run([damper], n), Plant(one, wave, 0.1).run([damper], n)
+    assert not np.array_equal(rows_one, rows)  # else this test's reason is gone: make it bit for bit
+    same_to_roundoff(rows_one[:, 0], rows[:, 0])
 
 
 def test_one_flap_simulate_equals_chain(wecsim):

@@ -18,11 +18,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from oswec_ros.array.coefficients import ArrayHydro
-from oswec_ros.array.simulator import ArraySimulator
 from oswec_ros.config import CONFIG_DIR, load_device
 from oswec_ros.dynamics import OUTPUT_FIELDS
-from oswec_ros.hydro import get_hydro
+from oswec_ros.dynamics.array_simulator import ArraySimulator
+from oswec_ros.hydro import ArrayHydro, get_hydro
 from oswec_ros.pto import ImpedanceCommand
 from oswec_ros.waves import irregular_wave
 

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from oswec_ros.array.database import get_array_hydro
 from oswec_ros.array.layout import load_array
 from oswec_ros.array.run import array_ptos, simulate_array
 from oswec_ros.cli import app
 from oswec_ros.config import WaveSpec
+from oswec_ros.hydro import get_array_hydro
 from oswec_ros.waves import wave_field
 from oswec_ros.pto import ImpedanceCommand
 from oswec_ros.stepping import SteppingPolicy
@@ -122,8 +122,8 @@ def test_array_twin_equals_the_headless_array_run_and_its_bag(pair, tmp_path):
     assert r.exit_code == 0, r.output
     r = CliRunner().invoke(app, ["twin", "--array", str(PAIR), "--duration", str(duration), "--bags", str(tmp_path),
                                  "--name", "pair", "--no-standard-topics", "--json", str(twin_json),
-                                 "--set", f"/**.hydro_cache={cache}", "--set", "sea_state.wave.n_components=100",
-                                 "--set", "sea_state.wave.ramp_time=20"])
+                                 "--set", f"/**.hydro_cache={cache}", "--set", "sea_state.wave.seed=1",
+                                 "--set", "sea_state.wave.n_components=100", "--set", "sea_state.wave.ramp_time=20"])
     assert r.exit_code == 0, r.output
     twin, headless = json.loads(twin_json.read_text()), json.loads(sim_json.read_text())
     assert twin["faults"] == NO_FAULTS and twin["complete"]
@@ -213,7 +213,7 @@ def test_one_external_node_can_command_the_whole_array(pair, tmp_path):
     array core stepped by hand with the same torque commands (each flap's mean power to 1e-9)."""
     import rclpy
 
-    from oswec_ros.array.simulator import ArraySimulator
+    from oswec_ros.dynamics.array_simulator import ArraySimulator
     from oswec_ros.nodes.base import make_executor
     from oswec_ros.nodes.launch import ros_environment
 
@@ -223,8 +223,8 @@ def test_one_external_node_can_command_the_whole_array(pair, tmp_path):
     env = {**ros_environment(log_dir=str(tmp_path)), "COLUMNS": "400"}
     proc = subprocess.Popen([sys.executable, "-m", "oswec_ros.cli", "twin", "--array", str(PAIR), "--no-controller",
                              "--duration", str(duration), "--no-record", "--no-standard-topics", "--json", str(out),
-                             "--set", f"/**.hydro_cache={cache}", "--set", "sea_state.wave.n_components=100",
-                             "--set", "sea_state.wave.ramp_time=20"],
+                             "--set", f"/**.hydro_cache={cache}", "--set", "sea_state.wave.seed=1",
+                             "--set", "sea_state.wave.n_components=100", "--set", "sea_state.wave.ramp_time=20"],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     rclpy.init()  # on the session's domain (tests/conftest.py), which the twin is handed down
     ours = None

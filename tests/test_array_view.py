@@ -37,7 +37,7 @@ def pair():
 def hydro_cache(tmp_path_factory, pair):
     """The pair's multi-body database, built (seconds) before the twin starts: in the shared cache
     when there is one, else in this module's own."""
-    from oswec_ros.array.database import get_array_hydro
+    from oswec_ros.hydro import get_array_hydro
     cache = Path(os.environ.get("OSWEC_HYDRO_CACHE") or tmp_path_factory.mktemp("hydro"))
     get_array_hydro(pair, cache_dir=cache)
     return cache

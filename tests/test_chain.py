@@ -142,12 +142,10 @@ def test_cli_irregular_with_optimal_damping(cli, tmp_path):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--wave", "regular", "--height", "2"], "needs --height H"),
-    (["--wave", "irregular", "--hs", "2"], "needs --hs HS"),
     (["--height", "2", "--period", "8", "--damping", "-5"], "damping"),
     (["--height", "2", "--period", "8", "--dt", "1.0"], "too coarse"),
     (["--height", "-2", "--period", "8"], "--height must be > 0 [m] (got -2.0)"),
-    (["--height", "2", "--period", "8", "--torque-limit", "-1"], "--torque-limit must be > 0 [N m] or 0 (none)"),
+    (["--height", "2", "--period", "8", "--torque-limit", "-1"], "--torque-limit must be >= 0 [N m]"),
     (["--height", "2", "--period", "8", "--pto", "magic"], "'magic' is not one of"),
 ])
 def test_cli_bad_input(cli, args, message):

@@ -46,7 +46,7 @@ def test_twin_log_tail_keeps_node_prefixes():
     """A failed twin run prints each node's log tail; its "[flap_dynamics]"-style prefixes are text."""
     from rich.console import Console
 
-    from oswec_ros.commands.twin import _report
+    from oswec_ros.commands.twin_report import report as _report
 
     class FailedRun:
         summary, problem = None, ""

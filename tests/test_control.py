@@ -106,4 +106,9 @@ def test_scorecard_ranks_the_builtins_as_physics_says(tmp_path):
     for sea in docs["mpc"]["seas"]:
         assert sea["torque_violations"] == 0 and sea["torque_p95"] <= torque
         assert sea["stroke_violations"] == 0 and sea["pitch_p95"] <= stroke
+    # WECCCOMP's criterion needs both limits; EC <= the electrical power, which is <= the absorbed
+    assert docs["reactive"]["wecccomp_score"] is None and docs["mpc"]["efficiency"] == 0.7
+    for sea in docs["mpc"]["seas"]:
+        assert 0 < sea["ec"] <= sea["electrical_power"] <= 0.7 * sea["mean_power"] * 1.01  # (window ends)
+    assert docs["mpc"]["wecccomp_score"] == pytest.approx(np.mean([s["ec"] for s in docs["mpc"]["seas"]]))
     assert run(None, [], seas, limits, None, None, [tmp_path / "reactive", tmp_path / "optimal_passive"]) == 0

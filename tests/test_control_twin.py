@@ -18,7 +18,6 @@ from oswec_ros.config import CONFIG_DIR
 REPO = Path(__file__).resolve().parents[1]
 DEVICE = CONFIG_DIR / "devices" / "wecsim_oswec.yaml"  # shipped hydro database: no BEM
 DURATION, RAMP = 30.0, 10.0  # [s]
-SEA = dict(wave="irregular", hs=2.5, tp=8.0, spectrum="pm", seed=1, n_components=300)  # config/twin/default.yaml
 
 
 def _docs_controller(folder: Path) -> str:
@@ -33,16 +32,19 @@ def _docs_controller(folder: Path) -> str:
 def _headless(tmp_path, controller: str, params: list[str]) -> dict:
     from oswec_ros.commands import simulate
 
+    from oswec_ros.control import parse_params
+    from oswec_ros.spec import RunSpec
+
     out = tmp_path / "headless.json"
-    code = simulate.run(DEVICE, **SEA, ramp=RAMP, duration=DURATION, json_path=out, progress=False,
-                        controller=controller, controller_params=params)
-    assert code == 0
+    spec = RunSpec(device=DEVICE, wave={"ramp_time": RAMP}, settings={"duration": DURATION}, controller=controller,
+                   controller_params=parse_params(params))
+    assert simulate.run(spec, json_path=out, progress=False) == 0
     return json.loads(out.read_text())
 
 
 def _twin_args(json_out: Path, *extra) -> list[str]:
     return ["twin", "--device", str(DEVICE), "--no-record", "--no-standard-topics", "--duration", str(DURATION),
-            "--set", f"sea_state.wave.ramp_time={RAMP}", "--json", str(json_out), *extra]
+            "--ramp", str(RAMP), "--json", str(json_out), *extra]
 
 
 @pytest.mark.ros

@@ -125,11 +125,12 @@ def test_read_sea_state_and_errors(tmp_path):
 
 def test_cli_design_with_stand_in_hydro(tmp_path, monkeypatch):
     import oswec_ros.hydro
-    from oswec_ros.commands import site
+    from oswec_ros.commands import design
 
     monkeypatch.setattr(oswec_ros.hydro, "get_hydro", lambda device, **kw: fake_hydro(device))
     app = typer.Typer()
-    site.register(app)
+    design.register(app)
+    app.command("noop")(lambda: None)  # a second command, so `design` stays a named subcommand
     out = tmp_path / "amirabad.yaml"
     result = CliRunner().invoke(app, ["design", "--site", "amirabad", "--assessment",
                                       str(tmp_path / "assess" / "summary.json"), "--widths", "12,18,24",

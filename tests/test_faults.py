@@ -216,7 +216,7 @@ def _faulted_summary(n_fallbacks: int) -> dict:
 
 def test_a_taken_bag_name_is_refused_and_only_this_runs_summary_is_read(tmp_path):
     from oswec_ros.commands.twin import _run_name
-    from oswec_ros.nodes.launch import _read_summary
+    from oswec_ros.nodes.twin_summary import read_summary
 
     taken = tmp_path / "bags" / "same"
     taken.mkdir(parents=True)
@@ -225,7 +225,7 @@ def test_a_taken_bag_name_is_refused_and_only_this_runs_summary_is_read(tmp_path
     assert list(taken.iterdir()) == []  # nothing written into the other run's folder
     assert str(os.getpid()) in _run_name(None)  # two launchers in the same second: two names
     (tmp_path / "summary.json").write_text('{"run_id": "theirs", "complete": true}')
-    summary, problem = _read_summary(tmp_path / "summary.json", "mine")
+    summary, problem = read_summary(tmp_path / "summary.json", "mine")
     assert summary is None and "another run's" in problem
 
 
@@ -349,9 +349,9 @@ def test_a_complete_run_with_faults_exits_3_unless_allowed(tmp_path):
 
 
 @pytest.mark.parametrize("args,expect", [
-    (["--dt", "0"], "--dt 0.0: must be a finite number > 0 [s]"),
-    (["--dt", "nan"], "--dt nan: must be a finite number > 0 [s]"),
-    (["--duration", "inf"], "--duration inf: must be a finite number > 0 [s]"),
+    (["--dt", "0"], "--dt must be > 0 [s] (got 0.0)"),
+    (["--dt", "nan"], "--dt must be a finite number > 0 [s] (got nan)"),
+    (["--duration", "inf"], "--duration must be a finite number > 0 [s] (got inf)"),
     (["--device", "MISSING_STL"], "missing.stl"),
 ])
 def test_bad_times_and_a_missing_mesh_are_one_line_errors(tmp_path, args, expect):

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from oswec_ros.hydro.coefficients import HingeHydro
-from oswec_ros.hydro.irf import (damping_tail, excitation_irf, fit_state_space, ogilvie_round_trip,
-                                 radiation_irf)
+from oswec_ros.hydro.interpolate import damping_tail
+from oswec_ros.hydro.irf import excitation_irf, fit_state_space, ogilvie_round_trip, radiation_irf
 
 ALPHA = 0.4  # [1/s]
 

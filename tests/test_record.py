@@ -83,7 +83,7 @@ def test_rosbags_reads_every_topic_with_the_values_the_nodes_published(recorded,
 
     # /wave_spectrum and /sea_state: the sea of the config, rebuilt here by the core
     _, hydro = hydro_cache
-    wave = wave_field(WaveSpec(hs=2.5, tp=8.0, seed=1, n_components=100), water_depth=hydro.water_depth)
+    wave = wave_field(WaveSpec(n_components=100), water_depth=hydro.water_depth)
     spectrum = msgs["/wave_spectrum"][0]
     np.testing.assert_array_equal(spectrum.frequencies, wave.omega)
     np.testing.assert_array_equal(spectrum.phases, wave.phase)
@@ -123,7 +123,7 @@ def test_provenance_names_config_commit_seed_hydro_and_versions(recorded, hydro_
     head = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True,
                           text=True).stdout.strip()
     assert prov["git_commit"] == head and prov["git_dirty"] in ("true", "false")
-    assert prov["seed"] == "1" and prov["mode"] == "lockstep" and float(prov["duration"]) == DURATION
+    assert prov["seed"] == "0" and prov["mode"] == "lockstep" and float(prov["duration"]) == DURATION
     assert yaml.safe_load(prov["config"]) == yaml.safe_load((work / "params.yaml").read_text())
     assert "coarse_oswec" in prov["device"]
     versions = json.loads(prov["versions"])
@@ -142,7 +142,7 @@ def test_summary_from_the_bag_alone_equals_the_live_summary(recorded, hydro_cach
     # the same figures as the core on flap_dynamics' own rows over the recorded steps (independent
     # of the bag: its NetCDF time series and the hydro database itself)
     _, hydro = hydro_cache
-    wave = wave_field(WaveSpec(hs=2.5, tp=8.0, seed=1, n_components=100), water_depth=hydro.water_depth)
+    wave = wave_field(WaveSpec(n_components=100), water_depth=hydro.water_depth)
     rows = np.column_stack([live["time"].values] + [live[f].values for f in OUTPUT_FIELDS[1:]])[:n]
     ref = result_from_rows(rows, hydro, wave, DT, pto_name="damper",
                            pto_gains={"damping": 12000.0}).summary.to_dict()

@@ -172,8 +172,9 @@ def test_node_handlers_survive_nan_inf_huge_and_negative_fields_and_count_them(t
     from oswec_ros.nodes.flap_dynamics import FlapDynamicsNode
     from oswec_ros.nodes.pto_controller import PtoControllerNode
     from oswec_ros.nodes.sea_state import SeaStateNode
+    from oswec_ros.nodes.twin_params import write_params
 
-    params, _ = launch._write_params(twin_config(hydro_cache, "/**.run_id=fuzz"), tmp_path, ())
+    params, _ = write_params(twin_config(hydro_cache, "/**.run_id=fuzz"), tmp_path, ())
     rclpy.init(args=["test", "--ros-args", "--params-file", str(params)])
     nodes = []
     try:
@@ -233,8 +234,9 @@ def test_standard_topics_reads_the_step_bytes_and_writes_rclpys_joint_state(tmp_
 
     from oswec_interfaces.msg import FlapState, SeaState
     from oswec_ros.nodes.standard_topics import StandardTopicsNode
+    from oswec_ros.nodes.twin_params import write_params
 
-    params, _ = launch._write_params(twin_config(hydro_cache, "/**.run_id=bytes"), tmp_path, ())
+    params, _ = write_params(twin_config(hydro_cache, "/**.run_id=bytes"), tmp_path, ())
     rclpy.init(args=["test", "--ros-args", "--params-file", str(params)])
     node = None
     try:

@@ -23,15 +23,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from oswec_ros.array.coefficients import ArrayHydro
-from oswec_ros.array.database import array_cache_paths, get_array_hydro
 from oswec_ros.array.layout import load_array
-from oswec_ros.array.simulator import ArrayKernel, ArraySimulator, array_radiation_kernel
 from oswec_ros.config import CONFIG_DIR, WaveSpec, load_device
 from oswec_ros.dynamics import OUTPUT_FIELDS, FlapMotion, FlapSimulator, radiation_kernel
+from oswec_ros.dynamics.array_simulator import ArraySimulator
+from oswec_ros.dynamics.radiation import ArrayKernel, array_radiation_kernel
 from oswec_ros.hydro import get_hydro
 from oswec_ros.hydro.analytic import analytic_hydro
-from oswec_ros.hydro.database import cache_key, shipped_paths
+from oswec_ros.hydro.coefficients import ArrayHydro
+from oswec_ros.hydro.database import array_cache_paths, cache_key, get_array_hydro, shipped_paths
 from oswec_ros.pto import ImpedanceCommand
 from oswec_ros.waves import ramp, wave_field
 

@@ -172,7 +172,7 @@ def test_replay_summary_info_and_recover_commands(cli_run):
     assert result.exit_code == 0, result.output
     assert "mean absorbed power" in said(result) and "faults: no_command 0" in said(result)
     s = json.loads((bags / "s.json").read_text())
-    assert s["run"]["pto"] == "damper" and s["run"]["seed"] == 1 and s["mode"] == "lockstep"
+    assert s["run"]["pto"] == "damper" and s["run"]["seed"] == 0 and s["mode"] == "lockstep"
 
     live = json.loads((bag / "summary.json").read_text())
     live["run"]["mean_power"] = s["run"]["mean_power"] * 1.01  # a live summary that disagrees

@@ -183,18 +183,19 @@ DURATION, RAMP = 60.0, 20.0  # [s]: a short run, to keep the suite fast
 @pytest.mark.ros
 @pytest.mark.parametrize("device", DEVICES, ids=lambda p: p.stem)
 def test_simulate_and_the_twin_give_the_same_power_for_every_device(device, tmp_path):
-    """No PTO option on either side: both run the device file's own PTO (and its hydro)."""
+    """One RunSpec, headless and as the twin's parameters: no PTO option, so both run the device
+    file's own PTO (and its hydro)."""
     from oswec_ros.cli import app
     from oswec_ros.commands import simulate
 
+    from oswec_ros.spec import RunSpec
+
+    spec = RunSpec(device=device, wave={"ramp_time": RAMP}, settings={"duration": DURATION})
     sim_json = tmp_path / "simulate.json"
-    # the twin config's sea (config/twin/default.yaml), with a shorter ramp
-    code = simulate.run(device, wave="irregular", hs=2.5, tp=8.0, spectrum="pm", seed=1, n_components=300,
-                        ramp=RAMP, duration=DURATION, json_path=sim_json, progress=False)
-    assert code == 0
+    assert simulate.run(spec, json_path=sim_json, progress=False) == 0
     twin_json = tmp_path / "twin.json"
-    res = CliRunner().invoke(app, ["twin", "--device", str(device), "--no-record", "--duration", str(DURATION),
-                                   "--set", f"sea_state.wave.ramp_time={RAMP}", "--json", str(twin_json)])
+    res = CliRunner().invoke(app, ["twin", "--no-record", "--json", str(twin_json),
+                                   *[arg for o in spec.twin_overrides() for arg in ("--set", o)]])
     assert res.exit_code == 0, res.output
     twin = json.loads(twin_json.read_text())
     headless = json.loads(sim_json.read_text())

@@ -239,6 +239,8 @@ def test_cli_bad_input_exits_1(cli, tmp_path, shared_data):
     assert result.exit_code == 2  # typer rejects the unknown format name
 
 
-def test_cli_design_help(cli):
-    result = CliRunner().invoke(cli, ["design", "--help"])
+def test_cli_design_help():
+    from oswec_ros.cli import app
+
+    result = CliRunner().invoke(app, ["design", "--help"])
     assert result.exit_code == 0 and "--site" in result.output

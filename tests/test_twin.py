@@ -61,7 +61,7 @@ def test_lockstep_through_three_processes_equals_the_headless_core(tmp_path, hyd
     assert result.summary["faults"] == {"fallback": 0, "late": 0, "stale": 0, "rejected": 0, "refused": 0}
 
     _, hydro = hydro_cache
-    wave = wave_field(WaveSpec(hs=2.5, tp=8.0, seed=1, n_components=100), water_depth=hydro.water_depth)
+    wave = wave_field(WaveSpec(n_components=100), water_depth=hydro.water_depth)  # the params file's sea
     ref = simulate(hydro, wave, ImpedanceCommand(damping=12000.0), duration=60.0, dt=0.1).dataset
     twin = xr.open_dataset(out)
     for name in ("pitch", "pitch_rate", "power", "torque_pto", "torque_excitation"):
@@ -141,9 +141,10 @@ def test_nan_commands_are_rejected_and_counted(tmp_path, hydro_cache):
     from oswec_ros.nodes.base import STEP_QOS, make_executor
     from oswec_ros.nodes.flap_dynamics import FlapDynamicsNode
     from oswec_ros.nodes.sea_state import SeaStateNode
+    from oswec_ros.nodes.twin_params import write_params
 
     cfg = twin_config(hydro_cache, "flap_dynamics.duration=5")
-    params, summary_path = launch._write_params(cfg, tmp_path, ())
+    params, summary_path = write_params(cfg, tmp_path, ())
     rclpy.init(args=["test", "--ros-args", "--params-file", str(params)])
     try:
         sea, flap = SeaStateNode(), FlapDynamicsNode()

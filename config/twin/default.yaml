@@ -7,6 +7,8 @@
     device: config/devices/wecsim_oswec.yaml   # device YAML, shared by every node
     dt: 0.1                                    # simulation time step [s]
 
+# The run's defaults are oswec_ros.spec.RunSpec's, the ones `oswec simulate` runs with no option
+# (tests/test_spec.py keeps this file equal to them): the same sea, PTO and duration on both paths.
 sea_state:
   ros__parameters:
     wave:
@@ -14,8 +16,8 @@ sea_state:
       hs: 2.5              # significant wave height [m] (WEC-Sim's OSWEC example)
       tp: 8.0              # peak period [s]
       spectrum: pm         # pm | jonswap
-      seed: 1              # seed of the random phases
-      n_components: 300
+      seed: 0              # seed of the random phases
+      n_components: 500    # wave components [-]
       ramp_time: 100.0     # [s]
 
 flap_dynamics:

@@ -1,4 +1,4 @@
-"""Outputs of a sweep: the NetCDF Dataset, CSV tables, PNG heat maps and the printed summary.
+"""Outputs of a sweep: the NetCDF Dataset, CSV tables and PNG heat maps (``oswec aep`` prints the summary).
 
 Files written by :func:`write_report` into the output folder:
 
@@ -15,7 +15,6 @@ occurrence.png, energy_flux.png, capture_width.png, power.png, maep.png   heat m
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 
@@ -150,7 +149,7 @@ def _maep_png(ds: xr.Dataset, best: dict, study_range, tag: str, path: Path) -> 
     import matplotlib.pyplot as plt
     from matplotlib.patheffects import withStroke
 
-    from .sweep import OPTIMAL
+    from .settings import OPTIMAL
 
     widths = ds.width.values
     edges = _cell_edges(widths)
@@ -187,64 +186,3 @@ def _cell_edges(x: np.ndarray) -> np.ndarray:
         return np.array([x[0] - 1.0, x[0] + 1.0])
     mid = 0.5 * (x[1:] + x[:-1])
     return np.concatenate([[2 * x[0] - mid[0]], mid, [2 * x[-1] - mid[-1]]])
-
-
-# ---------------------------------------------------------------- summary
-def summary(result: SweepResult):
-    """Rich renderables: the design table and the comparison with the study."""
-    from rich.console import Group
-    from rich.table import Table
-
-    ds, best = result.dataset, result.best
-    a = ds.attrs
-    mean_flux = float((ds.occurrence * ds.energy_flux).where(ds.occurrence > 0, 0.0).sum())
-    table = Table(caption="MAEP +- its standard uncertainty (seed spread); FD: frequency-domain estimate; CWR: "
-                          "capture width ratio; torque: peak PTO torque; pitch: largest |pitch| of the runs",
-                  title=f"{a['site']}: MAEP per design (point {a['point_id']}, depth {a['water_depth']:.1f} m, "
-                        f"{a['records']:,} records, {a['occupied_bins']} occupied bins, mean J "
-                        f"{mean_flux / 1e3:.2f} kW/m)")
-    for col in ("W [m]", "damping", "MAEP [MWh]", "FD [MWh]", "TD/FD-1", "CWR", "torque [MN m]", "pitch [deg]"):
-        table.add_column(col, justify="right")
-    chosen = best["maep"] and (best["maep"]["width"], best["maep"]["damping"])
-    for _, r in design_table(ds).iterrows():
-        mark = " *" if (r.width_m, r.damping) == chosen else ""
-        if r.diverged_bins:
-            table.add_row(f"{r.width_m:g}", _short(r.damping), f"[red]blew up in {r.diverged_bins} bins[/]",
-                          f"{r.maep_fd_MWh:.4g}", "-", "-", "-", "-")
-            continue
-        table.add_row(f"{r.width_m:g}{mark}", _short(r.damping), f"{r.maep_MWh:.4g} +- {r.maep_uncertainty_MWh:.2g}",
-                      f"{r.maep_fd_MWh:.4g}", f"{100 * r.td_fd_difference:+.1f} %",
-                      f"{100 * r.capture_width_ratio:.0f} %", f"{r.peak_pto_torque_Nm / 1e6:.3g}",
-                      f"{math.degrees(r.max_abs_pitch_rad):.3g}")
-    return Group(table, *comparison_lines(ds, best))
-
-
-def _short(damping: str) -> str:
-    return "opt" if damping == "optimal" else damping
-
-
-def comparison_lines(ds: xr.Dataset, best: dict) -> list[str]:
-    """The best designs beside the study's recommended widths, and the TD/FD check."""
-    lo, hi = best["study_range"]
-    lines = []
-    n_diverged = int((ds.diverged_bins > 0).sum())
-    if n_diverged:
-        lines.append(f"[yellow]{n_diverged} designs blew up (|pitch| > 90 degrees) in some sea state: linear "
-                     "theory does not hold there, so they have no time-domain MAEP[/]")
-    for key, what in (("maep", "MAEP"), ("capture_width_ratio", "capture width ratio")):
-        b = best[key]
-        if b is None:
-            lines.append(f"no best {what}: every design blew up somewhere")
-            continue
-        inside = "inside" if lo <= b["width"] <= hi else "outside"
-        edge = " (at the edge of the sweep: widen --widths)" if b["at_sweep_edge"] else ""
-        lines.append(f"best {what}: width {b['width']:g} m, damping {b['damping']}{edge}; {inside} the "
-                     f"study's {lo:g}-{hi:g} m (its {ds.attrs['site']} flap: {best['study_width']:g} m)")
-    worst_bin = float(np.abs(ds.td_fd_difference).max())
-    worst_maep = float(np.abs(ds.maep_td_fd_difference).max())
-    lines.append(f"time vs frequency domain: MAEP within {100 * worst_maep:.2f} %, per bin within "
-                 f"{100 * worst_bin:.1f} % (seed spread and finite windows)")
-    if ds.attrs.get("synthetic"):
-        lines.append("[yellow]the hindcast is SYNTHETIC demonstration data: do not draw conclusions[/]")
-    return lines
-

@@ -1,9 +1,10 @@
-"""Arrays of flaps: layout files, multi-body BEM with interaction, the N-flap Cummins core, q and array energy.
+"""Arrays of flaps: layout files, interaction factor q, array runs and array energy (no ROS).
 
-``layout`` (array device files -> :class:`FlapArray`), ``bem`` / ``database`` / ``bemio``
-(multi-body Capytaine BEM -> :class:`ArrayHydro`, cached; BEMIO body-to-body HDF5 and NetCDF),
-``simulator`` (:class:`ArraySimulator`: one step at a time with a per-flap command list, or
-a whole record), ``run`` (headless runs with per-flap PTOs and the per-flap breakdown),
-``interaction`` (frequency domain, interaction factor q, spacing sweep), ``aep`` (the array's
-power matrices and MAEP). No ROS.
+``layout`` (array device files -> :class:`FlapArray`), ``run`` (headless runs with per-flap PTOs
+and the per-flap breakdown), ``interaction`` (frequency domain, interaction factor q, spacing
+sweep), ``aep`` (the array's power matrices and MAEP). What serves one flap and N alike lives with
+the single flap's: the multi-body BEM, its database and files in :mod:`oswec_ros.hydro`
+(:class:`~oswec_ros.hydro.coefficients.ArrayHydro`, :func:`~oswec_ros.hydro.get_array_hydro`), the
+N-flap Cummins core in :mod:`oswec_ros.dynamics` (:class:`~oswec_ros.dynamics.plant.Plant`,
+:class:`~oswec_ros.dynamics.array_simulator.ArraySimulator`).
 """

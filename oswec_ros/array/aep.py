@@ -16,11 +16,10 @@ import numpy as np
 import xarray as xr
 
 from ..aep.matrices import BIN_DIMS, Bins, SeaStateRecords, annual_energy, occurrence_matrix
-from ..aep.sweep import AepSettings, bin_wave, within_band
-from ..hydro.coefficients import HingeHydro
+from ..aep import AepSettings, bin_wave, within_band
+from ..hydro.coefficients import ArrayHydro, HingeHydro
 from ..power import incident_energy_flux
 from ..progress import Progress, report
-from .coefficients import ArrayHydro
 from .interaction import interaction_factor
 
 

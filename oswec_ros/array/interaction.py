@@ -20,10 +20,9 @@ import numpy as np
 import xarray as xr
 
 from ..frequency import optimal_passive_damping, passive_mean_power
-from ..hydro.coefficients import HingeHydro
+from ..hydro.coefficients import ArrayHydro, HingeHydro
 from ..progress import Progress, report
 from ..waves import WaveField
-from .coefficients import ArrayHydro
 from .layout import FlapArray, row_positions
 
 

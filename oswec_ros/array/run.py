@@ -22,9 +22,9 @@ from ..progress import Progress
 from ..dynamics.plant import Plant
 from ..pto import Limits, PtoModel
 from ..waves import WaveField
-from .coefficients import ArrayHydro
+from ..dynamics.radiation import ArrayKernel
+from ..hydro.coefficients import ArrayHydro
 from .layout import FlapArray
-from .simulator import ArrayKernel
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,7 @@ def simulate_array(hydro: ArrayHydro, wave: WaveField | Sequence[ExcitationSerie
     results = tuple(result_from_rows(rows[:, i], plant.flaps[i], _flap_wave(wave, i), dt,
                                      pto_name=getattr(m, "name", "command"),
                                      pto_gains={**getattr(m, "gains", {}), **plant.limits[i].gains},
-                                     window_start=window_start)
+                                     stroke_limit=plant.limits[i].stroke_limit, window_start=window_start)
                     for i, m in enumerate(pto_models))
     return array_result(results, hydro)
 

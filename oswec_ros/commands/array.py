@@ -20,7 +20,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from ..config import SpectrumKind
-from .simulate import WAVE_OPTIONS, WaveKind
+from .run_options import SETTINGS_OPTIONS, WAVE_OPTIONS, WaveKind, run_spec
 
 ARRAY_OPTION = typer.Option(..., "--array", "-a", help="array file, e.g. config/devices/arrays/wecsim_oswec_row3.yaml")
 CACHE_OPTION = typer.Option(None, "--cache-dir", help="hydro cache folder (default $OSWEC_HYDRO_CACHE)")
@@ -50,7 +50,7 @@ def _floats(text: str, option: str) -> list[float]:
 
 def _hydro(array_file: Path, cache_dir, progress: bool, overrides: dict | None = None):
     """(FlapArray, ArrayHydro, isolated HingeHydro) of an array file, BEM runs with progress bars."""
-    from ..array.database import get_array_hydro
+    from ..hydro.database import get_array_hydro
     from ..array.layout import load_array
     from ..hydro import get_hydro
     from .progress import progress_bar
@@ -69,7 +69,7 @@ def hydro_command(array_file: Path = ARRAY_OPTION, force: bool = typer.Option(Fa
                   cache_dir: Optional[Path] = CACHE_OPTION,
                   progress: bool = typer.Option(True, "--progress/--no-progress", help="progress bars")) -> None:
     """Build (or read from the cache) an array's multi-body hydro database."""
-    from ..array.database import get_array_hydro
+    from ..hydro.database import get_array_hydro
     from ..array.layout import load_array
     from .progress import progress_bar
 
@@ -101,7 +101,7 @@ def hydro_command(array_file: Path = ARRAY_OPTION, force: bool = typer.Option(Fa
 
 def simulate_command(
     array_file: Path = ARRAY_OPTION,
-    wave: WaveKind = WAVE_OPTIONS["wave"],
+    wave: Optional[WaveKind] = WAVE_OPTIONS["kind"],
     height: Optional[float] = WAVE_OPTIONS["height"],
     period: Optional[float] = WAVE_OPTIONS["period"],
     hs: Optional[float] = WAVE_OPTIONS["hs"],
@@ -109,10 +109,10 @@ def simulate_command(
     spectrum: Optional[SpectrumKind] = WAVE_OPTIONS["spectrum"],
     seed: Optional[int] = WAVE_OPTIONS["seed"],
     n_components: Optional[int] = WAVE_OPTIONS["n_components"],
-    ramp: Optional[float] = WAVE_OPTIONS["ramp"],
+    ramp: Optional[float] = WAVE_OPTIONS["ramp_time"],
     direction: Optional[float] = WAVE_OPTIONS["direction"],
-    duration: float = typer.Option(400.0, "--duration", help="simulated time [s]"),
-    dt: float = typer.Option(0.1, "--dt", help="time step [s]"),
+    duration: Optional[float] = SETTINGS_OPTIONS["duration"],
+    dt: Optional[float] = SETTINGS_OPTIONS["dt"],
     json_out: Optional[Path] = typer.Option(None, "--json", help="write the summary as JSON"),
     out: Optional[Path] = typer.Option(None, "--out", help="write the time series (NetCDF, dims time x flap)"),
     cache_dir: Optional[Path] = CACHE_OPTION,
@@ -126,13 +126,14 @@ def simulate_command(
     from ..dynamics import DivergenceError
     from ..pto import Limits
     from ..waves import wave_field
-    from .simulate import wave_spec
 
     try:
+        spec = run_spec(wave=dict(kind=wave, height=height, period=period, hs=hs, tp=tp, spectrum=spectrum,
+                                  seed=seed, n_components=n_components, ramp_time=ramp, direction=direction),
+                        settings=dict(duration=duration, dt=dt))
+        duration, dt = spec.settings.duration, spec.settings.dt
         array, hydro, isolated = _hydro(array_file, cache_dir, progress)
-        wave = wave_field(wave_spec(wave, height=height, period=period, hs=hs, tp=tp, spectrum=spectrum, seed=seed,
-                                    n_components=n_components, ramp_time=ramp, direction=direction),
-                          water_depth=hydro.water_depth)
+        wave = wave_field(spec.wave, water_depth=hydro.water_depth)
         laws, limits = array_ptos(array, hydro, dt, wave)
         result = simulate_array(hydro, wave, laws, duration, dt, limits=limits)
         alone = [simulate(isolated, wave, controller_pto(*pto_controller(cfg), isolated, dt, wave, Limits.of_pto(cfg)),
@@ -173,7 +174,7 @@ def sweep_command(
     progress: bool = typer.Option(True, "--progress/--no-progress", help="progress bars"),
 ) -> None:
     """Interaction factor q of the array's flaps in a transverse row, per gap, sea state and heading."""
-    from ..array.database import get_array_hydro
+    from ..hydro.database import get_array_hydro
     from ..array.interaction import spacing_sweep
     from ..waves import irregular_wave, regular_wave
     from .progress import progress_bar

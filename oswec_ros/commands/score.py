@@ -21,6 +21,7 @@ import typer
 from rich.markup import escape
 
 from ..config import CONFIG_DIR, resolve_data_path
+from ..control.wecccomp import DEFAULT_EFFICIENCY
 
 HELP = "Score a PTO controller in a fixed set of sea states against the theoretical limits."
 
@@ -96,7 +97,8 @@ class ScoreRunError(RuntimeError):
 
 
 def run(controller: Optional[str], params: list[str], seas: Path, limits_file: Path, device: Optional[Path],
-        out: Optional[Path], compare: list[Path], cache_dir: Optional[Path] = None, headless: bool = False) -> int:
+        out: Optional[Path], compare: list[Path], cache_dir: Optional[Path] = None, headless: bool = False,
+        efficiency: float = DEFAULT_EFFICIENCY) -> int:
     """Do the work of the command; returns the exit code."""
     from rich.console import Console
     from rich.table import Table
@@ -111,10 +113,10 @@ def run(controller: Optional[str], params: list[str], seas: Path, limits_file: P
     try:
         if compare:
             table = Table(title="oswec score --compare")
-            for col in ("rank", "controller", "/ unconstrained", "/ constrained", "report"):
+            for col in ("rank", "controller", "WECCCOMP score [kW]", "/ unconstrained", "/ constrained", "report"):
                 table.add_column(col)
-            for i, (name, ru, rc, d) in enumerate(rank(compare), 1):
-                table.add_row(str(i), name, f"{ru:.3f}", f"{rc:.3f}", d)
+            for i, (name, ec, ru, rc, d) in enumerate(rank(compare), 1):
+                table.add_row(str(i), name, "n/a" if ec != ec else f"{ec / 1e3:.4g}", f"{ru:.3f}", f"{rc:.3f}", d)
             con.print(table)
             return 0
         if controller is None or out is None:
@@ -130,7 +132,9 @@ def run(controller: Optional[str], params: list[str], seas: Path, limits_file: P
             raise ValueError(f"{Path(out) / 'bags'} exists (a previous scorecard's recorded runs): remove it "
                              "or choose another --out")
         runner = headless_runner if headless else TwinRunner(Path(dev_path), Path(out) / "bags", pairs)
-        runs = score_controller(h, controller, params, seas, limits, runner=runner,
+        if not 0 < efficiency <= 1:
+            raise ValueError(f"--efficiency {efficiency}: must be in (0, 1]")
+        runs = score_controller(h, controller, params, seas, limits, runner=runner, efficiency=efficiency,
                                 on_sea=lambda i, n, sc, r: err.print(
                                     f"[{i}/{n}] {sc.sea}: mean power {sc.mean_power / 1e3:.4g} kW, "
                                     f"{sc.ratio_unconstrained:.3f} of the limit" + (f" [yellow]({r.note})[/]" if r.note else "")))
@@ -141,7 +145,8 @@ def run(controller: Optional[str], params: list[str], seas: Path, limits_file: P
         err.print(f"[red]error:[/] {escape(str(e))}")
         return 1
     doc = write_report(Path(out), controller, params, limits, runs, dev.name,
-                       runner="headless (chain.simulate)" if headless else "lockstep twin (oswec twin)")
+                       runner="headless (chain.simulate)" if headless else "lockstep twin (oswec twin)",
+                       efficiency=efficiency)
     con.print(markdown(doc))
     return 0
 
@@ -158,9 +163,11 @@ def command(
     cache_dir: Optional[Path] = typer.Option(None, "--cache-dir", help="hydro cache folder"),
     headless: bool = typer.Option(False, "--headless", help="run chain.simulate instead of the lockstep twin "
                                   "(the same numbers, no ROS, no bags)"),
+    efficiency: float = typer.Option(DEFAULT_EFFICIENCY, "--efficiency",
+                                     help="PTO efficiency of WECCCOMP's criterion: absorbed x eta, supplied / eta [-]"),
 ) -> None:
     """Score a PTO controller in a fixed set of sea states against the theoretical limits."""
-    code = run(controller, controller_param, seas, limits, device, out, compare, cache_dir, headless)
+    code = run(controller, controller_param, seas, limits, device, out, compare, cache_dir, headless, efficiency)
     if code:
         raise typer.Exit(code)
 

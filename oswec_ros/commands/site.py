@@ -1,4 +1,4 @@
-"""``oswec site assess`` (hindcast -> port statistics and wave power) and ``oswec design``."""
+"""``oswec site assess``: hindcast -> port statistics and wave power."""
 
 from __future__ import annotations
 
@@ -12,7 +12,6 @@ from rich.markup import escape
 from rich.table import Table
 
 from ..config import CONFIG_DIR, REPO_ROOT, ConfigError, SpectrumKind, load_sites
-from ..design import CRITERIA
 from ..site.readers import READERS
 from .progress import progress_bar
 
@@ -21,7 +20,6 @@ DEFAULT_OUT = REPO_ROOT / "reports" / "site"
 
 
 HindcastFormat = Literal[tuple(READERS)]
-Criterion = Literal[CRITERIA]
 
 
 def _fail(console: Console, message: str) -> None:
@@ -97,48 +95,8 @@ def assess_command(
     console.print(f"wrote {', '.join(p.name for p in paths)} to {out}", soft_wrap=True)
 
 
-def design_command(
-    site: str = typer.Option(..., "--site", help="Port name from the sites file."),
-    sites: Path = typer.Option(CONFIG_DIR / "sites.yaml", "--sites"),
-    assessment: Path = typer.Option(DEFAULT_OUT / "summary.json", "--assessment",
-                                    help="summary.json of `oswec site assess` (depth, sea state)."),
-    widths: str = typer.Option("10,14,18,22,26,30", help="Flap widths to sweep with the BEM [m]."),
-    criterion: Criterion = typer.Option("natural_period", help="How the width is chosen."),
-    target_period: float = typer.Option(15.0, help="Natural pitch period for --criterion natural_period [s]."),
-    panel_size: float = typer.Option(1.0, help="BEM panel size for the sweep [m] (coarse)."),
-    out: Path = typer.Option(None, help="Device file to write (default config/devices/<port>.yaml)."),
-    progress: bool = typer.Option(True, help="Show a progress bar."),
-) -> None:
-    """Size the flap for a port: height from the depth, width from a BEM sweep (natural period)."""
-    from ..design import DesignError, design_for_site, write_design
-
-    from ..site import assess_file
-
-    console = Console()
-    try:
-        site_cfg = load_sites(sites)
-        name = site_cfg.site(site).name
-        width_list = [float(w) for w in widths.split(",") if w.strip()]
-        if not assessment.is_file():
-            console.print(f"no assessment at {assessment}: assessing the default (SYNTHETIC demo) "
-                          "hindcast first", soft_wrap=True)
-            with progress_bar(enabled=progress) as bars:
-                result = assess_file(DEMO_HINDCAST, sites=site_cfg, progress=bars)
-            result.meta["synthetic"] = True
-            assessment = result.write(assessment.parent)[-1]
-        with progress_bar(enabled=progress) as bars:
-            design = design_for_site(name, assessment, widths=width_list, criterion=criterion,
-                                     target_period=target_period, panel_size=panel_size, progress=bars)
-    except (DesignError, ConfigError, ValueError) as e:
-        _fail(console, str(e))
-    path = write_design(design, out)
-    console.print(design.table())
-    console.print(f"wrote {path}", soft_wrap=True)
-
-
 def register(app: typer.Typer) -> None:
     site_app = typer.Typer(help="Site assessment: read hindcasts, port statistics, wave energy flux.",
                            no_args_is_help=True)
     site_app.command("assess")(assess_command)
     app.add_typer(site_app, name="site")
-    app.command("design")(design_command)

@@ -52,12 +52,24 @@ def study(
     try:
         with progress_bar(console, enabled=progress) as bars:
             result = run_study(cfg, out, hydro_cache=hydro_cache, hindcast=hindcast, domain_id=domain_id,
-                               progress=bars, console=console)
+                               progress=bars, notify=_printer(console))
         report = write_report(result)
     except StudyError as e:
         console.print(f"[red]error:[/] {escape(str(e))}", soft_wrap=True)
         raise typer.Exit(1)
     _summary(console, result, report, to_markdown)
+
+
+def _printer(console):
+    """The study's :data:`oswec_ros.study.pipeline.Notify` on ``console``: a rule per step."""
+    labels = {"note": "[yellow]note:[/] ", "warning": "[yellow]warning:[/] "}
+
+    def notify(kind: str, text: str) -> None:
+        if kind == "step":
+            console.rule(f"[bold]{escape(text)}")
+        else:
+            console.print(labels.get(kind, "") + escape(text), soft_wrap=True)
+    return notify
 
 
 def _summary(console, result, report, to_markdown) -> None:

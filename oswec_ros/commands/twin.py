@@ -9,7 +9,9 @@ By default the recorder node writes the run to ``<bags>/<name>/`` (rosbag2
 layout, MCAP) with the run's summary beside it (``summary.json``); ``--rerun``
 adds the rerun_bridge node (``save``: ``<bags>/<name>/<name>.rrd``).
 ``--device FILE`` (the nodes' shared ``device`` parameter) runs FILE's hydro and its
-``pto`` block; ``--set pto_controller.pto.damping=...`` overrides a field of it. ``--array FILE``
+``pto`` block. The sea, PTO, limit and duration options are ``oswec simulate``'s (the fields of one
+:class:`oswec_ros.spec.RunSpec`, :mod:`.run_options`): the same options run the same sea and give
+the same numbers on both paths; ``--set NODE.PARAM=VALUE`` sets any node parameter. ``--array FILE``
 runs an array of flaps (config/devices/arrays/): one pto_controller per flap in the flap's
 namespace, topics /flap_N/flap_state, /flap_N/pto_command, /flap_N/power (docs/array.md).
 ``--controller SPEC`` runs a :class:`oswec_ros.control.Controller` in pto_controller instead;
@@ -26,7 +28,6 @@ that died, lost messages, messages of another run) unless ``--allow-faults``.
 from __future__ import annotations
 
 import contextlib
-import errno
 import json
 import os
 import shutil
@@ -36,14 +37,17 @@ import time
 from enum import Enum
 from pathlib import Path
 
+from typing import Optional
+
 import typer
 from rich.markup import escape
 
-from ..config import CONFIG_DIR
+from ..config import CONFIG_DIR, DiscretisationKind, PtoKind, SpectrumKind
+from .twin_report import node_faults, report, report_bag
+from .run_options import LIMIT_OPTIONS, PTO_OPTIONS, SETTINGS_OPTIONS, WAVE_OPTIONS, WaveKind, run_spec
 
 DEFAULT_CONFIG = CONFIG_DIR / "twin" / "default.yaml"
 EXIT_INCOMPLETE, EXIT_REFUSED, EXIT_FAULTS = 1, 2, 3
-DISK_FULL = os.strerror(errno.ENOSPC)  # "No space left on device", as a node's traceback says it
 
 
 class Mode(str, Enum):
@@ -58,7 +62,25 @@ def twin(
     array: Path = typer.Option(None, "--array", help="Array file (config/devices/arrays/): N coupled flaps, "
                                "one controller per flap, topics under /flap_N (docs/array.md)."),
     mode: Mode = typer.Option(None, help="Stepping mode (default: the config's, lockstep)."),
-    duration: float = typer.Option(None, help="Simulated time [s] (default: the config's)."),
+    duration: Optional[float] = SETTINGS_OPTIONS["duration"],
+    dt: Optional[float] = SETTINGS_OPTIONS["dt"],
+    wave: Optional[WaveKind] = WAVE_OPTIONS["kind"],
+    height: Optional[float] = WAVE_OPTIONS["height"],
+    period: Optional[float] = WAVE_OPTIONS["period"],
+    hs: Optional[float] = WAVE_OPTIONS["hs"],
+    tp: Optional[float] = WAVE_OPTIONS["tp"],
+    spectrum: Optional[SpectrumKind] = WAVE_OPTIONS["spectrum"],
+    gamma: Optional[float] = WAVE_OPTIONS["gamma"],
+    seed: Optional[int] = WAVE_OPTIONS["seed"],
+    n_components: Optional[int] = WAVE_OPTIONS["n_components"],
+    discretisation: Optional[DiscretisationKind] = WAVE_OPTIONS["discretisation"],
+    ramp: Optional[float] = WAVE_OPTIONS["ramp_time"],
+    direction: Optional[float] = WAVE_OPTIONS["direction"],
+    pto: Optional[PtoKind] = PTO_OPTIONS["kind"],
+    damping: Optional[float] = PTO_OPTIONS["damping"],
+    stiffness: Optional[float] = PTO_OPTIONS["stiffness"],
+    torque_limit: Optional[float] = LIMIT_OPTIONS["torque_limit"],
+    stroke_limit: Optional[float] = LIMIT_OPTIONS["stroke_limit"],
     json_out: Path = typer.Option(None, "--json", help="Write the run summary here (JSON)."),
     output: Path = typer.Option(None, "--out", help="Write the flap time series here (NetCDF)."),
     set_: list[str] = typer.Option([], "--set", help="Override a parameter: NODE.PARAM=VALUE (repeatable)."),
@@ -94,7 +116,12 @@ def twin(
     console = Console(stderr=True)
     try:
         name = _run_name(name)
-        _check_finite("--duration", duration)
+        spec = run_spec(wave=dict(kind=wave, height=height, period=period, hs=hs, tp=tp, spectrum=spectrum,
+                                  gamma=gamma, seed=seed, n_components=n_components, discretisation=discretisation,
+                                  ramp_time=ramp, direction=direction),
+                        pto=dict(kind=pto, damping=damping, stiffness=stiffness),
+                        limits=dict(torque_limit=torque_limit, stroke_limit=stroke_limit),
+                        settings=dict(duration=duration, dt=dt))
         target = viz.RerunTarget.parse(rerun, rerun_url) if rerun else None
         controller_args = controller_overrides(controller, controller_param, no_controller)
         plant_overrides = _plant_overrides(device, array)
@@ -106,7 +133,8 @@ def twin(
         reserve_bag_folder(console, bag_dir)
     run = TwinCommand(console, config, name, bag_dir if record else None, target, in_process, keep)
     run.with_controller = not no_controller
-    overrides = plant_overrides + _overrides(set_, mode, duration, output) + controller_args
+    # the options' run spec first, so that an explicit --set wins
+    overrides = plant_overrides + spec.twin_overrides(only_given=True) + _overrides(set_, mode, output) + controller_args
     if standard_topics or foxglove:
         run.extra_followers = ("standard_topics",)
         overrides += [f"standard_topics.foxglove_port={foxglove}"] if foxglove else []
@@ -128,11 +156,6 @@ def _run_name(name: str | None) -> str:
     if not name or name in (".", "..") or "/" in name or os.sep in name or "\0" in name:
         raise ValueError(f"--name {name!r}: a plain name (no '/', not '.' or '..'): the bag folder inside --bags")
     return name
-
-
-def _check_finite(option: str, value: float | None) -> None:
-    if value is not None and not (value > 0 and value != float("inf")):
-        raise ValueError(f"{option} {value}: must be a finite number > 0 [s]")
 
 
 def reserve_bag_folder(console, bag_dir: Path) -> None:
@@ -263,11 +286,11 @@ class TwinCommand:
 
     def _report(self, result, json_out, allow_faults: bool) -> int:
         """Print the summary and the bag; the exit status."""
-        _report(self.console, result, json_out)
-        faults = _node_faults(self.console, result)
+        report(self.console, result, json_out)
+        faults = node_faults(self.console, result)
         disk_full = False
         if self.bag_dir is not None:
-            bag_faults, disk_full = _report_bag(self.console, self.bag_dir, result, self.work_dir)
+            bag_faults, disk_full = report_bag(self.console, self.bag_dir, result, self.work_dir)
             faults += bag_faults
         if self.target is not None and self.target.kind == "save":
             self.console.print(f"Rerun recording: {self.rrd}")
@@ -311,12 +334,10 @@ def _plant_overrides(device: Path | None, array: Path | None) -> list[str]:
     return [f"/**.array={Path(loaded.source).resolve()}", f"/**.device={Path(loaded.device_source).resolve()}"]
 
 
-def _overrides(set_, mode, duration, output) -> list[str]:
+def _overrides(set_, mode, output) -> list[str]:
     overrides = list(set_)
     if mode is not None:
         overrides.append(f"flap_dynamics.mode={mode.value}")
-    if duration is not None:
-        overrides.append(f"flap_dynamics.duration={duration}")
     if output is not None:
         overrides.append(f"flap_dynamics.output_path={output.resolve()}")
     return overrides
@@ -339,96 +360,6 @@ def _bridge_overrides(target, url: str, rrd: Path, name: str) -> list[str]:
     if target.kind == "save":
         return ["rerun_bridge.sink=save", f"rerun_bridge.rrd_path={rrd}", f"rerun_bridge.recording_id={name}"]
     return ["rerun_bridge.sink=connect", f"rerun_bridge.url={url}", f"rerun_bridge.recording_id={name}"]
-
-
-def _report(console, result, json_out: Path | None) -> None:
-    from ..run import summary_text
-
-    if result.summary is None:
-        console.print("[red]the run produced no summary[/]" + (f": {result.problem}" if result.problem else ""))
-        for node, code in result.exit_codes.items():
-            console.print(f"--- {node} (exit code {code}):\n{escape(result.log_tail(node))}")
-        return
-    console.print(summary_text(result.summary))
-    if json_out is not None:
-        json_out.write_text(json.dumps(result.summary, indent=2))
-
-
-def _node_faults(console, result) -> list[str]:
-    """The run's faults: the simulator's counts, and nodes that did not end cleanly (-2: SIGINT)."""
-    summary = result.summary or {}
-    faults = [f"{count} {kind}" for kind, count in summary.get("faults", {}).items() if count]
-    faults += [f"{count} {topic} of another run ignored" for topic, count in summary.get("foreign", {}).items()
-               if count]
-    for node, code in result.exit_codes.items():
-        if code not in (0, None, -2):
-            faults.append(f"{node} exited with code {code}")
-            if result.summary is not None:  # (without a summary, _report showed every log)
-                console.print(f"[yellow]{node} exited with code {code}[/]; last lines:\n{escape(result.log_tail(node))}")
-    for node in result.teardown_hung:  # nothing lost: said, not counted
-        console.print(f"[yellow]{node}: rclpy's teardown hung after the node had finished (its outputs are "
-                      f"written); its watchdog ended it. Where it hung:[/]\n{escape(result.log_tail(node, lines=30))}")
-    return faults
-
-
-def _disk_full(result) -> bool:
-    return any(DISK_FULL in result.log_tail(node, lines=200) for node in result.exit_codes)
-
-
-def _report_bag(console, bag_dir: Path, result, work_dir: Path) -> tuple[list[str], bool]:
-    """Where the run went; a bag left unfinished (recorder killed, disk full) is finalised, the
-    loss said; the summary is written beside it. Returns (faults, disk full)."""
-    from ..record import Bag, BagError
-
-    disk_full = _disk_full(result)
-    if disk_full:
-        console.print(f"[red]disk full:[/] {bag_dir} ({DISK_FULL}): the recording stops where the disk did")
-    faults = []
-    try:
-        bag = Bag(bag_dir)
-    except BagError as e:
-        console.print(f"[red]no bag:[/] {escape(str(e))}")
-        return ["no bag"], disk_full
-    if not bag.finished:
-        console.print(f"[yellow]the recorder did not close its bag[/] (exit code "
-                      f"{result.exit_codes.get('recorder')}): recovering it")
-        console.print(_recover(bag, work_dir).text())
-        faults.append("the recorder did not close its bag")
-    else:
-        counts = bag.message_counts()
-        console.print(f"recorded {sum(counts.values())} messages to {bag_dir} "
-                      f"({', '.join(f'{t} {n}' for t, n in counts.items())})")
-        lost = int(((bag.metadata or {}).get("rosbag2_bagfile_information", {}).get("custom_data") or {})
-                   .get("oswec_ros.lost_messages", 0))
-        if lost:
-            faults.append(f"{lost} messages lost in the recording")
-    if result.summary is not None:
-        try:
-            (bag_dir / "summary.json").write_text(json.dumps(result.summary, indent=2))
-        except OSError as e:
-            console.print(f"[red]the summary could not be written beside the bag:[/] {e.strerror}")
-            disk_full = disk_full or e.errno == errno.ENOSPC
-    return faults, disk_full
-
-
-def _recover(bag, work_dir: Path):
-    """:func:`oswec_ros.record.recover` in place; on a disk without room for the rewritten copy,
-    in the work folder, the result then put in place of the unfinished file (whose torn tail is
-    dropped: there is no room to keep it)."""
-    import dataclasses
-
-    from ..record import recover
-
-    size = bag.mcap_path.stat().st_size
-    if shutil.disk_usage(bag.mcap_path.parent).free > 2 * size + 2**20:
-        return recover(bag.path)
-    copy = work_dir / "recovering" / bag.mcap_path.name
-    copy.parent.mkdir()
-    shutil.copyfile(bag.mcap_path, copy)
-    recovery = recover(copy)
-    bag.mcap_path.unlink()
-    shutil.copyfile(copy, bag.mcap_path)
-    return dataclasses.replace(recovery, path=bag.path, backup=None)
 
 
 def register(app: typer.Typer) -> None:

@@ -3,8 +3,10 @@
 :func:`score_controller` runs the controller (headless with :func:`oswec_ros.chain.simulate`, or
 through the lockstep twin with the runner of :mod:`oswec_ros.commands.score`) in every
 sea of a seas file (config/score/seas.yaml) under the limits of a limits file
-(config/score/limits.yaml) and returns one :class:`SeaScore` per sea; :func:`write_report`
-writes score.json, score.md and PNG plots; :func:`rank` orders several reports.
+(config/score/limits.yaml) and returns one :class:`SeaScore` per sea, with the WEC control
+competition's evaluation criterion (:mod:`oswec_ros.control.wecccomp`); :func:`write_report`
+writes score.json, score.md and PNG plots; :func:`rank` orders several reports by the
+competition's final score.
 """
 
 from __future__ import annotations
@@ -17,13 +19,14 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..chain import simulate
+from ..chain import LINEAR_PITCH, simulate
 from ..config import WaveSpec
 from ..waves import wave_field
 from .adapter import ControllerPto, plant_description
 from ..pto import Limits
 from .limits import constrained_bound, unconstrained_limit
 from .registry import ControllerError, load_controller
+from .wecccomp import DEFAULT_EFFICIENCY, criterion
 
 
 @dataclass(frozen=True)
@@ -42,8 +45,11 @@ class SeaScore:
     torque_violations: int     # steps with |torque| above the limit (the PTO saturates: expect 0)
     stroke_violations: int     # steps with |pitch| above the stroke limit
     passivity_violations: int  # steps with absorbed power < 0 (reactive power)
+    beyond_linear: int         # steps with |pitch| > chain.LINEAR_PITCH: outside linear theory's range
     step_time_mean: float
     step_time_max: float
+    electrical_power: float = math.nan  # WECCCOMP's P_n: mean power through the PTO's efficiency [W]
+    ec: float = math.nan                # WECCCOMP's evaluation criterion EC_n [W] (NaN without both limits)
 
 
 def read_seas(path: str | Path) -> tuple[list[WaveSpec], list[str], float]:
@@ -112,8 +118,10 @@ def headless_runner(hydro, sea: WaveSpec, wave, name: str, spec: str, params: di
     return ScoredRun(result.dataset, result.summary.power.mean_power, float(times.mean()), float(times.max()))
 
 
-def score_sea(hydro, wave, name: str, run: ScoredRun, limits: Limits, duration: float) -> SeaScore:
-    """The figures of one sea's ``run`` (ramp, then ``duration`` [s] scored) against the limits."""
+def score_sea(hydro, wave, name: str, run: ScoredRun, limits: Limits, duration: float,
+              efficiency: float = DEFAULT_EFFICIENCY) -> SeaScore:
+    """The figures of one sea's ``run`` (ramp, then ``duration`` [s] scored) against the limits;
+    the competition's criterion with a PTO of ``efficiency`` [-]."""
     ds = run.dataset.sel(time=slice(wave.ramp_time, None))
     power, torque, pitch = (np.asarray(ds[k]) for k in ("power", "torque_pto", "pitch"))
     mean = run.mean_power
@@ -128,12 +136,22 @@ def score_sea(hydro, wave, name: str, run: ScoredRun, limits: Limits, duration: 
         torque_p95=float(np.percentile(np.abs(torque), 95)), pitch_p95=float(np.percentile(np.abs(pitch), 95)),
         torque_violations=int(np.sum(np.abs(torque) > limits.torque_limit * (1 + 1e-9))),
         stroke_violations=int(np.sum(np.abs(pitch) > limits.stroke_limit)),
-        passivity_violations=int(np.sum(power < 0)),
-        step_time_mean=run.step_time_mean, step_time_max=run.step_time_max)
+        passivity_violations=int(np.sum(power < 0)), beyond_linear=int(np.sum(np.abs(pitch) > LINEAR_PITCH)),
+        step_time_mean=run.step_time_mean, step_time_max=run.step_time_max,
+        **_criterion(power, pitch, torque, limits, efficiency))
+
+
+def _criterion(power, pitch, torque, limits: Limits, efficiency: float) -> dict:
+    """WECCCOMP's figures, when both limits are finite (its normalisation needs them)."""
+    if not (math.isfinite(limits.torque_limit) and math.isfinite(limits.stroke_limit)):
+        return {}
+    c = criterion(power, pitch, torque, stroke_limit=limits.stroke_limit, torque_limit=limits.torque_limit,
+                  efficiency=efficiency)
+    return {"electrical_power": c.electrical_power, "ec": c.value}
 
 
 def score_controller(hydro, spec: str, params: dict, seas_file, limits: Limits, dt: float = 0.1,
-                     runner=headless_runner, on_sea=None):
+                     runner=headless_runner, on_sea=None, efficiency: float = DEFAULT_EFFICIENCY):
     """[(SeaScore, ScoredRun)] of ``spec`` in every sea of ``seas_file``, each run by
     ``runner(hydro, sea, wave, name, spec, params, limits, total [s], dt [s]) -> ScoredRun``
     (:func:`headless_runner`, or the lockstep twin's in :mod:`oswec_ros.commands.score`);
@@ -145,14 +163,14 @@ def score_controller(hydro, spec: str, params: dict, seas_file, limits: Limits, 
         wave = wave_field(s, water_depth=hydro.water_depth)
         total = round((wave.ramp_time + duration) / dt) * dt
         run = runner(hydro, s, wave, name, spec, params, limits, total, dt)
-        out.append((score_sea(hydro, wave, name, run, limits, duration), run))
+        out.append((score_sea(hydro, wave, name, run, limits, duration, efficiency), run))
         if on_sea is not None:
             on_sea(i + 1, len(specs), *out[-1])
     return out
 
 
 def write_report(out: Path, spec: str, params: dict, limits: Limits, runs, device: str,
-                 runner: str = "headless (chain.simulate)") -> dict:
+                 runner: str = "headless (chain.simulate)", efficiency: float = DEFAULT_EFFICIENCY) -> dict:
     """score.json, score.md and PNG plots in ``out``; returns the JSON document."""
     out.mkdir(parents=True, exist_ok=True)
     scores = [s for s, _ in runs]
@@ -161,11 +179,18 @@ def write_report(out: Path, spec: str, params: dict, limits: Limits, runs, devic
            "notes": {s.sea: r.note for s, r in runs if r.note},
            "mean_ratio_unconstrained": float(np.mean([s.ratio_unconstrained for s in scores])),
            "mean_ratio_constrained": float(np.mean([s.ratio_constrained for s in scores])),
+           "efficiency": efficiency, "wecccomp_score": _final(scores),
            "seas": [asdict(s) for s in scores]}
     (out / "score.json").write_text(json.dumps(doc, indent=2, default=_json) + "\n")
     (out / "score.md").write_text(markdown(doc))
     _plots(out, scores, runs)
     return doc
+
+
+def _final(scores) -> float | None:
+    """The competition's final score: the mean EC over the seas [W]; None without the limits."""
+    ecs = [s.ec for s in scores]
+    return None if any(math.isnan(e) for e in ecs) else float(np.mean(ecs))
 
 
 def _json(v):
@@ -176,17 +201,28 @@ def markdown(doc: dict) -> str:
     """The report's markdown table."""
     lines = [f"# Scorecard: {doc['controller']}", "",
              f"Device {doc['device']}; limits {doc['limits']}; {doc['runner']}.", "",
-             "| sea | mean power [kW] | / unconstrained | / constrained | peak/mean | p95 torque [kN m] | "
-             "p95 pitch [deg] | stroke viol. | passivity viol. | ms/step |", "|" + "---|" * 10]
+             "| sea | mean power [kW] | / unconstrained | / constrained | EC [kW] | peak/mean | p95 torque [kN m] | "
+             "p95 pitch [deg] | stroke viol. | passivity viol. | ms/step |", "|" + "---|" * 11]
     for s in doc["seas"]:
         lines.append(f"| {s['sea']} | {s['mean_power'] / 1e3:.4g} | {s['ratio_unconstrained']:.3f} | "
-                     f"{s['ratio_constrained']:.3f} | {s['peak_to_mean']:.3g} | {s['torque_p95'] / 1e3:.4g} | "
+                     f"{s['ratio_constrained']:.3f} | {_kw(s.get('ec'))} | {s['peak_to_mean']:.3g} | "
+                     f"{s['torque_p95'] / 1e3:.4g} | "
                      f"{math.degrees(s['pitch_p95']):.3g} | {s['stroke_violations']} | "
                      f"{s['passivity_violations']} | {1e3 * s['step_time_mean']:.3g} |")
     lines += ["", f"Mean ratio to the unconstrained limit: {doc['mean_ratio_unconstrained']:.3f}; "
-                  f"to the constrained bound: {doc['mean_ratio_constrained']:.3f}.", ""]
+                  f"to the constrained bound: {doc['mean_ratio_constrained']:.3f}.", "",
+              f"WECCCOMP score (mean EC over the seas, PTO efficiency {doc.get('efficiency', DEFAULT_EFFICIENCY):g}): "
+              f"{_kw(doc.get('wecccomp_score'))} kW.", ""]
+    lines += [f"Note, {s['sea']}: {s['beyond_linear']} steps beyond {math.degrees(LINEAR_PITCH):.0f} deg pitch, "
+              f"outside linear theory's range: its figures there are the linear model's, not the flap's."
+              for s in doc["seas"] if s.get("beyond_linear")]
     lines += [f"Note, {sea}: {note}" for sea, note in (doc.get("notes") or {}).items()]
     return "\n".join(lines)
+
+
+def _kw(value) -> str:
+    """A power [W] in kW for the tables; "n/a" for none (no limits, or a report of an older version)."""
+    return "n/a" if value is None or not math.isfinite(value) else f"{value / 1e3:.4g}"
 
 
 def _plots(out: Path, scores, runs) -> None:
@@ -213,13 +249,16 @@ def _plots(out: Path, scores, runs) -> None:
     plt.close(fig)
 
 
-def rank(dirs: list[Path]) -> list[tuple[str, float, float, str]]:
-    """(controller, mean ratio to the unconstrained limit, to the constrained bound, dir), best first."""
+def rank(dirs: list[Path]) -> list[tuple[str, float, float, float, str]]:
+    """(controller, WECCCOMP score [W], mean ratio to the unconstrained limit, to the constrained
+    bound, dir), best first by the competition's score (a report without one, last)."""
     rows = []
     for d in dirs:
         path = Path(d) / "score.json"
         if not path.is_file():
             raise ControllerError(f"--compare {d}: no score.json there")
         doc = json.loads(path.read_text())
-        rows.append((doc["controller"], doc["mean_ratio_unconstrained"], doc["mean_ratio_constrained"], str(d)))
-    return sorted(rows, key=lambda r: -r[1])
+        score = doc.get("wecccomp_score")
+        rows.append((doc["controller"], math.nan if score is None else float(score),
+                     doc["mean_ratio_unconstrained"], doc["mean_ratio_constrained"], str(d)))
+    return sorted(rows, key=lambda r: (math.isnan(r[1]), -r[1] if not math.isnan(r[1]) else -r[2]))

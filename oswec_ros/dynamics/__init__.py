@@ -30,10 +30,12 @@ from the wave components (:class:`oswec_ros.waves.WaveField`), or from a
 measured elevation series through the excitation impulse response
 (:func:`excitation_from_elevation`).
 
-One module per concern: :mod:`.kernels` (the compiled step), :mod:`.radiation`
-(kernel, time-step checks, convolution / state-space models), :mod:`.excitation`
-(excitation sources), :mod:`.checks` (hydro checks), :mod:`.simulator`
-(:class:`FlapSimulator` and its outputs). The frequency domain is
+One module per concern, for 1..N flaps: :mod:`.kernels` (the compiled step) and
+:mod:`.array_kernels` (the coupled step of N flaps), :mod:`.radiation` (kernels, time-step
+checks, convolution / state-space models), :mod:`.excitation` (excitation sources),
+:mod:`.checks` (hydro checks), :mod:`.outputs` (:class:`StepOutput` and the rows' layout),
+:mod:`.simulator` (:class:`FlapSimulator`), :mod:`.array_simulator` (:class:`ArraySimulator`),
+:mod:`.plant` (:class:`Plant`: either, under the PTO machine's limits). The frequency domain is
 :mod:`oswec_ros.frequency`; a reference database with closed forms is
 :mod:`oswec_ros.hydro.analytic`.
 """
@@ -41,7 +43,8 @@ One module per concern: :mod:`.kernels` (the compiled step), :mod:`.radiation`
 from .checks import HydroError, check_hydro, check_wave_band
 from .excitation import ExcitationSeries, excitation_from_elevation, pto_lever_arm
 from .radiation import RADIATION_MODELS, RadiationKernel, check_time_step, kernel_aliasing_error, radiation_kernel
-from .simulator import OUTPUT_FIELDS, OUTPUT_UNITS, DivergenceError, FlapSimulator, FlapMotion, StepOutput
+from .outputs import OUTPUT_FIELDS, OUTPUT_UNITS, FlapMotion, StepOutput
+from .simulator import DivergenceError, FlapSimulator
 
 __all__ = ["FlapSimulator", "FlapMotion", "StepOutput", "OUTPUT_FIELDS", "OUTPUT_UNITS", "DivergenceError",
            "HydroError", "check_hydro", "check_wave_band", "ExcitationSeries", "excitation_from_elevation",

@@ -5,7 +5,8 @@ components (:class:`oswec_ros.waves.WaveField`), or the convolution of a measure
 elevation series with the excitation impulse response
 (:func:`excitation_from_elevation`). The simulator reads the excitation from one of the
 sources :func:`excitation_source` picks: a batch run all of it at once, the step API in
-chunks of :data:`CHUNK` steps.
+chunks of :data:`CHUNK` steps. An array's flaps: :func:`array_excitation_source`, one value per
+flap and step.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 from scipy import fft as sp_fft
@@ -230,3 +232,46 @@ def excitation_source(hydro: HingeHydro, wave: WaveField | ExcitationSeries | No
     if isinstance(wave, WaveField):
         return _ComponentExcitation(hydro, wave, dt)
     raise TypeError(f"wave must be a WaveField, an ExcitationSeries or None, got {type(wave).__name__}")
+
+
+class _ArrayComponentExcitation:
+    """Every flap's excitation from one WaveField in one synthesis: the 2N phasor rows (each flap's
+    own, as :class:`_ComponentExcitation`'s) through one :func:`component_sum`."""
+
+    def __init__(self, flaps: Sequence[HingeHydro], wave: WaveField, dt: float):
+        carrier = wave.amplitude * np.exp(1j * wave.phase)
+        self.wave, self.dt, self.n_flaps = wave, dt, len(flaps)
+        self.phasors = np.array([carrier * h.excitation_at(wave.omega, wave.direction, surge=surge)
+                                 for surge in (False, True) for h in flaps])
+
+    def series(self, k0: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        t0 = k0 * self.dt
+        both = component_sum(self.wave.omega, self.phasors, t0, self.dt, n)
+        both *= ramp(t0 + self.dt * np.arange(n), self.wave.ramp_time)
+        return np.ascontiguousarray(both[:self.n_flaps].T), np.ascontiguousarray(both[self.n_flaps:].T)
+
+
+class _StackedExcitation:
+    """One source per flap (:func:`excitation_source`), stacked flap by flap."""
+
+    def __init__(self, sources):
+        self.sources = sources
+
+    def series(self, k0: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        parts = [s.series(k0, n) for s in self.sources]
+        return (np.ascontiguousarray(np.stack([p for p, _ in parts], axis=1)),
+                np.ascontiguousarray(np.stack([q for _, q in parts], axis=1)))
+
+
+def array_excitation_source(flaps: Sequence[HingeHydro], wave: WaveField | Sequence[ExcitationSeries] | None,
+                            dt: float):
+    """The source whose ``series(k0, n)`` gives (pitch [N m], surge [N]) excitation (n, N) of the flaps
+    ``flaps`` (each flap's :class:`HingeHydro`, its position in its excitation) at steps
+    k0 .. k0 + n - 1: from one WaveField at the array's origin, one ExcitationSeries per flap, or
+    still water (None)."""
+    if isinstance(wave, WaveField):
+        return _ArrayComponentExcitation(flaps, wave, dt)
+    if wave is not None and len(wave) != len(flaps):
+        raise ValueError(f"{len(wave)} excitation series for {len(flaps)} flaps: give one per flap")
+    return _StackedExcitation([excitation_source(h, None if wave is None else wave[i], dt)
+                               for i, h in enumerate(flaps)])

@@ -2,20 +2,68 @@
 
 numba functions on flat arrays (``cache=True``: compiled once per machine), shared by
 the step API and the batch run of :class:`oswec_ros.dynamics.simulator.FlapSimulator`
-so that both give the same numbers. The scheme is described in
-:mod:`oswec_ros.dynamics` and docs/dynamics.md. Output rows follow
-:data:`oswec_ros.dynamics.simulator.OUTPUT_FIELDS`.
+so that both give the same numbers; the array's kernels (:mod:`.array_kernels`) take one flap's
+step from here. The scheme is described in :mod:`oswec_ros.dynamics` and docs/dynamics.md. Output
+rows are written by name (:data:`oswec_ros.dynamics.outputs.COLUMN`).
+
+The kernels take small records: the flap's constants (:class:`FlapParameters`, as a float array),
+the radiation memory (:class:`ConvolutionMemory` or :class:`StateSpaceMemory`), the state
+(``st``, ``ist``) and the PTO command ``(c, k, u0, limit)``. The records cross into numba as plain
+tuples, unpacked in their fields' order: numba types a NamedTuple argument in Python, ~1 us more
+per call, a fifth of the step API's whole step. The step API's entries (:func:`step_convolution`,
+:func:`step_state_space`), called once per step, take the command as its four numbers: numba
+types four floats ~0.15 us faster than a tuple of them made for the call.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-# parameter vector of the compiled step
-P_DT, P_M, P_I, P_C, P_AINF_S, P_DRAG, P_INV_LEVER, P_TOP, P_MAX_PITCH = range(9)
+from .outputs import COLUMN
+
+
+class FlapParameters(NamedTuple):
+    """One flap's constants of the compiled step (SI), passed as a float array (one row per flap)."""
+
+    dt: float                    # [s] time step
+    mass: float                  # [kg m^2] I_h + A_inf
+    inertia: float               # [kg m^2] I_h
+    stiffness: float             # [N m/rad] C_h
+    added_mass_surge_inf: float  # [kg m/rad] surge A_inf
+    drag: float                  # [N m s^2/rad^2] quadratic drag d
+    inv_lever: float             # [1/m] 1 / lever arm of the wave loads (0: none)
+    top: float                   # [m] hinge to flap top
+    max_pitch: float             # [rad] blow-up threshold
+
+
+P = FlapParameters(*range(len(FlapParameters._fields)))
+"""The index of each parameter in the array (``par[P.dt]``)."""
+
+
+class ConvolutionMemory(NamedTuple):
+    """The convolution memory's arrays (:class:`oswec_ros.dynamics.radiation.ConvolutionRadiation`)."""
+
+    kr: np.ndarray     # dt K(m dt) of the pitch, m = N-1 .. 1 (reversed: meets the history in time order)
+    ksr: np.ndarray    # the same of the surge
+    k0: np.ndarray     # dt K(0) / 2 of (pitch, surge): the implicit end-of-step terms
+    hist: np.ndarray   # past pitch rates in time order (trapezoid weights folded in)
+    block: np.ndarray  # (2, MEMORY_BLOCK) the (pitch, surge) block_memory of the current block
+
+
+class StateSpaceMemory(NamedTuple):
+    """The state-space memory's matrices and state (:class:`oswec_ros.dynamics.radiation.StateSpaceRadiation`)."""
+
+    m1: np.ndarray  # x_{k+1} = m1 x_k + m2 (theta'_k + theta'_{k+1})
+    m2: np.ndarray
+    cp: np.ndarray  # C of the pitch moment
+    cs: np.ndarray  # C of the surge force
+    x: np.ndarray   # the state
+
+
 # status codes of the compiled step
 OK, BAD_EXCITATION, SINGULAR, NON_FINITE, BLOW_UP = range(5)
 
@@ -26,7 +74,10 @@ def solve_speed(alpha, beta, drag):
     return 2.0 * beta / (alpha + math.sqrt(alpha * alpha + 4.0 * drag * abs(beta)))
 
 
-MEMORY_BLOCK = 8  # steps whose radiation memories are summed in one pass over the history (block_memory's 8 sums)
+#: steps whose radiation memories are summed in one pass over the history: block_memory's 8 sums,
+#: as many accumulators as the vector loop keeps in registers (the array's FFT memory of N > 1 flaps
+#: has its own, longer block, :data:`oswec_ros.dynamics.array_kernels.FFT_BLOCK`)
+MEMORY_BLOCK = 8
 
 
 @njit(cache=True, inline="always")
@@ -80,22 +131,30 @@ def step_memory(kr, block, hist, pos, d):
 
 
 @njit(cache=True)
-def step_convolution(par, kr, ksr, k0, hist, block, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
-    """One step of the step API (excitation f_exc, f_exc_s at t_{k+1}; out: one row): the batch
-    loop :func:`run_convolution` for one step. Returns the status."""
+def step_convolution(par, memory, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
+    """One step of the step API (excitation f_exc, f_exc_s at t_{k+1}; the command (c, k, u0, limit);
+    out: one row): the batch loop :func:`run_convolution` for one step. Returns the status."""
     rows = out.reshape((1, out.shape[0]))
-    return run_convolution(par, kr, ksr, k0, hist, block, st, ist, np.full(1, f_exc), np.full(1, f_exc_s),
-                           0, 1, c, kk, u0, lim, rows, True)[1]
+    return run_convolution(par, memory, st, ist, np.full(1, f_exc), np.full(1, f_exc_s), 0, 1, (c, kk, u0, lim), rows,
+                           True)[1]
+
+
+@njit(cache=True)
+def step_state_space(par, memory, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
+    """One step of the step API with the state-space memory (:func:`advance_ss`). Returns the status."""
+    return advance_ss(par, memory, st, ist, f_exc, f_exc_s, (c, kk, u0, lim), out)
 
 
 @njit(cache=True, inline="always")
-def advance_ss(par, m1, m2, cp, cs, x, st, ist, f_exc, f_exc_s, c, kk, u0, lim, out):
-    """Advance one step with a state-space radiation model x' = A x + B theta', memory C x.
+def advance_ss(par, memory, st, ist, f_exc, f_exc_s, command, out):
+    """Advance one step with a state-space radiation model x' = A x + B theta', memory C x
+    (``memory``: a :class:`StateSpaceMemory`).
 
     Trapezoidal (Tustin) in x like the rest of the step:
     x_{k+1} = m1 x_k + m2 (theta'_k + theta'_{k+1}); cp, cs are C for pitch and surge.
     Updates st, ist[0], x and out on success.
     """
+    m1, m2, cp, cs, x = memory
     v = st[1]
     n = x.shape[0]
     y = np.empty(n)  # x_{k+1} without the theta'_{k+1} term
@@ -113,25 +172,27 @@ def advance_ss(par, m1, m2, cp, cs, x, st, ist, f_exc, f_exc_s, c, kk, u0, lim, 
         r0s += cs[i] * m2[i]
     if not (math.isfinite(f_exc) and math.isfinite(f_exc_s)):
         return BAD_EXCITATION
-    status, th1, v1, a1, p1 = solve_step(par, st[0], st[1], st[2], st[3], f_exc, c, kk, u0, lim, hp, r0)
+    status, th1, v1, a1, p1 = solve_step(par, st[0], st[1], st[2], st[3], f_exc, command, hp, r0)
     if status == OK:
         ist[0] += 1
         st[0], st[1], st[2], st[3] = th1, v1, a1, p1
-        write_row(par, ist[0] * par[P_DT], th1, v1, a1, f_exc, r0 * v1 + hp, f_exc_s, r0s * v1 + hs, p1, out)
+        write_row(par, ist[0] * par[P.dt], th1, v1, a1, f_exc, r0 * v1 + hp, f_exc_s, r0s * v1 + hs, p1, out)
         for i in range(n):
             x[i] = y[i] + m2[i] * v1
     return status
 
 
 @njit(cache=True, inline="always")
-def solve_step(par, th, v, acc, pto, f_exc, c, kk, u0, lim, hp, r0):
+def solve_step(par, th, v, acc, pto, f_exc, command, hp, r0):
     """The step's scalar equation from the state (theta, theta', theta'', PTO torque) = (th, v, acc,
-    pto) at t_k, with the pitch radiation memory at t_{k+1} = hp + r0 theta'_{k+1}.
+    pto) at t_k, with the pitch radiation memory at t_{k+1} = hp + r0 theta'_{k+1} and the PTO
+    command (c, k, u0, limit) = ``command``.
 
     Returns (status, theta, theta', theta'', PTO torque at t_{k+1}); on failure the state given.
     Plain scalars in and out, so that a batch loop keeps the state in registers.
     """
-    dt, m, cst, drag = par[P_DT], par[P_M], par[P_C], par[P_DRAG]
+    c, kk, u0, lim = command
+    dt, m, cst, drag = par[P.dt], par[P.mass], par[P.stiffness], par[P.drag]
     # the new command acts from t_k on: theta and theta' are continuous, theta'' jumps
     p0 = min(max(-(c * v + kk * th) + u0, -lim), lim)
     a = acc + (p0 - pto) * (1.0 / m)  # (products with the constant reciprocals: off the steps' chain)
@@ -158,61 +219,71 @@ def solve_step(par, th, v, acc, pto, f_exc, c, kk, u0, lim, hp, r0):
     a1 = (v1 - v_pred) * (2.0 / dt)
     if not (math.isfinite(v1) and math.isfinite(th1) and math.isfinite(a1)):
         return NON_FINITE, th, v, acc, pto
-    if abs(th1) > par[P_MAX_PITCH]:
+    if abs(th1) > par[P.max_pitch]:
         return BLOW_UP, th, v, acc, pto
     return OK, th1, v1, a1, p1
 
 
 @njit(cache=True, inline="always")
 def write_row(par, t, th, v, a, f_exc, memory, f_exc_s, memory_s, p, out):
-    """The output row at one time (layout: OUTPUT_FIELDS)."""
-    drag_torque = -par[P_DRAG] * v * abs(v)
-    inv_lever = par[P_INV_LEVER]
-    out[0] = t
-    out[1] = th
-    out[2] = v
-    out[3] = a
-    out[4] = par[P_TOP] * math.sin(th)
-    out[5] = f_exc
-    out[6] = -memory
-    out[7] = -(par[P_M] - par[P_I]) * a
-    out[8] = -par[P_C] * th
-    out[9] = drag_torque
-    out[10] = p
-    out[11] = out[5] + out[6] + out[7] + out[8] + out[9] + out[10]
-    out[12] = f_exc_s
-    out[13] = -memory_s
-    out[14] = -par[P_AINF_S] * a
-    out[15] = 0.0
-    out[16] = drag_torque * inv_lever
-    out[17] = p * inv_lever
-    out[18] = out[12] + out[13] + out[14] + out[15] + out[16] + out[17]
-    out[19] = -p * v
+    """The output row at time t [s] (layout: :data:`~oswec_ros.dynamics.outputs.COLUMN`)."""
+    drag_torque = -par[P.drag] * v * abs(v)
+    inv_lever = par[P.inv_lever]
+    out[COLUMN.t] = t
+    out[COLUMN.pitch] = th
+    out[COLUMN.pitch_rate] = v
+    out[COLUMN.pitch_acc] = a
+    out[COLUMN.surge_top] = par[P.top] * math.sin(th)
+    out[COLUMN.torque_excitation] = f_exc
+    out[COLUMN.torque_radiation] = -memory
+    out[COLUMN.torque_added_mass] = -(par[P.mass] - par[P.inertia]) * a
+    out[COLUMN.torque_hydrostatic] = -par[P.stiffness] * th
+    out[COLUMN.torque_drag] = drag_torque
+    out[COLUMN.torque_pto] = p
+    out[COLUMN.force_surge_excitation] = f_exc_s
+    out[COLUMN.force_surge_radiation] = -memory_s
+    out[COLUMN.force_surge_added_mass] = -par[P.added_mass_surge_inf] * a
+    out[COLUMN.force_surge_hydrostatic] = 0.0
+    out[COLUMN.force_surge_drag] = drag_torque * inv_lever
+    out[COLUMN.force_surge_pto] = p * inv_lever
+    write_totals(out)
+    out[COLUMN.power] = -p * v
+
+
+@njit(cache=True, inline="always")
+def write_totals(out):
+    """The row's torque and surge-force totals, each the sum of its terms in the row's order."""
+    out[COLUMN.torque_total] = (out[COLUMN.torque_excitation] + out[COLUMN.torque_radiation]
+                                + out[COLUMN.torque_added_mass] + out[COLUMN.torque_hydrostatic]
+                                + out[COLUMN.torque_drag] + out[COLUMN.torque_pto])
+    out[COLUMN.force_surge_total] = (out[COLUMN.force_surge_excitation] + out[COLUMN.force_surge_radiation]
+                                     + out[COLUMN.force_surge_added_mass] + out[COLUMN.force_surge_hydrostatic]
+                                     + out[COLUMN.force_surge_drag] + out[COLUMN.force_surge_pto])
 
 
 @njit(cache=True)
-def run_convolution(par, kr, ksr, k0, hist, block, st, ist, f_exc, f_exc_s, offset, count, c, kk, u0, lim, out,
-                    surge):
+def run_convolution(par, memory, st, ist, f_exc, f_exc_s, offset, count, command, out, surge):
     """``count`` steps t_k -> t_{k+1} (convolution radiation) with a fixed command; excitation
     f_exc[offset + i], f_exc_s[offset + i] at the end of step i; row i of ``out`` at its end.
 
     st = [theta, theta', theta'', torque_pto] at t_k (the acceleration includes
-    that torque); ist = [k, index of theta'_k in hist]; hist = past theta' in time
-    order, contiguous (trapezoid weights folded in), at least the last N - 2 + MEMORY_BLOCK;
-    kr, ksr = dt * K(m dt) for pitch and surge, m = N-1 .. 1 (reversed, to meet the history in
-    time order); k0 = dt * K(0) / 2 for (pitch, surge), the implicit terms; block (2,
-    MEMORY_BLOCK) = the (pitch, surge) :func:`block_memory` of the steps k - k % MEMORY_BLOCK
-    on, summed at the block's first step. (c, kk, u0, lim) = the PTO command. ``surge`` False:
-    the surge memory is not summed (block[1] is left as it was, f_exc_s is not read): the surge
-    radiation force in ``out`` is then meaningless, for the caller to fill
-    (:class:`oswec_ros.dynamics.simulator.DeferredSurge`); the pitch is the same.
+    that torque); ist = [k, index of theta'_k in hist]; ``memory`` a :class:`ConvolutionMemory`:
+    hist = past theta' in time order, contiguous (trapezoid weights folded in), at least the last
+    N - 2 + MEMORY_BLOCK; kr, ksr = dt * K(m dt) for pitch and surge, m = N-1 .. 1 (reversed, to
+    meet the history in time order); k0 = dt * K(0) / 2 for (pitch, surge), the implicit terms;
+    block (2, MEMORY_BLOCK) = the (pitch, surge) :func:`block_memory` of the steps
+    k - k % MEMORY_BLOCK on, summed at the block's first step. ``command`` = (c, k, u0, limit),
+    the PTO command. ``surge`` False: the surge memory is not summed (block[1] is left as it was,
+    f_exc_s is not read): the surge radiation force in ``out`` is then meaningless, for the
+    caller to fill (:class:`oswec_ros.dynamics.simulator.DeferredSurge`); the pitch is the same.
     Returns (steps done, status of the failing step or 0); a failing step leaves the state
     untouched.
     """
+    kr, ksr, k0, hist, block = memory
     n = kr.shape[0]
     th, v, acc, pto = st[0], st[1], st[2], st[3]  # the state in registers during the loop
     k, pos = ist[0], ist[1]
-    dt = par[P_DT]
+    dt = par[P.dt]
     done, status = count, OK
     for i in range(count):
         fe, fs = f_exc[offset + i], f_exc_s[offset + i] if surge else 0.0
@@ -226,7 +297,7 @@ def run_convolution(par, kr, ksr, k0, hist, block, st, ist, f_exc, f_exc_s, offs
                 block_memory(ksr, hist[pos + 1 - n:pos + 1], block[1])
         hp = step_memory(kr, block[0], hist, pos, d)
         hs = step_memory(ksr, block[1], hist, pos, d) if surge else 0.0
-        status, th1, v1, a1, p1 = solve_step(par, th, v, acc, pto, fe, c, kk, u0, lim, hp, k0[0])
+        status, th1, v1, a1, p1 = solve_step(par, th, v, acc, pto, fe, command, hp, k0[0])
         if status != OK:
             done = i
             break
@@ -244,11 +315,10 @@ def run_convolution(par, kr, ksr, k0, hist, block, st, ist, f_exc, f_exc_s, offs
 
 
 @njit(cache=True)
-def run_state_space(par, m1, m2, cp, cs, x, st, ist, f_exc, f_exc_s, offset, count, c, kk, u0, lim, out):
-    """:func:`run_convolution` with the state-space radiation model."""
+def run_state_space(par, memory, st, ist, f_exc, f_exc_s, offset, count, command, out):
+    """:func:`run_convolution` with the state-space radiation model (``memory``: a :class:`StateSpaceMemory`)."""
     for i in range(count):
-        status = advance_ss(par, m1, m2, cp, cs, x, st, ist, f_exc[offset + i], f_exc_s[offset + i],
-                            c, kk, u0, lim, out[i])
+        status = advance_ss(par, memory, st, ist, f_exc[offset + i], f_exc_s[offset + i], command, out[i])
         if status != OK:
             return i, status
     return count, OK

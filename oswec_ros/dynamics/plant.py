@@ -3,7 +3,8 @@
 :class:`Plant` is what every run steps: the headless chain (:mod:`oswec_ros.chain`), the twin's
 flap_dynamics node (:mod:`oswec_ros.stepping`), the scorecard and the AEP. One flap runs on
 :class:`~oswec_ros.dynamics.simulator.FlapSimulator` (the single-flap kernel: the fast path), N
-coupled flaps on :class:`~oswec_ros.array.simulator.ArraySimulator`; either way the plant takes one
+coupled flaps on :class:`~oswec_ros.dynamics.array_simulator.ArraySimulator` (an array of one
+flap too: its kernel takes the single flap's step, the same numbers); either way the plant takes one
 command or PTO law per flap and outputs one :class:`StepOutput` per flap (rows ``(steps, N,
 fields)``). It applies each flap's :class:`oswec_ros.pto.Limits` here and nowhere else, whatever
 the controller: the torque saturates at ``torque_limit`` and the :class:`oswec_ros.pto.EndStop`
@@ -20,7 +21,9 @@ import numpy as np
 
 from ..hydro.coefficients import HingeHydro
 from ..pto import EndStop, ImpedanceCommand, Limits, command_of, fixed_command
-from .simulator import OUTPUT_FIELDS, FlapMotion, FlapSimulator, StepOutput
+from .array_simulator import ArraySimulator
+from .outputs import OUTPUT_FIELDS, FlapMotion, StepOutput
+from .simulator import FlapSimulator
 
 
 class _Limited:
@@ -62,7 +65,7 @@ def _per_flap(limits, n: int) -> tuple[Limits, ...]:
 class Plant:
     """1..N flaps in ``wave`` stepped at ``dt`` [s] under the machine's ``limits``.
 
-    hydro: a :class:`HingeHydro` (one flap) or an :class:`~oswec_ros.array.coefficients.ArrayHydro`
+    hydro: a :class:`HingeHydro` (one flap) or an :class:`~oswec_ros.hydro.coefficients.ArrayHydro`
     (N coupled flaps); wave: a WaveField, None (still water) or excitation series; limits: one
     :class:`Limits` for every flap or one per flap; drag [N m s^2/rad^2], radiation ('convolution'
     or, one flap only, 'state_space'), kernel, pitch0 [rad], pitch_rate0 [rad/s], water_depth [m],
@@ -82,7 +85,6 @@ class Plant:
             self.sim = FlapSimulator(hydro, wave, dt, radiation=radiation, **options)
             self.flaps = (hydro,)
         else:
-            from ..array.simulator import ArraySimulator
             if radiation != "convolution":
                 raise ValueError(f"radiation {radiation!r}: an array's plant has the convolution memory only")
             self.sim = ArraySimulator(hydro, wave, dt, **options)

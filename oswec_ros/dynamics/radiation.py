@@ -1,8 +1,10 @@
-"""Radiation memory of the flap: the kernel on the step grid, its time-step checks and the two models.
+"""Radiation memory of 1..N flaps: the kernels on the step grid, their time-step checks and the models.
 
-``K(t) = (2/pi) int B(w) cos(w t) dw`` sampled at t_m = m dt (:class:`RadiationKernel`),
-applied either as a convolution on the step grid or as a fitted state-space model
-(:data:`RADIATION_MODELS`, the ``radiation`` option of the simulator).
+``K(t) = (2/pi) int B(w) cos(w t) dw`` sampled at t_m = m dt (:class:`RadiationKernel`; every
+K_ij of an array: :class:`ArrayKernel`), applied either as a convolution on the step grid or,
+one flap only, as a fitted state-space model (:data:`RADIATION_MODELS`, the ``radiation`` option
+of the simulator). :func:`convolution_plan`: the tables of the array's memory
+(:func:`oswec_ros.dynamics.array_kernels.memory`).
 """
 
 from __future__ import annotations
@@ -13,10 +15,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import block_diag
 
-from ..hydro.coefficients import HingeHydro
+from ..hydro.coefficients import ArrayHydro, HingeHydro
 from ..hydro.irf import fine_damping, fit_state_space, radiation_irf
 from ..waves import WaveField
-from .kernels import MEMORY_BLOCK, advance_ss, block_memory, run_convolution, run_state_space, step_convolution
+from .array_kernels import FFT_BLOCK
+from .kernels import (MEMORY_BLOCK, ConvolutionMemory, StateSpaceMemory, block_memory, run_convolution,
+                      run_state_space, step_convolution, step_state_space)
 
 HISTORY_ROOM = 4096  # [steps] free room of the convolution history between moves
 #: [s] longest radiation kernel. The kernel is cut where it has decayed (``rel_tol``), which this
@@ -66,6 +70,37 @@ def radiation_kernel(hydro: HingeHydro, dt: float, duration: float = KERNEL_DURA
     ks = radiation_irf(hydro.omega, hydro.radiation_damping_surge, t)
     n = max(_significant_length(kp, rel_tol), _significant_length(ks, rel_tol), 2)
     return RadiationKernel(dt=dt, pitch=kp[:n], surge=ks[:n], aliasing_error=kernel_aliasing_error(hydro, dt))
+
+
+@dataclass(frozen=True)
+class ArrayKernel:
+    """Radiation kernels of an array on the step grid, ``pitch[m, i, j]`` = K_ij(m dt) [N m/rad/s
+    per s] (moment on flap i from the pitch rate of flap j), ``surge[m, i, j]`` the surge force's."""
+
+    dt: float
+    pitch: np.ndarray
+    surge: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        return self.dt * (self.pitch.shape[0] - 1)
+
+
+def array_radiation_kernel(hydro: ArrayHydro, dt: float, duration: float = KERNEL_DURATION,
+                           rel_tol: float = 1e-4) -> ArrayKernel:
+    """Every K_ij of the array, each computed as the single flap's kernel is
+    (:func:`radiation_kernel`), cut where all stay below ``rel_tol`` of their peaks."""
+    if not (dt > 0 and math.isfinite(dt)):
+        raise ValueError(f"time step dt must be > 0 [s], got {dt!r}")
+    t = dt * np.arange(int(math.ceil(duration / dt)) + 1)
+    n = hydro.n_flaps
+    kp, ks = np.empty((t.size, n, n)), np.empty((t.size, n, n))
+    for i in range(n):
+        for j in range(n):
+            kp[:, i, j] = radiation_irf(hydro.omega, hydro.radiation_damping[:, i, j], t)
+            ks[:, i, j] = radiation_irf(hydro.omega, hydro.radiation_damping_surge[:, i, j], t)
+    length = max([_significant_length(k[:, i, j], rel_tol) for k in (kp, ks) for i in range(n) for j in range(n)] + [2])
+    return ArrayKernel(dt=dt, pitch=kp[:length], surge=ks[:length])
 
 
 def _significant_length(k, rel_tol):
@@ -139,6 +174,11 @@ class ConvolutionRadiation:
         self.hist[self.keep] = 0.5 * pitch_rate0  # trapezoid end weight of the first sample
         self.start = self.keep  # index of the newest velocity, for ist[1]
         self.block = np.zeros((2, MEMORY_BLOCK))  # summed at step 0, the first of its block
+        self._pack()
+
+    def _pack(self) -> None:
+        """The kernels' record of the arrays (a plain tuple: see :mod:`oswec_ros.dynamics.kernels`)."""
+        self.memory = tuple(ConvolutionMemory(self.kr, self.ksr, self.k0, self.hist, self.block))
 
     def reserve(self, ist, steps: int) -> None:
         """Room for ``steps`` more velocities after the newest (ist[1]) without a move."""
@@ -147,14 +187,14 @@ class ConvolutionRadiation:
             grown = np.zeros(keep + 1 + steps)
             grown[:keep + 1] = self.hist[pos - keep:pos + 1]
             self.hist, ist[1] = grown, keep
+            self._pack()
 
-    def advance(self, par, st, ist, f, fs, c, kk, u0, lim, out):
-        return step_convolution(par, self.kr, self.ksr, self.k0, self.hist, self.block, st, ist, f, fs,
-                                c, kk, u0, lim, out)
+    def advance(self, par, st, ist, f, fs, cmd, out):
+        return step_convolution(par, self.memory, st, ist, f, fs, cmd.damping, cmd.stiffness, cmd.torque_offset,
+                                cmd.torque_limit, out)
 
-    def run(self, par, st, ist, f, fs, offset, count, c, kk, u0, lim, out, surge=True):
-        return run_convolution(par, self.kr, self.ksr, self.k0, self.hist, self.block, st, ist, f, fs, offset,
-                               count, c, kk, u0, lim, out, surge)
+    def run(self, par, st, ist, f, fs, offset, count, command, out, surge=True):
+        return run_convolution(par, self.memory, st, ist, f, fs, offset, count, command, out, surge)
 
     #: a batch run can leave the surge memory out (``run(..., surge=False)``) and sum it afterwards
     defers_surge = True
@@ -190,21 +230,58 @@ class StateSpaceRadiation:
         self.m1 = np.ascontiguousarray(np.linalg.solve(lhs, np.eye(b.size) + half))
         self.m2 = np.linalg.solve(lhs, 0.5 * kernel.dt * b)
         self.x = np.zeros(b.size)
+        self.memory = tuple(StateSpaceMemory(self.m1, self.m2, self.cp, self.cs, self.x))
         self.start = 0
 
     def reserve(self, ist, steps: int) -> None:
         """Nothing to reserve: the state is a fixed vector."""
 
-    def advance(self, par, st, ist, f, fs, c, kk, u0, lim, out):
-        return advance_ss(par, self.m1, self.m2, self.cp, self.cs, self.x, st, ist, f, fs, c, kk, u0, lim, out)
+    def advance(self, par, st, ist, f, fs, cmd, out):
+        return step_state_space(par, self.memory, st, ist, f, fs, cmd.damping, cmd.stiffness, cmd.torque_offset,
+                                cmd.torque_limit, out)
 
     defers_surge = False  # the surge state is part of the one state vector: always advanced
 
-    def run(self, par, st, ist, f, fs, offset, count, c, kk, u0, lim, out, surge=True):
-        return run_state_space(par, self.m1, self.m2, self.cp, self.cs, self.x, st, ist, f, fs, offset, count,
-                               c, kk, u0, lim, out)
+    def run(self, par, st, ist, f, fs, offset, count, command, out, surge=True):
+        return run_state_space(par, self.memory, st, ist, f, fs, offset, count, command, out)
 
 
 RADIATION_MODELS = {"convolution": ConvolutionRadiation, "state_space": StateSpaceRadiation}
-"""Radiation models by name: ``model(kernel, pitch_rate0)`` with ``advance`` (one step), ``run`` (a batch),
+"""Radiation models by name: ``model(kernel, pitch_rate0)`` with ``advance`` (one step, an ImpedanceCommand),
+``run`` (a batch, the command as (c, k, u0, limit)),
 ``reserve(ist, steps)`` (before a batch) and ``start`` (the initial ist[1])."""
+
+
+def memory_matrix(kp: np.ndarray, ks: np.ndarray) -> np.ndarray:
+    """The kernels (L, N, N) ``[m, j, i]`` as the (2N, (L-1) N) matrix of :func:`oswec_ros.dynamics.array_kernels.memory`:
+    row i (pitch) or N + i (surge), column q N + j for lag m = L - 1 - q of flap j."""
+    length, n = kp.shape[0], kp.shape[1]
+    lags = np.arange(length - 1, 0, -1)
+    both = np.concatenate([kp[lags], ks[lags]], axis=2)  # [q, j, output]
+    return np.ascontiguousarray(both.reshape((length - 1) * n, 2 * n).T)
+
+
+def convolution_plan(kp: np.ndarray, ks: np.ndarray, block: int = FFT_BLOCK) -> tuple[np.ndarray, ...]:
+    """The array memory's constant tables ``(kd, gr, gi, rev, twiddle)``
+    (:func:`oswec_ros.dynamics.array_kernels.memory`) from the kernels (L, N, N) ``[m, j, i]`` =
+    dt K_ij(m dt) of pitch and surge.
+
+    kd: :func:`memory_matrix` (one flap: its rows are the single flap's reversed kernels). With B
+    the block (a power of two <= L), segment d = 1 .. D of the lags (d-1) B + 1 .. (d+1) B - 1
+    (those < L) meets the block d blocks back: its 2B-point spectrum / 2B, bins 0 .. B, is
+    (gr + i gi)[d-1, o, j] for output o (pitch 0..N-1, surge N..2N-1) from flap j; rev and
+    twiddle are the 2B-point FFT's tables."""
+    length, n = kp.shape[0], kp.shape[1]
+    both = np.concatenate([kp, ks], axis=2)  # [m, j, o]
+    b = min(block, 1 << int(math.log2(length)))
+    segments = (length - 2) // b + 1
+    seg = np.zeros((segments, 2 * b, n, 2 * n))
+    for d in range(segments):
+        lags = both[d * b + 1:min(d * b + 2 * b, length)]
+        seg[d, :lags.shape[0]] = lags
+    spectrum = (np.fft.rfft(seg, axis=1) / (2 * b)).transpose(0, 3, 2, 1)
+    bits = int(math.log2(2 * b))
+    rev = np.array([int(format(i, f"0{bits}b")[::-1], 2) for i in range(2 * b)], dtype=np.int64)
+    twiddle = np.exp(-2j * np.pi * np.arange(b) / (2 * b))
+    return (memory_matrix(kp, ks), np.ascontiguousarray(spectrum.real), np.ascontiguousarray(spectrum.imag), rev,
+            twiddle)

@@ -4,13 +4,13 @@
 (:mod:`oswec_ros.dynamics.kernels`) with a radiation model
 (:mod:`oswec_ros.dynamics.radiation`) and an excitation source
 (:mod:`oswec_ros.dynamics.excitation`); each step returns a :class:`StepOutput`
-(columns :data:`OUTPUT_FIELDS` in a batch run).
+(columns :data:`OUTPUT_FIELDS` in a batch run, :mod:`oswec_ros.dynamics.outputs`).
+:func:`flap_parameters` and :data:`CAUSES` serve the array's simulator too.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
 from typing import Callable
 
 import numpy as np
@@ -21,8 +21,8 @@ from ..pto import ImpedanceCommand, PtoModel, fixed_command
 from ..waves import WaveField
 from .checks import check_hydro, check_wave_band
 from .excitation import CHUNK, ExcitationSeries, excitation_source, pto_lever_arm
-from .kernels import (BAD_EXCITATION, BLOW_UP, NON_FINITE, OK, P_C, P_DRAG, P_M, P_MAX_PITCH, SINGULAR,
-                      write_row)
+from .kernels import BAD_EXCITATION, BLOW_UP, NON_FINITE, OK, SINGULAR, FlapParameters, P, write_row
+from .outputs import COLUMN, OUTPUT_FIELDS, FlapMotion, StepOutput
 from .radiation import KERNEL_DURATION, RADIATION_MODELS, RadiationKernel, check_time_step, radiation_kernel
 
 
@@ -34,64 +34,7 @@ class DivergenceError(RuntimeError):
         self.step, self.t, self.cause = step, t, cause
 
 
-@dataclass(frozen=True, slots=True)
-class FlapMotion:
-    """The flap at step ``step``: t [s], pitch [rad], pitch_rate [rad/s], pitch_acc [rad/s^2]."""
-
-    t: float
-    step: int
-    pitch: float
-    pitch_rate: float
-    pitch_acc: float
-
-
-@dataclass(frozen=True, slots=True)
-class StepOutput:
-    """Everything at the end of one step (time t = step * dt). Loads act ON the flap.
-
-    Torques about the hinge [N m]; surge forces along x [N]; ``*_total`` is the
-    sum of the other terms (= I_h theta'' for the torque). Radiation is the
-    memory (convolution) term, added mass the ``-A_inf theta''`` term. The PTO
-    and drag surge forces are their torques over the lever arm of the wave
-    loads (the excitation's centre of pressure above the hinge). Absorbed power
-    ``power = -torque_pto * pitch_rate`` [W].
-    """
-
-    t: float                        # [s]
-    step: int                       # [-]
-    pitch: float                    # [rad]
-    pitch_rate: float               # [rad/s]
-    pitch_acc: float                # [rad/s^2]
-    surge_top: float                # surge displacement of the flap top [m]
-    torque_excitation: float        # [N m]
-    torque_radiation: float         # [N m]
-    torque_added_mass: float        # [N m]
-    torque_hydrostatic: float       # [N m]
-    torque_drag: float              # [N m]
-    torque_pto: float               # [N m]
-    torque_total: float             # [N m]
-    force_surge_excitation: float   # [N]
-    force_surge_radiation: float    # [N]
-    force_surge_added_mass: float   # [N]
-    force_surge_hydrostatic: float  # [N] (zero in linear theory)
-    force_surge_drag: float         # [N]
-    force_surge_pto: float          # [N]
-    force_surge_total: float        # [N]
-    power: float                    # [W]
-
-
-OUTPUT_FIELDS = tuple(f.name for f in fields(StepOutput) if f.name != "step")
-"""Columns of a batch run's output rows (StepOutput without ``step``)."""
-
-OUTPUT_UNITS = {
-    "t": "s", "pitch": "rad", "pitch_rate": "rad/s", "pitch_acc": "rad/s^2", "surge_top": "m",
-    **{n: "N m" for n in OUTPUT_FIELDS if n.startswith("torque_")},
-    **{n: "N" for n in OUTPUT_FIELDS if n.startswith("force_")},
-    "power": "W",
-}
-
-
-_CAUSES = {
+CAUSES = {
     BAD_EXCITATION: "the excitation is not finite (NaN/inf in the wave data, or past the end of an "
                     "excitation series)",
     SINGULAR: "the step equation is singular: the PTO command's stiffness/damping cancel the "
@@ -102,10 +45,25 @@ _CAUSES = {
 }
 
 
+def flap_parameters(hydro: HingeHydro, dt: float, drag: float, max_pitch: float) -> np.ndarray:
+    """The compiled step's :class:`~oswec_ros.dynamics.kernels.FlapParameters` of one flap, as its
+    float array: dt [s], drag [N m s^2/rad^2], max_pitch [rad]."""
+    lever = pto_lever_arm(hydro)
+    return np.array(FlapParameters(
+        dt=dt, mass=hydro.inertia_hinge + hydro.added_mass_inf, inertia=hydro.inertia_hinge,
+        stiffness=hydro.hydrostatic_stiffness, added_mass_surge_inf=hydro.added_mass_surge_inf, drag=drag,
+        inv_lever=1.0 / lever if lever > 0 else 0.0, top=hydro.flap_top_z - hydro.hinge_z, max_pitch=max_pitch),
+        dtype=float)
+
+
+def command_gains(cmd: ImpedanceCommand) -> tuple[float, float, float, float]:
+    """The compiled step's PTO command (c, k, u0, limit) of an :class:`ImpedanceCommand`."""
+    return cmd.damping, cmd.stiffness, cmd.torque_offset, cmd.torque_limit
+
+
 DEFERRED_SURGE_FIELDS = ("force_surge_excitation", "force_surge_radiation", "force_surge_total")
 """The columns a batch run without the surge memory (``FlapSimulator.run(surge=False)``) leaves NaN."""
-_SURGE_EXC, _SURGE_RAD, _SURGE_TOTAL = (OUTPUT_FIELDS.index(n) for n in DEFERRED_SURGE_FIELDS)
-_RATE = OUTPUT_FIELDS.index("pitch_rate")
+_SURGE_EXC, _SURGE_RAD, _SURGE_TOTAL = (getattr(COLUMN, n) for n in DEFERRED_SURGE_FIELDS)
 
 
 class DeferredSurge:
@@ -136,7 +94,7 @@ class DeferredSurge:
         own velocity's term."""
         rows = self.rows[start:start + older.size]
         rows[:, _SURGE_EXC] = self.excitation.surge_series(self.k + start, rows.shape[0])
-        rows[:, _SURGE_RAD] = -(self.k0s * rows[:, _RATE] + older)
+        rows[:, _SURGE_RAD] = -(self.k0s * rows[:, COLUMN.pitch_rate] + older)
         total = rows[:, _SURGE_EXC].copy()
         for column in range(_SURGE_EXC + 1, _SURGE_TOTAL):  # the terms in write_row's order: the same bits
             total += rows[:, column]
@@ -194,11 +152,7 @@ class FlapSimulator:
         check_time_step(hydro, dt, wave if isinstance(wave, WaveField) else None,
                         aliasing_error=kernel.aliasing_error)
         self.hydro, self.wave, self.dt, self.kernel = hydro, wave, float(dt), kernel
-        lever = pto_lever_arm(hydro)
-        self._par = np.array([dt, hydro.inertia_hinge + hydro.added_mass_inf, hydro.inertia_hinge,
-                              hydro.hydrostatic_stiffness, hydro.added_mass_surge_inf, drag,
-                              1.0 / lever if lever > 0 else 0.0, hydro.flap_top_z - hydro.hinge_z,
-                              max_pitch])
+        self._par = flap_parameters(hydro, dt, drag, max_pitch)
         self._radiation_model = RADIATION_MODELS[radiation]
         self._excitation = excitation_source(hydro, wave, dt)
         self._chunk_index, self._chunk = -1, None
@@ -209,8 +163,8 @@ class FlapSimulator:
         self.radiation = self._radiation_model(self.kernel, pitch_rate0)
         self._ist = np.array([0, self.radiation.start], dtype=np.int64)
         f0, f0s = (float(x[0]) for x in self._excitation.series(0, 1))
-        m = self._par[P_M]
-        a0 = (f0 - self._par[P_C] * pitch0 - self._par[P_DRAG] * pitch_rate0 * abs(pitch_rate0)) / m
+        m = self._par[P.mass]
+        a0 = (f0 - self._par[P.stiffness] * pitch0 - self._par[P.drag] * pitch_rate0 * abs(pitch_rate0)) / m
         self._st = np.array([pitch0, pitch_rate0, a0, 0.0])
         self._row = np.empty(len(OUTPUT_FIELDS))
         write_row(self._par, 0.0, pitch0, pitch_rate0, a0, f0, 0.0, f0s, 0.0, 0.0, self._row)
@@ -220,9 +174,9 @@ class FlapSimulator:
     def _forcing(self, k: int):
         """Excitation at step k for the step API, from a cached chunk of :data:`CHUNK` steps."""
         c, i = divmod(k, CHUNK)
-        if c != self._chunk_index:
-            self._chunk_index, self._chunk = c, self._excitation.series(c * CHUNK, CHUNK)
-        return float(self._chunk[0][i]), float(self._chunk[1][i])
+        if c != self._chunk_index:  # (lists of floats: a step reads two without numpy's indexing)
+            self._chunk_index, self._chunk = c, tuple(x.tolist() for x in self._excitation.series(c * CHUNK, CHUNK))
+        return self._chunk[0][i], self._chunk[1][i]
 
     @staticmethod
     def _as_output(row, step) -> StepOutput:
@@ -251,8 +205,7 @@ class FlapSimulator:
             raise TypeError(f"step() needs a ImpedanceCommand, got {type(cmd).__name__}")
         k = int(self._ist[0])
         f, fs = self._forcing(k + 1)
-        status = self.radiation.advance(self._par, self._st, self._ist, f, fs, cmd.damping, cmd.stiffness,
-                                        cmd.torque_offset, cmd.torque_limit, self._row)
+        status = self.radiation.advance(self._par, self._st, self._ist, f, fs, cmd, self._row)
         if status != OK:
             self._fail(k + 1, status, cmd)
         self._output = self._as_output(self._row, k + 1)
@@ -299,10 +252,10 @@ class FlapSimulator:
         f, fs = self._excitation.series(k, n_steps) if surge else (self._excitation.pitch_series(k, n_steps),) * 2
         self.radiation.reserve(self._ist, n_steps)  # (the history does not move during the run)
         newest = int(self._ist[1])
+        gains = command_gains(cmd)
 
         def chunk(done, count):
-            n_ok, status = self.radiation.run(self._par, self._st, self._ist, f, fs, done, count, cmd.damping,
-                                              cmd.stiffness, cmd.torque_offset, cmd.torque_limit,
+            n_ok, status = self.radiation.run(self._par, self._st, self._ist, f, fs, done, count, gains,
                                               rows[done:done + count], surge)
             if status != OK:
                 self._fail(k + done + n_ok, status, cmd)
@@ -330,5 +283,5 @@ class FlapSimulator:
             rows[i] = self._row
 
     def _fail(self, step, status, cmd):
-        cause = _CAUSES[status].format(cmd=cmd, max_pitch=self._par[P_MAX_PITCH])
+        cause = CAUSES[status].format(cmd=cmd, max_pitch=self._par[P.max_pitch])
         raise DivergenceError(step, step * self.dt, cause)

@@ -1,11 +1,14 @@
-"""BEM dataset -> hinge coefficients: the adapter between capytaine's results and :class:`HingeHydro`.
+"""BEM dataset -> hinge coefficients: the adapter between capytaine's results and :class:`HingeHydro`
+(:class:`ArrayHydro` for an array).
 
 :func:`hinge_from_dataset` reads the hinge pitch dof (and the surge force it
 causes) out of a capytaine dataset, converts its ``e^{-i w t}`` excitation to
 ``e^{+i w t}`` (WAMIT / WEC-Sim; :func:`oswec_ros.hydro.bemio.write_bemio_h5` does
 the same for the BEMIO file), and adds the impulse responses (:func:`compute_irf`)
 and the natural period. Used for fresh BEM results (:mod:`oswec_ros.hydro.database`)
-and for NetCDF files read back (:mod:`oswec_ros.hydro.bemio`).
+and for NetCDF files read back (:mod:`oswec_ros.hydro.bemio`). :func:`array_from_dataset`
+does the same for every flap's hinge dof of an array dataset (no impulse responses: the
+time domain computes its kernels).
 """
 
 from __future__ import annotations
@@ -16,8 +19,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from .bem import HINGE_DOF
-from .coefficients import HingeHydro, HingeIrf
+from .bem import HINGE_DOF, dof_name
+from .coefficients import ArrayHydro, HingeHydro, HingeIrf
 from .irf import excitation_irf, fine_damping, fit_state_space, ogilvie_round_trip, radiation_irf
 
 LOG = logging.getLogger(__name__)
@@ -102,3 +105,36 @@ def compute_irf(h: HingeHydro, *, state_space: bool = True, t_end: float = IRF_T
     return HingeIrf(t=t, K=k, K_surge=k_s, omega_fine=w_fine, t_excitation=te, f_excitation=f,
                     f_excitation_surge=f_s, ogilvie_error_added_mass=rt.error_added_mass,
                     ogilvie_error_damping=rt.error_damping, state_space=ss)
+
+
+def array_from_dataset(ds) -> ArrayHydro:
+    """The :class:`ArrayHydro` (``e^{+i w t}``) of an array dataset with its ``oswec_ros`` JSON attrs."""
+    info = json.loads(ds.attrs["oswec_ros"])
+    n = int(info["n_flaps"])
+    om = np.asarray(ds.omega.values, float)
+    finite = np.isfinite(om)
+    order = np.argsort(om[finite])
+    hinge = [dof_name(i, HINGE_DOF) for i in range(n)]
+    surge = [dof_name(i, "Surge") for i in range(n)]
+
+    def rad(var, infl):
+        v = np.asarray(ds[var].sel(influenced_dof=infl, radiating_dof=hinge)
+                       .transpose("omega", "influenced_dof", "radiating_dof").values, float)
+        return v[finite][order], (v[~finite][0] if (~finite).any() else np.full((n, n), np.nan))
+
+    def exc(infl):
+        x = ds.excitation_force.sel(influenced_dof=infl).transpose("omega", "wave_direction", "influenced_dof")
+        return np.conj(np.asarray(x.values)[finite][order])  # e^{-iwt} -> e^{+iwt}
+
+    a, a_inf = rad("added_mass", hinge)
+    a_s, a_s_inf = rad("added_mass", surge)
+    meta = dict(info.get("meta", {}))
+    return ArrayHydro(
+        omega=om[finite][order], wave_direction=np.asarray(ds.wave_direction.values, float),
+        positions=np.asarray(info["positions"], float), added_mass=a, radiation_damping=rad("radiation_damping", hinge)[0],
+        added_mass_inf=a_inf, excitation=exc(hinge), added_mass_surge=a_s,
+        radiation_damping_surge=rad("radiation_damping", surge)[0], added_mass_surge_inf=a_s_inf,
+        excitation_surge=exc(surge), hydrostatic_stiffness=np.full(n, float(info["hydrostatics"]["C_hinge"])),
+        inertia_hinge=np.full(n, float(info["inertia_hinge"])), water_depth=float(info["water_depth"]),
+        rho=float(info["rho"]), g=float(info["g"]), flap_width=float(info["flap_width"]),
+        hinge_z=float(info["hinge_z"]), flap_top_z=float(info["flap_top_z"]), meta=meta)

@@ -1,4 +1,4 @@
-"""Capytaine BEM sweep of the hinged flap with the fixed base present.
+"""Capytaine BEM sweep of the hinged flap with the fixed base present, alone or in an array.
 
 One capytaine body holds the joined hull (flap + base) and the interior lid.
 Its degrees of freedom move only the flap faces (``DofOnSubmesh``), so the
@@ -15,6 +15,14 @@ pitch moment about the hinge and the surge force on the flap are the
 ``Hinge_pitch`` and ``Surge`` rows. Diffraction is solved for each configured
 wave direction; excitation = Froude-Krylov + diffraction. ``omega = inf``
 gives the infinite-frequency added mass.
+
+An array (:class:`oswec_ros.array.layout.FlapArray`, :func:`run_array_bem`): one body of the
+joined hulls (flaps and bases, each unit the single flap's geometry moved to its centre) and lids;
+flap i's dofs move only its own faces, named ``flap<i>__<dof>`` (:func:`dof_name`, 1-based) over
+:data:`ALL_DOFS`, its hinge the y axis through ``(x_i, y_i, hinge_z)``. So a flap's radiation acts
+on every other flap and the diffraction sees the whole array (A_ij, B_ij, X_i per heading). The
+meshes carry no reflection symmetry (a flap off y = 0 breaks it); hydrostatics are per flap, the
+same for every flap (one design).
 
 Green function (capytaine 3.0 traps, see ``shared/notes/capytaine.md``):
 the default Delhommeau finite-depth evaluation fails at low kh (kh < ~0.1, the
@@ -40,6 +48,7 @@ import time
 import numpy as np
 
 from ..progress import Progress, report
+from ..array.layout import FlapArray
 from .geometry import HingeGeometry, build_geometry
 
 LOG = logging.getLogger(__name__)
@@ -268,3 +277,93 @@ def run_bem(device, geometry: HingeGeometry | None = None, *, progress: Progress
         "green_function_settings": dict(GF_SETTINGS),
     }
     return ds, hst, info
+
+
+# ------------------------------------------------------------------ arrays
+def dof_name(flap: int, dof: str) -> str:
+    """Name of dof ``dof`` of flap ``flap`` (0-based index; the name is 1-based)."""
+    return f"flap{flap + 1}__{dof}"
+
+
+def array_geometry(array: FlapArray):
+    """The single-flap geometry of the design without symmetry (it is moved off its planes)."""
+    device = array.device
+    return build_geometry(device.model_copy(update={"hydro": device.hydro.model_copy(update={"symmetry": False})}))
+
+
+def make_array_body(array: FlapArray, geometry=None):
+    """The capytaine body of the array: joined hulls and lids, each flap's dofs on its own faces."""
+    import capytaine as cpt
+    from capytaine.bodies.dofs import DofOnSubmesh, RotationDof
+
+    geometry = geometry or array_geometry(array)
+    units = [geometry.flap] + ([geometry.base] if geometry.base is not None else [])
+    parts, lids, dofs = [], [], {}
+    for (x, y) in array.positions:
+        parts += [mesh.translated((float(x), float(y), 0.0)) for mesh in units]
+        if geometry.lid is not None:
+            lids.append(geometry.lid.translated((float(x), float(y), 0.0)))
+    # capytaine may merge or drop faces when joining: each flap's faces come from the returned masks
+    joined, masks = parts[0].join_meshes(*parts[1:], return_masks=True, name=array.name) if len(parts) > 1 \
+        else (parts[0], [np.ones(parts[0].nb_faces, bool)])
+    lid = (lids[0].join_meshes(*lids[1:], name="lids") if len(lids) > 1 else lids[0]) if lids else None
+    for i, (x, y) in enumerate(array.positions):
+        faces = np.asarray(masks[i * len(units)], bool)
+        cog = np.array([x, y, array.device.mass.cog_z])
+        for name, dof in cpt.rigid_body_dofs(rotation_center=cog).items():
+            dofs[dof_name(i, name)] = DofOnSubmesh(dof, faces)
+        hinge = RotationDof(rotation_center=(float(x), float(y), geometry.hinge_z), direction=(0, 1, 0))
+        dofs[dof_name(i, HINGE_DOF)] = DofOnSubmesh(hinge, faces)
+    return cpt.FloatingBody(mesh=joined, lid_mesh=lid, dofs=dofs, name=array.name), geometry
+
+
+def run_array_bem(array: FlapArray, *, progress: Progress | None = None, omega=None, wave_directions=None,
+                  radiating: str = "all"):
+    """Radiation (every dof, or ``radiating='hinge'``: the hinge dofs only; plus ``omega = inf``) and
+    diffraction of the array. Returns ``(dataset, hydrostatics of one flap, info)`` as
+    :func:`run_bem` does."""
+    import capytaine as cpt
+
+    t0 = time.perf_counter()
+    body, geometry = make_array_body(array)
+    hs, n = array.device.hydro, array.n_flaps
+    w = omegas(hs) if omega is None else np.asarray(omega, float)
+    dirs = list(hs.wave_directions if wave_directions is None else wave_directions)
+    names = [dof_name(i, d) for i in range(n) for d in (ALL_DOFS if radiating == "all" else (HINGE_DOF,))]
+    common = dict(water_depth=array.device.water_depth, rho=hs.rho, g=hs.g)
+    t1 = time.perf_counter()
+    ds, gf_used, t_solve = solve_sweep(body, names, w, dirs, common,
+                                       f"[bold]BEM[/] {n} flaps, {body.mesh.nb_faces} panels", progress)
+    hst = hydrostatics(array.device, geometry)
+    ds = with_array_matrices(ds, array, geometry, hst)
+    info = {"nb_panels": int(body.mesh.nb_faces), "nb_panels_per_flap": geometry.nb_panels,
+            "nb_lid_panels": int(body.lid_mesh.nb_faces) if body.lid_mesh is not None else 0,
+            "n_flaps": n, "n_omega": len(w), "wave_directions": dirs, "radiating": radiating,
+            "green_function": green_function_info(w, gf_used),
+            "time_setup_s": t1 - t0, "time_solve_s": t_solve, "time_per_frequency_s": t_solve / len(gf_used),
+            "capytaine_version": cpt.__version__, "green_function_settings": dict(GF_SETTINGS)}
+    return ds, hst, info
+
+
+def with_array_matrices(ds, array: FlapArray, geometry, hst: dict):
+    """``ds`` with capytaine's ``inertia_matrix`` and ``hydrostatic_stiffness`` over every flap's dofs:
+    each flap's block is the single flap's (:func:`inertia_matrix`,
+    :func:`stiffness_matrix`), zero between flaps (no mechanical coupling)."""
+    import xarray as xr
+
+    n, k = array.n_flaps, len(ALL_DOFS)
+    names = [dof_name(i, d) for i in range(n) for d in ALL_DOFS]
+
+    def block(single):
+        out = np.zeros((n * k, n * k))
+        for i in range(n):
+            out[i * k:(i + 1) * k, i * k:(i + 1) * k] = single
+        return xr.DataArray(out, dims=("influenced_dof", "radiating_dof"),
+                            coords={"influenced_dof": names, "radiating_dof": names}).sel(
+            influenced_dof=ds.influenced_dof.values, radiating_dof=ds.radiating_dof.values)
+
+    return ds.assign(
+        inertia_matrix=block(inertia_matrix(array.device, geometry.hinge_z)).assign_attrs(
+            units="kg, kg m, kg m^2", long_name="mass matrix of the flaps (rigid dofs about each centre of gravity)"),
+        hydrostatic_stiffness=block(stiffness_matrix(hst)).assign_attrs(
+            units="N/m, N, N m/rad", long_name="hydrostatic + gravity stiffness of the flaps"))

@@ -1,4 +1,6 @@
-"""Hydro database files: WEC-Sim BEMIO HDF5 (h5py) and Capytaine NetCDF.
+"""Hydro database files of one flap: WEC-Sim BEMIO HDF5 (h5py) and Capytaine NetCDF.
+
+An array's files: :mod:`.bemio_array`; the HDF5 primitives both use: :mod:`.h5file`.
 
 HDF5 layout (as WEC-Sim's ``writeBEMIOH5.m`` writes it, read by
 ``readBEMIOH5.m``; MATLAB reverses dimension order, so in h5py ``all[i, j, f]``
@@ -42,6 +44,8 @@ import numpy as np
 from .adapter import EXCITATION_T_END, IRF_DT, IRF_T_END, hinge_from_dataset
 from .bem import HINGE_DOF, RIGID_DOFS
 from .coefficients import HingeHydro, HingeIrf
+from .h5file import (HydroFileError, check_hash, json_default, open_h5, put_dataset, put_excitation, put_irf, put_text,
+                     read_dataset, write_body_properties, write_fixed_body, write_simulation_parameters)
 from .irf import excitation_irf, fine_damping, fit_state_space, radiation_irf
 
 #: samples of the file's IRFs: the database's time spans at its step IRF_DT
@@ -49,51 +53,7 @@ BEMIO_IRF_NT = round(IRF_T_END / IRF_DT) + 1
 BEMIO_EX_NT = round(2 * EXCITATION_T_END / IRF_DT) + 1
 
 
-class HydroFileError(ValueError):
-    """A hydro database file is missing, corrupt, or does not match the device."""
-
-
-def json_default(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer, np.bool_)):
-        return o.item()
-    return str(o)
-
-
-def put_dataset(f, path, values, description="", units=""):
-    dset = f.create_dataset(path, data=np.asarray(values))
-    dset.attrs["description"] = description
-    dset.attrs["units"] = units
-    return dset
-
-
-def matlab_column(v):
-    """MATLAB row vector (1 x n) as h5py sees it: shape (n, 1)."""
-    return np.asarray(v, float).reshape(-1, 1)
-
-
-def matlab_scalar(v):
-    return np.asarray([[v]], float)
-
-
-def put_text(f, path, text):
-    f.create_dataset(path, data=np.bytes_(text))
-
-
 # ------------------------------------------------------------------ write
-def write_simulation_parameters(f, *, g: float, rho: float, omega, water_depth: float, directions) -> None:
-    """BEMIO's ``simulation_parameters`` group: g [m/s^2], rho [kg/m^3], periods [s] and frequencies
-    [rad/s] of ``omega``, water depth [m], wave directions (given in rad, stored in degrees)."""
-    put_dataset(f, "simulation_parameters/scaled", matlab_scalar(0))
-    put_dataset(f, "simulation_parameters/g", matlab_scalar(g), "Gravitational acceleration", "m/s^2")
-    put_dataset(f, "simulation_parameters/rho", matlab_scalar(rho), "Water density", "kg/m^3")
-    put_dataset(f, "simulation_parameters/T", matlab_column(2 * np.pi / omega), "Wave periods", "s")
-    put_dataset(f, "simulation_parameters/w", matlab_column(omega), "Wave frequencies", "rad/s")
-    put_dataset(f, "simulation_parameters/water_depth", matlab_scalar(water_depth), "Water depth", "m")
-    put_dataset(f, "simulation_parameters/wave_dir", matlab_column(np.degrees(directions)), "Wave direction", "deg")
-
-
 def write_bemio_h5(path, ds, h: HingeHydro) -> Path:
     """Write the BEMIO layout (flap: 6 dofs about its centre of gravity; fixed base) and the hinge group."""
     import h5py
@@ -152,34 +112,22 @@ def write_bemio_h5(path, ds, h: HingeHydro) -> Path:
 
     with h5py.File(path, "w") as f:
         put_text(f, "bem_data/code", "CAPYTAINE")
-        put_text(f, "body1/properties/name", str(info["meta"].get("device", "flap")))
         write_simulation_parameters(f, g=g, rho=rho, omega=w, water_depth=info["water_depth"], directions=dirs)
-        p = "body1/properties/"
-        put_dataset(f, p + "body_number", matlab_scalar(1), "Number of rigid body from the BEM simulation")
-        put_dataset(f, p + "cb", matlab_column(hst["cb"]), "Center of buoyancy", "m")
-        put_dataset(f, p + "cg", matlab_column([0.0, 0.0, info["cog_z"]]), "Center of gravity", "m")
-        put_dataset(f, p + "disp_vol", matlab_scalar(hst["disp_vol"]), "Displaced volume", "m^3")
-        put_dataset(f, p + "dof", matlab_scalar(6), "Degrees of freedom")
-        put_dataset(f, p + "dof_start", matlab_scalar(1), "Degrees of freedom")
-        put_dataset(f, p + "dof_end", matlab_scalar(6), "Degrees of freedom")
+        write_body_properties(f, 1, str(info["meta"].get("device", "flap")), hst["cb"], [0.0, 0.0, info["cog_z"]],
+                              hst["disp_vol"])
         c = "body1/hydro_coeffs/"
         put_dataset(f, c + "linear_restoring_stiffness", np.asarray(hst["C6"]) / (rho * g),
              "Hydrostatic stiffness matrix (normalized by rho*g)", "N/m")
         put_dataset(f, c + "added_mass/inf_freq", cols(a_inf / rho), "Infinite frequency added mass (normalized by rho)", "kg")
         put_dataset(f, c + "added_mass/all", cols(a_all / rho), "Added mass (normalized by rho)", "kg")
         put_dataset(f, c + "radiation_damping/all", cols(b_all / (rho * w)), "Radiation damping (normalized by rho*w)", "N-s/m")
-        r = c + "radiation_damping/impulse_response_fun/"
-        put_dataset(f, r + "K", cols(k_all / rho), "Impulse response function")
-        put_dataset(f, r + "t", matlab_column(t_k), "Time vector for the impulse resonse function", "s")
-        put_dataset(f, r + "w", matlab_column(w_k), "Interpolated frequencies used to compute the impulse response function", "rad/s")
+        put_irf(f, c + "radiation_damping/impulse_response_fun/", "K", cols(k_all / rho), t_k, w_k)
         s = c + "radiation_damping/state_space/"
         ss_a = np.zeros((6, 6, order_max, order_max))
         ss_b = np.zeros((6, 6, order_max, 1))
         ss_c = np.zeros((6, 6, 1, order_max))
         ss_k = np.zeros_like(k_all)
-        it = np.zeros((6, 6))
-        r2 = np.zeros((6, 6))
-        conv = np.zeros((6, 6))
+        it, r2, conv = np.zeros((3, 6, 6))
         for (i, j), fit in fits.items():
             if fit is None or fit.order == 0:
                 continue
@@ -198,54 +146,14 @@ def write_bemio_h5(path, ds, h: HingeHydro) -> Path:
         e = c + "excitation/"
         for group, x, label in (("", x_all, "excitation"), ("scattering/", sc_all, "scattering"),
                                 ("froude-krylov/", fk_all, "Froude-Krylov")):
-            xn = x / (rho * g)
-            put_dataset(f, e + group + "re", xn.real, f"Real component of {label} force (normalized by rho*g)", "N")
-            put_dataset(f, e + group + "im", xn.imag, f"Imaginary component of {label} force (normalized by rho*g)", "N")
-            put_dataset(f, e + group + "mag", np.abs(xn), f"Magnitude of {label} force (normalized by rho*g)", "N")
-            put_dataset(f, e + group + "phase", np.angle(xn), f"Phase angle of {label} force", "rad")
-        ei = e + "impulse_response_fun/"
-        put_dataset(f, ei + "f", f_all / (rho * g), "Impulse response function")
-        put_dataset(f, ei + "t", matlab_column(t_ex), "Time vector for the impulse resonse function", "s")
-        put_dataset(f, ei + "w", matlab_column(np.linspace(w[0], w[-1], 2000)),
-             "Interpolated frequencies used to compute the impulse response function", "rad/s")
+            put_excitation(f, e + group, label, x / (rho * g))
+        put_irf(f, e + "impulse_response_fun/", "f", f_all / (rho * g), t_ex, np.linspace(w[0], w[-1], 2000))
         if base is not None:
             write_fixed_body(f, 2, base)
         _write_hinge(f, h)
         f.attrs["oswec_ros_hash"] = h.meta.get("hash", "")
         f.attrs["oswec_ros_meta"] = json.dumps(h.meta, default=json_default)
     return path
-
-
-#: datasets of a body's hydro_coeffs that are time or frequency vectors, not coefficients
-_AXES = ("impulse_response_fun/t", "impulse_response_fun/w")
-
-
-def write_fixed_body(f, number: int, props: dict):
-    """A body that does not move and has no hydro data of its own (the base): its
-    geometry (``props``: disp_vol, cb, origin), and body1's hydro_coeffs datasets with
-    the same shapes and attributes, all zero (the time and frequency vectors copied).
-
-    The BEM keeps the base fixed: it radiates nothing, and the wave force on it (a
-    foundation load) is not computed; WEC-Sim fixes this body to the seabed, so no
-    coefficient of it enters the flap's motion."""
-    import h5py
-
-    p, name = f"body{number}/properties/", f"body{number}"
-    put_text(f, p + "name", "base")
-    put_dataset(f, p + "body_number", matlab_scalar(number), "Number of rigid body from the BEM simulation")
-    put_dataset(f, p + "cb", matlab_column(props["cb"]), "Center of buoyancy", "m")
-    put_dataset(f, p + "cg", matlab_column(props["origin"]), "Center of gravity (body origin: fixed, on the seabed)", "m")
-    put_dataset(f, p + "disp_vol", matlab_scalar(props["disp_vol"]), "Displaced volume", "m^3")
-    put_dataset(f, p + "dof", matlab_scalar(6), "Degrees of freedom")
-    put_dataset(f, p + "dof_start", matlab_scalar(6 * number - 5), "Degrees of freedom")
-    put_dataset(f, p + "dof_end", matlab_scalar(6 * number), "Degrees of freedom")
-
-    def copy(key, obj):
-        if isinstance(obj, h5py.Dataset):
-            values = obj[()] if key.endswith(_AXES) else np.zeros(obj.shape, obj.dtype)
-            put_dataset(f, f"{name}/hydro_coeffs/{key}", values, obj.attrs["description"], obj.attrs["units"])
-
-    f["body1/hydro_coeffs"].visititems(copy)
 
 
 _HINGE_FIELDS = {  # name: units
@@ -284,25 +192,6 @@ def _write_hinge(f, h: HingeHydro):
 
 
 # ------------------------------------------------------------------- read
-def open_h5(path):
-    import h5py
-
-    path = Path(path)
-    if not path.is_file():
-        raise HydroFileError(f"{path}: no such hydro database file")
-    try:
-        return h5py.File(path, "r")
-    except OSError as e:
-        raise HydroFileError(f"{path}: not a readable HDF5 file (corrupt or truncated?): {e}") from None
-
-
-def read_dataset(f, key, path):
-    try:
-        return f[key][()]
-    except KeyError:
-        raise HydroFileError(f"{path}: missing dataset /{key} (not a database written by oswec_ros.hydro?)") from None
-
-
 def read_hinge_h5(path, *, expected_hash: str | None = None) -> HingeHydro:
     """Read the hinge coefficients (``/hinge``) of a database HDF5 file.
 
@@ -312,12 +201,7 @@ def read_hinge_h5(path, *, expected_hash: str | None = None) -> HingeHydro:
     """
     path = Path(path)
     with open_h5(path) as f:
-        stored = f.attrs.get("oswec_ros_hash", None)
-        if isinstance(stored, bytes):
-            stored = stored.decode()
-        if expected_hash is not None and stored != expected_hash:
-            raise HydroFileError(f"{path}: database hash {stored!r} does not match the device "
-                                 f"({expected_hash!r}): made for other geometry or settings")
+        check_hash(f, path, expected_hash, "device")
         kw = {}
         for name in _HINGE_FIELDS:
             v = read_dataset(f, f"hinge/{name}", path)

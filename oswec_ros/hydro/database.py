@@ -12,6 +12,12 @@ otherwise runs the BEM sweep, post-processes it and writes
 Cache directory: the ``cache_dir`` argument, else ``$OSWEC_HYDRO_CACHE``,
 else ``~/.cache/oswec_ros/hydro``.
 
+An array (:func:`get_array_hydro`, a :class:`~oswec_ros.array.layout.FlapArray` -> :class:`ArrayHydro`):
+keyed like the single flap plus the flap positions and :data:`ARRAY_FORMAT_VERSION`; files
+``<name>-<hash16>.h5`` (BEMIO body-to-body + ``/array``, :mod:`oswec_ros.hydro.bemio_array`) and
+``.nc`` in the same folder. One flap at the origin is the single flap: its database is the single
+flap's (shipped or cached) wrapped by :meth:`ArrayHydro.from_hinge`.
+
 Phase convention: the capytaine dataset is ``e^{-i w t}``; everything built
 here (HingeHydro, BEMIO file) is ``e^{+i w t}`` (WAMIT / WEC-Sim): complex
 excitation is conjugated once, in :func:`oswec_ros.hydro.adapter.hinge_from_dataset`.
@@ -30,17 +36,22 @@ from pathlib import Path
 
 import numpy as np
 
+from ..array.layout import FlapArray
 from ..progress import Progress
-from .adapter import hinge_from_dataset
-from .bem import GF_SETTINGS, run_bem
-from .bemio import HydroFileError, read_hinge_h5, write_bemio_h5, write_netcdf
-from .coefficients import HingeHydro
+from .adapter import array_from_dataset, hinge_from_dataset
+from .bem import GF_SETTINGS, run_array_bem, run_bem
+from .bemio import read_hinge_h5, write_bemio_h5, write_netcdf
+from .bemio_array import read_array_h5, write_array_bemio_h5
+from .coefficients import ArrayHydro, HingeHydro
 from .geometry import build_geometry, file_digest
+from .h5file import HydroFileError
 
 LOG = logging.getLogger(__name__)
 
 #: bump when a change of this package changes the numbers in the database
 FORMAT_VERSION = 2  # 2: NetCDF with inertia_matrix and hydrostatic_stiffness; BEMIO body2 (base)
+#: bump when a change of this package changes the numbers of an array database
+ARRAY_FORMAT_VERSION = 1
 
 #: the databases of the shipped device files (config/devices/*.yaml), computed with this package:
 #: a first run needs no BEM; ``scripts/ship_hydro.py`` rewrites them when a device file changes
@@ -106,10 +117,26 @@ def _read_entry(h5_path: Path, nc_path: Path, key: str, t0: float, source: str) 
 
 
 def cache_paths(device, cache_dir=None) -> tuple[str, Path, Path]:
-    key, _ = cache_key(device)
+    """(key, HDF5 path, NetCDF path) of the device's entry in ``cache_dir`` (default: :func:`default_cache_dir`)."""
+    return _entry_paths(device.name, cache_key(device)[0], cache_dir)
+
+
+def _entry_paths(name: str, key: str, cache_dir) -> tuple[str, Path, Path]:
     root = Path(cache_dir).expanduser() if cache_dir is not None else default_cache_dir()
-    stem = f"{device.name}-{key[:16]}"
+    stem = f"{name}-{key[:16]}"
     return key, root / f"{stem}.h5", root / f"{stem}.nc"
+
+
+def _write_entry(h5_path: Path, nc_path: Path, write_h5, ds) -> None:
+    """The entry's two files, each written to a unique temporary name first (two processes may build
+    the same entry) and moved in place, the HDF5 file last: its presence marks a complete entry."""
+    h5_path.parent.mkdir(parents=True, exist_ok=True)
+    tag = f".{os.getpid()}.{time.monotonic_ns()}.tmp"
+    tmp_h5, tmp_nc = h5_path.with_name(h5_path.name + tag), nc_path.with_name(nc_path.name + tag)
+    write_h5(tmp_h5)
+    write_netcdf(tmp_nc, ds)
+    os.replace(tmp_nc, nc_path)
+    os.replace(tmp_h5, h5_path)
 
 
 # -------------------------------------------------------------- building
@@ -165,17 +192,74 @@ def get_hydro(device, *, cache_dir=None, force: bool = False, progress: Progress
 
     ds = build_dataset(device, progress=progress)
     h = hinge_from_dataset(ds)
-    h5_path.parent.mkdir(parents=True, exist_ok=True)
     meta = dict(h.meta)
     meta.update({"path": str(h5_path), "netcdf_path": str(nc_path)})
     h = replace(h, meta=meta)
-    tag = f".{os.getpid()}.{time.monotonic_ns()}.tmp"  # unique: two processes may build the same entry
-    tmp_h5 = h5_path.with_name(h5_path.name + tag)
-    tmp_nc = nc_path.with_name(nc_path.name + tag)
-    write_bemio_h5(tmp_h5, ds, h)
-    write_netcdf(tmp_nc, ds)
-    os.replace(tmp_nc, nc_path)
-    os.replace(tmp_h5, h5_path)  # last: its presence marks a complete entry
+    _write_entry(h5_path, nc_path, lambda path: write_bemio_h5(path, ds, h), ds)
     meta["cache_hit"], meta["source"] = False, "bem"
     meta["time_total_s"] = time.perf_counter() - t0
     return replace(h, meta=meta)
+
+
+# ------------------------------------------------------------------ arrays
+def array_cache_key(array: FlapArray) -> tuple[str, dict]:
+    """``(sha256 hex, payload)``: the design's single-flap key payload and the flap positions [m]."""
+    _, single = cache_key(array.device)
+    payload = {"array_format_version": ARRAY_FORMAT_VERSION, "design": single,
+               "positions": np.round(np.asarray(array.positions, float), 9).tolist()}
+    text = json.dumps(payload, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest(), payload
+
+
+def array_cache_paths(array: FlapArray, cache_dir=None) -> tuple[str, Path, Path]:
+    """(key, HDF5 path, NetCDF path) of the array's entry, as :func:`cache_paths`."""
+    return _entry_paths(array.name, array_cache_key(array)[0], cache_dir)
+
+
+def is_single_flap(array: FlapArray) -> bool:
+    """One flap at the origin: the single-flap database serves it."""
+    return array.n_flaps == 1 and not np.any(array.positions)
+
+
+def with_array_attrs(ds, array: FlapArray, hst: dict, meta: dict | None = None):
+    """``ds`` with the JSON attributes :func:`oswec_ros.hydro.adapter.array_from_dataset` reads (design,
+    positions, hydrostatics of one flap ``hst``, provenance ``meta``)."""
+    device = array.device
+    attrs = {"hydrostatics": {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in hst.items()},
+             "n_flaps": array.n_flaps, "positions": np.asarray(array.positions, float).tolist(),
+             "inertia_hinge": device.pitch_inertia_hinge, "mass": device.mass.mass, "cog_z": device.mass.cog_z,
+             "water_depth": device.water_depth, "rho": device.hydro.rho, "g": device.hydro.g,
+             "flap_width": device.flap.width, "hinge_z": device.hinge_z, "flap_top_z": device.flap.freeboard,
+             "meta": meta or {}}
+    ds.attrs["oswec_ros"] = json.dumps(attrs)
+    return ds
+
+
+def build_array_dataset(array: FlapArray, *, progress: Progress | None = None):
+    """Run the array BEM (every rigid dof and the hinges) and attach what the readers need (JSON attrs)."""
+    ds, hst, info = run_array_bem(array, progress=progress)
+    key, payload = array_cache_key(array)
+    meta = {**info, "hash": key, "array": array.name, "device": array.device.name, "key_payload": payload,
+            "phase_convention": "e^{+i w t} (WAMIT / WEC-Sim); the NetCDF dataset keeps capytaine's e^{-i w t}"}
+    return with_array_attrs(ds, array, hst, meta)
+
+
+def get_array_hydro(array: FlapArray, *, cache_dir=None, force: bool = False,
+                    progress: Progress | None = None) -> ArrayHydro:
+    """Array coefficients from the cache or a fresh multi-body BEM (``meta``: hash, path, cache_hit, timings)."""
+    if is_single_flap(array):
+        return ArrayHydro.from_hinge(get_hydro(array.device, cache_dir=cache_dir, force=force, progress=progress))
+    t0 = time.perf_counter()
+    key, h5_path, nc_path = array_cache_paths(array, cache_dir)
+    if not force and h5_path.is_file():
+        try:
+            ah = read_array_h5(h5_path, expected_hash=key)
+            return replace(ah, meta={**ah.meta, "cache_hit": True, "path": str(h5_path), "netcdf_path": str(nc_path),
+                                     "time_total_s": time.perf_counter() - t0})
+        except HydroFileError:
+            pass  # unusable entry: recompute it
+    ds = build_array_dataset(array, progress=progress)
+    ah = array_from_dataset(ds)
+    ah = replace(ah, meta={**ah.meta, "path": str(h5_path), "netcdf_path": str(nc_path)})
+    _write_entry(h5_path, nc_path, lambda path: write_array_bemio_h5(path, ds, ah), ds)
+    return replace(ah, meta={**ah.meta, "cache_hit": False, "time_total_s": time.perf_counter() - t0})

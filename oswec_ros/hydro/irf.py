@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy import trapezoid
 
-from .interpolate import Curve, damping_tail  # noqa: F401 - damping_tail: the tail's fit, re-exported
+from .interpolate import Curve
 
 #: default frequency the damping tail is extended to [rad/s]
 OMEGA_TAIL = 20.0

@@ -98,7 +98,7 @@ def load_array_param(value: str):
 def load_array_hydro_param(array, cache: str):
     """The array's :class:`~oswec_ros.array.ArrayHydro` (as :func:`load_hydro_param`: ``oswec twin``
     builds it before any node starts)."""
-    from ..array.database import get_array_hydro
+    from ..hydro.database import get_array_hydro
     return get_array_hydro(array, cache_dir=cache or None)
 
 

@@ -12,8 +12,11 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from ..config import CONFIG_DIR, REPO_ROOT, HydroSettings, SpectrumKind, load_yaml
+from ..config import CONFIG_DIR, REPO_ROOT, HydroSettings, SpectrumKind, WaveSpec, load_yaml
 from ..design import CRITERIA
+from ..spec import DEFAULT_SETTINGS
+
+_SEA = WaveSpec()  # the one default sea: the study's settings default to its fields
 
 DEFAULT_CONFIG = CONFIG_DIR / "study" / "caspian.yaml"
 
@@ -38,10 +41,15 @@ class SeaStateSettings(StrictModel):
     """
 
     choice: Literal["point_mean"] = "point_mean"
-    spectrum: SpectrumKind = "pm"
-    gamma: float = Field(3.3, ge=1)
-    seed: int = Field(1, ge=0)
-    n_components: int = Field(300, ge=10)
+    spectrum: SpectrumKind = _SEA.spectrum
+    gamma: float = Field(_SEA.gamma, ge=1, description="JONSWAP peak enhancement [-]")
+    seed: int = Field(_SEA.seed, ge=0, description="seed of the random phases [-]")
+    n_components: int = Field(_SEA.n_components, ge=10, description="number of wave components [-]")
+
+    def wave_spec(self, hs: float, tp: float, ramp_time: float) -> WaveSpec:
+        """The :class:`WaveSpec` of a port's sea: Hm0 ``hs`` [m], peak period ``tp`` [s], ramp [s]."""
+        return WaveSpec(kind="irregular", hs=hs, tp=tp, spectrum=self.spectrum, gamma=self.gamma, seed=self.seed,
+                        n_components=self.n_components, ramp_time=ramp_time)
 
 
 class DesignSettings(StrictModel):
@@ -72,9 +80,9 @@ class BemSettings(StrictModel):
 class RunSettings(StrictModel):
     """Time-domain runs (the twin's and the width sweep's)."""
 
-    duration: float = Field(400.0, gt=0, description="simulated time [s]")
-    ramp_time: float = Field(100.0, ge=0, description="wave ramp [s]; the power window starts here")
-    dt: float = Field(0.1, gt=0, description="[s]")
+    duration: float = Field(DEFAULT_SETTINGS.duration, gt=0, description="simulated time [s]")
+    ramp_time: float = Field(_SEA.ramp_time, ge=0, description="wave ramp [s]; the power window starts here")
+    dt: float = Field(DEFAULT_SETTINGS.dt, gt=0, description="[s]")
     twin_config: Path = Field(CONFIG_DIR / "twin" / "default.yaml", description="ROS params file")
     mode: Literal["lockstep", "realtime"] = "lockstep"
     record_retries: int = Field(2, ge=0, description="runs repeated when the recorder's bag misses messages")

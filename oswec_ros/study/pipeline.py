@@ -11,27 +11,40 @@ run's bag (or, without a recorder, the flap_dynamics node's NetCDF and
 summary JSON).
 
 Nothing here imports rclpy: the nodes run in their own processes. Progress goes to a
-callback (:mod:`oswec_ros.progress`); ``oswec study`` draws it.
+callback (:mod:`oswec_ros.progress`), what the study says to another (:data:`Notify`);
+``oswec study`` draws and prints them.
 """
 
 from __future__ import annotations
 
 import importlib.util
+import sys
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Callable
 
 import pandas as pd
-from rich.console import Console
 
-from ..config import ConfigError, HydroSettings, WaveSpec, load_sites
+from ..config import ConfigError, HydroSettings, load_sites
 from ..progress import Progress, report
+from ..spec import RunSpec
 from ..waves import wave_field
 from .config import PtoCase, StudyConfig
 
 
 class StudyError(RuntimeError):
     """A step of the study failed (the message names the step, the port and the file)."""
+
+
+#: how the study says what it does: ``notify(kind, text)``, ``kind`` one of "step" (a step
+#: begins; ``text`` its title), "info", "note" or "warning"
+Notify = Callable[[str, str], None]
+
+
+def print_notes(kind: str, text: str) -> None:
+    """The default :data:`Notify`: one plain line on stderr (a note or warning says so)."""
+    print(f"{kind}: {text}" if kind in ("note", "warning") else text, file=sys.stderr, flush=True)
 
 
 # --------------------------------------------------------------- results
@@ -155,22 +168,19 @@ def recorder_installed() -> bool:
 RECORDER_BAG_PARAM = "bag"
 
 
+def run_spec(cfg: StudyConfig, device_file: Path, sea, case: PtoCase) -> RunSpec:
+    """One study run as a :class:`RunSpec`: the port's design in its representative sea under the case's law."""
+    pto = {"kind": case.law, **({"damping": case.damping} if case.law == "damper" else {})}
+    return RunSpec(device=device_file, wave=cfg.sea_state.wave_spec(sea.hm0, sea.tp, cfg.runs.ramp_time), pto=pto,
+                   settings={"duration": cfg.runs.duration, "dt": cfg.runs.dt})
+
+
 def twin_overrides(cfg: StudyConfig, device_file: Path, sea, case: PtoCase, cache: Path,
                    files: dict[str, Path]) -> list[str]:
     """The ``node.param=value`` overrides of one study run on top of the twin's params file."""
-    r, s = cfg.runs, cfg.sea_state
-    items = [
-        f"/**.device={device_file}", f"/**.hydro_cache={cache}", f"/**.dt={r.dt}",
-        "sea_state.wave.kind=irregular", f"sea_state.wave.hs={sea.hm0!r}", f"sea_state.wave.tp={sea.tp!r}",
-        f"sea_state.wave.spectrum={s.spectrum}", f"sea_state.wave.gamma={s.gamma}",
-        f"sea_state.wave.seed={s.seed}", f"sea_state.wave.n_components={s.n_components}",
-        f"sea_state.wave.ramp_time={r.ramp_time}",
-        f"flap_dynamics.duration={r.duration}", f"flap_dynamics.mode={r.mode}",
-        f"flap_dynamics.output_path={files['netcdf']}", f"flap_dynamics.summary_path={files['summary']}",
-        f"pto_controller.pto.kind={case.law}",
-    ]
-    if case.law == "damper":
-        items.append(f"pto_controller.pto.damping={case.damping}")
+    items = run_spec(cfg, device_file, sea, case).twin_overrides() + [
+        f"/**.hydro_cache={cache}", f"flap_dynamics.mode={cfg.runs.mode}",
+        f"flap_dynamics.output_path={files['netcdf']}", f"flap_dynamics.summary_path={files['summary']}"]
     if files.get("bag") is not None:
         items.append(f"recorder.{RECORDER_BAG_PARAM}={files['bag']}")
     return items
@@ -217,24 +227,24 @@ def bag_problem(bag: Path, n_steps: int) -> str | None:
 
 
 def run_twin_cases(cfg: StudyConfig, seas: dict, device_files: dict, out_dir: Path, cache: Path, *,
-                   stamp: str, env: dict, progress: Progress | None, console: Console) -> list[TwinCase]:
+                   stamp: str, env: dict, progress: Progress | None, notify: Notify) -> list[TwinCase]:
     """Every port x PTO case through the twin; bags in ``cfg.bags_dir/<study>-<stamp>-<port>-<case>``."""
     record = recorder_installed()
     if not record:
-        console.print("[yellow]note:[/] the twin's recorder node is not installed: no bags; the study "
-                      "reads the flap_dynamics node's NetCDF and summary instead", soft_wrap=True)
+        notify("note", "the twin's recorder node is not installed: no bags; the study "
+                       "reads the flap_dynamics node's NetCDF and summary instead")
     runs = []
     total = len(seas) * len(cfg.pto_cases)
     for port, sea in seas.items():
         for case in cfg.pto_cases:
             report(progress, len(runs), total, f"twin run {port} / {case.name}")
             runs.append(_recorded_run(cfg, port, case, device_files[port], sea, out_dir, cache, env,
-                                      f"{cfg.name}-{stamp}-{port.lower()}-{case.name}", record, console))
+                                      f"{cfg.name}-{stamp}-{port.lower()}-{case.name}", record, notify))
     report(progress, len(runs), total, "twin runs (ROS 2 nodes)")
     return runs
 
 
-def _recorded_run(cfg, port, case, device_file, sea, out_dir, cache, env, name, record, console) -> TwinCase:
+def _recorded_run(cfg, port, case, device_file, sea, out_dir, cache, env, name, record, notify) -> TwinCase:
     """A twin run, repeated (``runs.record_retries`` times) while it had faults or its bag misses
     messages. A run with faults in every attempt is an error; a bag still incomplete after the
     retries is replaced by the run's NetCDF, and the report says why."""
@@ -252,7 +262,7 @@ def _recorded_run(cfg, port, case, device_file, sea, out_dir, cache, env, name, 
         run.rejected_bags = list(rejected)
         if problem is None:
             return run
-        console.print(f"[yellow]warning:[/] run {run_name}: {problem}", soft_wrap=True)
+        notify("warning", f"run {run_name}: {problem}")
         rejected.append((run.bag or run.work_dir, problem))
     if faults:
         raise StudyError(f"twin run {port}/{case.name}: faults in every attempt ({rejected[-1][1]}); "
@@ -270,10 +280,7 @@ def _pto_model(case: PtoCase, hydro, dt: float, wave):
 
 def sea_wave(cfg: StudyConfig, sea, water_depth: float):
     """The representative sea as the sea_state node builds it (same parameters, same phases)."""
-    s = cfg.sea_state
-    spec = WaveSpec(kind="irregular", hs=sea.hm0, tp=sea.tp, spectrum=s.spectrum, gamma=s.gamma, seed=s.seed,
-                    n_components=s.n_components, ramp_time=cfg.runs.ramp_time)
-    return wave_field(spec, water_depth=water_depth)
+    return wave_field(cfg.sea_state.wave_spec(sea.hm0, sea.tp, cfg.runs.ramp_time), water_depth=water_depth)
 
 
 def width_sweep(cfg: StudyConfig, seas: dict, designs: dict, cache: Path, *,
@@ -311,17 +318,17 @@ def width_sweep(cfg: StudyConfig, seas: dict, designs: dict, cache: Path, *,
 
 # ------------------------------------------------------------ the whole
 def run_study(cfg: StudyConfig, out_dir, *, hydro_cache=None, hindcast=None, domain_id: int | None = None,
-              progress: Progress | None = None, console: Console | None = None) -> StudyResult:
+              progress: Progress | None = None, notify: Notify = print_notes) -> StudyResult:
     """Run the whole study into ``out_dir`` and return its :class:`StudyResult` (no report yet).
 
     ``hindcast`` overrides the configuration's file; ``hydro_cache`` the hydro cache folder
     (default: :func:`oswec_ros.hydro.default_cache_dir`); ``domain_id`` the nodes' ROS_DOMAIN_ID;
-    ``progress`` (:mod:`oswec_ros.progress`) follows each step in turn.
+    ``progress`` (:mod:`oswec_ros.progress`) follows each step in turn, ``notify`` (:data:`Notify`)
+    is told each step, its findings and warnings.
     """
     from ..hydro import default_cache_dir, get_hydro
     from ..nodes import launch
 
-    console = console or Console(stderr=True)
     if hindcast is not None:
         cfg = cfg.model_copy(update={"hindcast": Path(hindcast).resolve()})
     out_dir = Path(out_dir).resolve()
@@ -331,7 +338,7 @@ def run_study(cfg: StudyConfig, out_dir, *, hydro_cache=None, hindcast=None, dom
     timings = {}
 
     def step(title: str):
-        console.rule(f"[bold]{title}")
+        notify("step", title)
         timings[title] = time.perf_counter()
 
     def done(title: str):
@@ -341,13 +348,13 @@ def run_study(cfg: StudyConfig, out_dir, *, hydro_cache=None, hindcast=None, dom
     assessment, assessment_json = assess_sites(cfg, out_dir, progress)
     seas = chosen_sea_states(cfg, assessment_json)
     for port, s in seas.items():
-        console.print(f"{port}: point {s.point_id}, depth {s.depth:.1f} m, sea state Hm0 {s.hm0:.2f} m, "
-                      f"Tp {s.tp:.2f} s (record means)")
+        notify("info", f"{port}: point {s.point_id}, depth {s.depth:.1f} m, sea state Hm0 {s.hm0:.2f} m, "
+                       f"Tp {s.tp:.2f} s (record means)")
     done("1/5 site assessment")
     step("2/5 flap design per port")
     designs, device_files = design_ports(cfg, seas, out_dir, cache, progress)
     for port, d in designs.items():
-        console.print(f"{port}: {d.device.flap.width:g} x {d.device.flap_height:g} m ({device_files[port]})")
+        notify("info", f"{port}: {d.device.flap.width:g} x {d.device.flap_height:g} m ({device_files[port]})")
     done("2/5 flap design per port")
     step("3/5 BEM per design")
     hydro = {port: get_hydro(d.device, cache_dir=cache, progress=progress) for port, d in designs.items()}
@@ -355,7 +362,7 @@ def run_study(cfg: StudyConfig, out_dir, *, hydro_cache=None, hindcast=None, dom
     step("4/5 twin runs through the ROS 2 nodes")
     env = launch.ros_environment(domain_id, log_dir=str(out_dir / "ros_logs"))
     runs = run_twin_cases(cfg, seas, device_files, out_dir, cache, stamp=stamp, env=env, progress=progress,
-                          console=console)
+                          notify=notify)
     done("4/5 twin runs through the ROS 2 nodes")
     step("5/5 width sweep (headless chain)")
     sweep = width_sweep(cfg, seas, designs, cache, progress=progress)

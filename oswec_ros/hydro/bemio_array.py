@@ -5,10 +5,10 @@ fixed base ``body<2i>`` (1-based; without bases flap i is ``body<i>``), so one f
 single-flap file's bodies. Each flap's ``hydro_coeffs`` rows are its 6 rigid dofs (about its
 centre of gravity) and the columns every body's dofs (6 x 6 n_bodies: WEC-Sim's ``b2b``
 layout); a base radiates nothing (zero columns) and has zero coefficients of its own.
-Normalisation, units and phases as :mod:`oswec_ros.hydro.bemio`. No state-space fit is stored
+Normalisation, units and phases as :mod:`.bemio`. No state-space fit is stored
 (BEMIO recomputes it when asked; the time domain here uses the impulse responses).
 
-``/array/...``: the :class:`oswec_ros.array.ArrayHydro` in SI units (``units`` attribute on
+``/array/...``: the :class:`~oswec_ros.hydro.coefficients.ArrayHydro` in SI units (``units`` attribute on
 every dataset), which the cache reads back; root attributes ``oswec_ros_hash`` / ``oswec_ros_meta``.
 """
 
@@ -19,13 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..hydro.adapter import EXCITATION_T_END, IRF_T_END
-from ..hydro.bem import RIGID_DOFS
-from ..hydro.bemio import (BEMIO_EX_NT, BEMIO_IRF_NT, HydroFileError, matlab_column, read_dataset, json_default, open_h5, put_dataset,
-                           matlab_scalar, put_text, write_fixed_body, write_simulation_parameters)
-from ..hydro.irf import excitation_irf, fine_damping, radiation_irf
-from .bem import dof_name
+from .adapter import EXCITATION_T_END, IRF_T_END
+from .bem import RIGID_DOFS, dof_name
+from .bemio import BEMIO_EX_NT, BEMIO_IRF_NT
 from .coefficients import ArrayHydro
+from .h5file import (HydroFileError, check_hash, json_default, open_h5, put_dataset, put_excitation, put_irf, put_text,
+                     read_dataset, write_body_properties, write_fixed_body, write_simulation_parameters)
+from .irf import excitation_irf, fine_damping, radiation_irf
 
 _FIELDS = {"omega": "rad/s", "wave_direction": "rad", "positions": "m", "added_mass": "kg m^2",
            "radiation_damping": "N m s/rad", "added_mass_inf": "kg m^2", "added_mass_surge": "kg m/rad",
@@ -98,43 +98,26 @@ def _write_flap_body(f, body, i, ds, info, a_all, a_inf, b_all, k_all, w, t_k, t
     rho, g = info["rho"], info["g"]
     hst = info["hydrostatics"]
     x, y = info["positions"][i]
-    p, c = f"body{body}/properties/", f"body{body}/hydro_coeffs/"
-    put_text(f, p + "name", f"flap{i + 1}")
-    put_dataset(f, p + "body_number", matlab_scalar(body), "Number of rigid body from the BEM simulation")
-    put_dataset(f, p + "cb", matlab_column(np.add(hst["cb"], [x, y, 0.0])), "Center of buoyancy", "m")
-    put_dataset(f, p + "cg", matlab_column([x, y, info["cog_z"]]), "Center of gravity", "m")
-    put_dataset(f, p + "disp_vol", matlab_scalar(hst["disp_vol"]), "Displaced volume", "m^3")
-    put_dataset(f, p + "dof", matlab_scalar(6), "Degrees of freedom")
-    put_dataset(f, p + "dof_start", matlab_scalar(6 * body - 5), "Degrees of freedom")
-    put_dataset(f, p + "dof_end", matlab_scalar(6 * body), "Degrees of freedom")
+    c = f"body{body}/hydro_coeffs/"
+    write_body_properties(f, body, f"flap{i + 1}", np.add(hst["cb"], [x, y, 0.0]), [x, y, info["cog_z"]], hst["disp_vol"])
     put_dataset(f, c + "linear_restoring_stiffness", np.asarray(hst["C6"]) / (rho * g),
          "Hydrostatic stiffness matrix (normalized by rho*g)", "N/m")
     put_dataset(f, c + "added_mass/inf_freq", a_inf / rho, "Infinite frequency added mass (normalized by rho)", "kg")
     put_dataset(f, c + "added_mass/all", a_all / rho, "Added mass (normalized by rho)", "kg")
     put_dataset(f, c + "radiation_damping/all", b_all / (rho * w), "Radiation damping (normalized by rho*w)", "N-s/m")
-    r = c + "radiation_damping/impulse_response_fun/"
-    put_dataset(f, r + "K", k_all / rho, "Impulse response function")
-    put_dataset(f, r + "t", matlab_column(t_k), "Time vector for the impulse resonse function", "s")
-    put_dataset(f, r + "w", matlab_column(fine_damping(w, b_all[4, 6 * (body - 1) + 4])[0]),
-         "Interpolated frequencies used to compute the impulse response function", "rad/s")
+    put_irf(f, c + "radiation_damping/impulse_response_fun/", "K", k_all / rho, t_k,
+            fine_damping(w, b_all[4, 6 * (body - 1) + 4])[0])
     rows = [dof_name(i, d) for d in RIGID_DOFS]
     e = c + "excitation/"
     for group, var, label in (("", "excitation_force", "excitation"), ("scattering/", "diffraction_force", "scattering"),
                               ("froude-krylov/", "Froude_Krylov_force", "Froude-Krylov")):
         da = ds[var].sel(influenced_dof=rows).transpose("influenced_dof", "wave_direction", "omega")
         xn = np.conj(np.asarray(da.values)[:, :, fin][:, :, order]) / (rho * g)  # e^{+iwt}
-        put_dataset(f, e + group + "re", xn.real, f"Real component of {label} force (normalized by rho*g)", "N")
-        put_dataset(f, e + group + "im", xn.imag, f"Imaginary component of {label} force (normalized by rho*g)", "N")
-        put_dataset(f, e + group + "mag", np.abs(xn), f"Magnitude of {label} force (normalized by rho*g)", "N")
-        put_dataset(f, e + group + "phase", np.angle(xn), f"Phase angle of {label} force", "rad")
+        put_excitation(f, e + group, label, xn)
         if not group:
             nb = xn.shape[1]
             fx = excitation_irf(w, (xn * rho * g).reshape(6 * nb, -1).T, t_ex).T.reshape(6, nb, len(t_ex))
-    ei = e + "impulse_response_fun/"
-    put_dataset(f, ei + "f", fx / (rho * g), "Impulse response function")
-    put_dataset(f, ei + "t", matlab_column(t_ex), "Time vector for the impulse resonse function", "s")
-    put_dataset(f, ei + "w", matlab_column(np.linspace(w[0], w[-1], 2000)),
-         "Interpolated frequencies used to compute the impulse response function", "rad/s")
+    put_irf(f, e + "impulse_response_fun/", "f", fx / (rho * g), t_ex, np.linspace(w[0], w[-1], 2000))
 
 
 def _write_array(f, ah: ArrayHydro):
@@ -154,10 +137,7 @@ def read_array_h5(path, *, expected_hash: str | None = None) -> ArrayHydro:
     file is missing, corrupt, lacks the group, or (with ``expected_hash``) was made for another array."""
     path = Path(path)
     with open_h5(path) as f:
-        stored = f.attrs.get("oswec_ros_hash", None)
-        stored = stored.decode() if isinstance(stored, bytes) else stored
-        if expected_hash is not None and stored != expected_hash:
-            raise HydroFileError(f"{path}: database hash {stored!r} does not match the array ({expected_hash!r})")
+        check_hash(f, path, expected_hash, "array")
         kw = {name: np.asarray(read_dataset(f, f"array/{name}", path), float) for name in _FIELDS}
         kw.update({name: float(read_dataset(f, f"array/{name}", path)) for name in _SCALARS})
         for name in _COMPLEX:

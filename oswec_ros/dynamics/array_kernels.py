@@ -9,33 +9,71 @@ product with its inverse, :func:`step_inverse`, computed once per command set); 
 are solved flap by flap, each with the single flap's closed form
 (its saturation and drag included) given the others' end velocities, sweeping until no end
 velocity changes by more than :data:`SWEEP_TOL` of the largest (non-linear Gauss-Seidel from
-the linear solution; the step matrix is dominated by ``2 M / dt``, so a few sweeps do). One
-flap takes one sweep and the single flap's operations in the same order: N = 1 is today's
-flap bit for bit. The radiation memory of N > 1 flaps is summed by blocks (:func:`memory`).
-The step API and the batch run share :func:`run_array` (the step API with one step), so they
-give the same numbers.
-Output rows per flap follow :data:`oswec_ros.dynamics.simulator.OUTPUT_FIELDS`; the other
-flaps' infinite-frequency added mass enters the added-mass torque and surge force.
+the linear solution; the step matrix is dominated by ``2 M / dt``, so a few sweeps do). The
+radiation memory of N > 1 flaps is summed by blocks of :data:`FFT_BLOCK` steps (:func:`memory`).
+One flap takes the single flap's step itself (:func:`advance_one`: its memory by blocks of
+:data:`~oswec_ros.dynamics.kernels.MEMORY_BLOCK`, its closed form, its row), so that N = 1 is the
+single flap bit for bit. The step API and the batch run share :func:`run_array` (the step API
+with one step), so they give the same numbers.
+
+Records (plain tuples into numba, as in :mod:`.kernels`): ``fpar`` (N, len(FlapParameters)),
+:class:`CoupledMatrices`, :class:`ArrayMemory`, the state ``st`` (4, N) and ``ist`` = [k, ring
+head, failing flap], the commands ``(c, k, u0, limit)`` (N each). Rows are written by name
+(:data:`~oswec_ros.dynamics.outputs.COLUMN`); the other flaps' A_inf enter the added-mass terms.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from ..dynamics.kernels import (BAD_EXCITATION, BLOW_UP, NON_FINITE, OK, P_C, P_DRAG, P_DT, P_MAX_PITCH, SINGULAR,
-                                solve_speed, write_row)
+from .kernels import (BAD_EXCITATION, BLOW_UP, MEMORY_BLOCK, NON_FINITE, OK, SINGULAR, P, block_memory, solve_speed,
+                      solve_step, step_memory, write_row, write_totals)
+from .outputs import COLUMN
 
 NOT_CONVERGED = 5
+#: steps per block of the N-flap memory's FFT (uniformly partitioned overlap-save): the least work
+#: near 600 lags. Not the single flap's MEMORY_BLOCK (8): that is a register blocking of the direct
+#: sum, this the partition of a convolution by FFT; each is the best for its own sum.
+FFT_BLOCK = 64
 # rows of the step's scratch (10, N): torque jump, predicted rate, half-step pitch, 2 M / dt times the
 # predicted rate, end rate / pitch / PTO torque / acceleration, the memory (pitch, surge)
 _DP, _VP, _THH, _IVP, _V1, _TH1, _P1, _A1, _HP, _HS = range(10)
 SWEEP_TOL = 1e-14
 MAX_SWEEPS = 100
-# output columns the couplings change (layout: OUTPUT_FIELDS)
-_ADDED_MASS, _TOTAL, _ADDED_MASS_S, _TOTAL_S = 7, 11, 14, 18
+
+
+class CoupledMatrices(NamedTuple):
+    """The couplings of the step, (N, N) each, SI."""
+
+    mass: np.ndarray      # [kg m^2] M = diag(I_h) + A_inf
+    mass_inv: np.ndarray  # M^-1 (each step's theta'' jump is a product)
+    mass_surge: np.ndarray  # [kg m/rad] surge A_inf
+    inertia: np.ndarray   # 2 M / dt
+    r0: np.ndarray        # dt K(0) / 2 [i, j] of the pitch moment: the implicit end-of-step terms
+    r0s: np.ndarray       # the same of the surge force
+
+
+class ArrayMemory(NamedTuple):
+    """The radiation memory: its constant tables (:func:`oswec_ros.dynamics.radiation.convolution_plan`)
+    and its state (the rates' ring, the FFT blocks' ring and scratch, one flap's block sums)."""
+
+    kd: np.ndarray       # (2N, (L-1) N) the kernels laid out as the ring's last L - 1 rates
+    gr: np.ndarray       # (D, 2N, N, B + 1) the kernel segments' spectra, real part
+    gi: np.ndarray       # the same, imaginary part
+    rev: np.ndarray      # (2B,) bit-reversed indices of the FFT
+    twiddle: np.ndarray  # (B,) exp(-2 pi i k / 2B)
+    hist: np.ndarray     # (2L, N) each flap's past rates (trapezoid weights folded in), twice: rows r, r + L
+    block: np.ndarray    # (2, MEMORY_BLOCK) one flap's (pitch, surge) block_memory sums
+    xr: np.ndarray       # (D, N, B + 1) the spectra of the last D blocks of rates, a ring (real part)
+    xi: np.ndarray       # imaginary part
+    yb: np.ndarray       # (B, 2N) the current block's memory from the past blocks
+    zr: np.ndarray       # (2N, B + 1) scratch: the products' sum (real part)
+    zi: np.ndarray       # imaginary part
+    buf: np.ndarray      # (2B,) complex FFT scratch
 
 
 @njit(cache=True, inline="always")
@@ -89,20 +127,19 @@ def fft(x, rev, twiddle, inverse):
 
 
 @njit(cache=True)
-def _block_spectra(conv, fdl, hist, head, slot):
+def _block_spectra(m, head, slot):
     """FFTs (length 2B, zero-padded) of every flap's last B rates into the spectra ring's ``slot``,
-    two real flaps per complex transform."""
-    gr, rev, twiddle = conv[1], conv[3], conv[4]
-    xr, xi, buf = fdl[0], fdl[1], fdl[5]
-    length, nf, nb = hist.shape[0] // 2, gr.shape[2], gr.shape[3]
-    block, n2 = nb - 1, 2 * (nb - 1)
-    first = head + length - block + 1  # the block's oldest rate in the double-buffered history
+    two real flaps per complex transform (m: the :class:`ArrayMemory`)."""
+    hist, buf, xr, xi = m.hist, m.buf, m.xr, m.xi  # (locals: a field read in a loop costs a reference count)
+    length, nf, nb = hist.shape[0] // 2, m.gr.shape[2], m.gr.shape[3]
+    size, n2 = nb - 1, 2 * (nb - 1)
+    first = head + length - size + 1  # the block's oldest rate in the double-buffered history
     for j in range(0, nf, 2):
         pair = j + 1 < nf
-        for u in range(block):
+        for u in range(size):
             buf[u] = complex(hist[first + u, j], hist[first + u, j + 1] if pair else 0.0)
-        buf[block:] = 0.0
-        fft(buf, rev, twiddle, False)
+        buf[size:] = 0.0
+        fft(buf, m.rev, m.twiddle, False)
         for f in range(nb):
             a, c = buf[f], buf[(n2 - f) % n2].conjugate()
             p, q = 0.5 * (a + c), -0.5j * (a - c)  # the spectra of the real and imaginary parts
@@ -112,10 +149,9 @@ def _block_spectra(conv, fdl, hist, head, slot):
 
 
 @njit(cache=True)
-def _block_products(conv, fdl, block_index):
+def _block_products(m, block_index):
     """z[o] = sum over the past blocks d = 1 .. D of G_d[o, j] X_(J - d)[j], bin by bin (J = block_index)."""
-    gr, gi = conv[1], conv[2]
-    xr, xi, zr, zi = fdl[0], fdl[1], fdl[3], fdl[4]
+    gr, gi, xr, xi, zr, zi = m.gr, m.gi, m.xr, m.xi, m.zr, m.zi
     segments, no, nf, nb = gr.shape
     zr[:, :] = 0.0
     zi[:, :] = 0.0
@@ -130,22 +166,21 @@ def _block_products(conv, fdl, block_index):
 
 
 @njit(cache=True)
-def _block_outputs(conv, fdl):
+def _block_outputs(m):
     """The block's memory from its past blocks, yb[b, o] (b = 0 .. B-1): inverse FFTs of z, two
     real outputs per complex transform (the 1 / 2B is in the kernel spectra)."""
-    rev, twiddle = conv[3], conv[4]
-    yb, zr, zi, buf = fdl[2], fdl[3], fdl[4], fdl[5]
+    zr, zi, buf, yb = m.zr, m.zi, m.buf, m.yb
     no, nb = zr.shape
-    block, n2 = nb - 1, 2 * (nb - 1)
+    size, n2 = nb - 1, 2 * (nb - 1)
     for o in range(0, no, 2):  # 2N outputs: an even count
         for f in range(nb):
             buf[f] = complex(zr[o, f] - zi[o + 1, f], zi[o, f] + zr[o + 1, f])
         for f in range(nb, n2):  # Hermitian halves: conj(Z_o) + i conj(Z_o+1)
             g = n2 - f
             buf[f] = complex(zr[o, g] + zi[o + 1, g], zr[o + 1, g] - zi[o, g])
-        fft(buf, rev, twiddle, True)
-        for b in range(block):
-            yb[b, o], yb[b, o + 1] = buf[block - 1 + b].real, buf[block - 1 + b].imag
+        fft(buf, m.rev, m.twiddle, True)
+        for b in range(size):
+            yb[b, o], yb[b, o + 1] = buf[size - 1 + b].real, buf[size - 1 + b].imag
 
 
 @njit(cache=True, fastmath={"reassoc"})
@@ -169,51 +204,35 @@ def _recent(kd, yb, hist, head, b, work):
 
 
 @njit(cache=True, inline="always")
-def memory(conv, fdl, hist, head, step, work):
-    """Radiation memory at t_step of the past steps m = 1 .. L-1 per flap, into work[_HP] (pitch)
-    and work[_HS] (surge).
+def memory(m, head, step, work):
+    """Radiation memory of N > 1 flaps at t_step of the past steps m = 1 .. L-1 per flap, into
+    work[_HP] (pitch) and work[_HS] (surge).
 
     ``hist`` (2L, N) holds each flap's past rates (trapezoid weights folded in) twice, at rows
-    r and r + L, so the last L - 1 of them are one contiguous block ending at row head + L;
-    ``conv`` = (kd, gr, gi, rev, twiddle) from :func:`oswec_ros.array.simulator.convolution_plan`,
-    kd (2N, (L-1) N) the kernels laid out as that block (:func:`oswec_ros.array.simulator.memory_matrix`).
-    One flap sums them directly in the single flap's order (bit for bit). More flaps split the
-    steps into blocks of B: the rates of the current block are summed directly (lags < B), the
-    older blocks' once per block by FFT (uniformly partitioned overlap-save: the spectra of the
-    last D blocks in a ring, ``fdl`` = (xr, xi, yb, zr, zi, buf)), ~8x fewer multiply-adds than the
-    direct sum for 5 flaps and 600 lags."""
-    kd = conv[0]
-    nf = hist.shape[1]
-    if nf == 1:
-        length = kd.shape[1] + 1
-        hp = 0.0
-        hs = 0.0
-        for m in range(1, length):
-            h = hist[head + length - m + 1, 0]
-            hp += kd[0, length - 1 - m] * h
-            hs += kd[1, length - 1 - m] * h
-        work[_HP, 0], work[_HS, 0] = hp, hs
-        return
-    yb = fdl[2]
-    block = yb.shape[0]
-    b = step % block
+    r and r + L, so the last L - 1 of them are one contiguous block ending at row head + L; kd
+    (2N, (L-1) N) the kernels laid out as that block. The steps go in blocks of B
+    (:data:`FFT_BLOCK`): the rates of the current block are summed directly (lags < B), the older
+    blocks' once per block by FFT (uniformly partitioned overlap-save: the spectra of the last D
+    blocks in a ring), ~8x fewer multiply-adds than the direct sum for 5 flaps and 600 lags."""
+    b = step % m.yb.shape[0]
     if b == 0:
-        index = step // block
-        _block_spectra(conv, fdl, hist, head, (index - 1) % conv[1].shape[0])
-        _block_products(conv, fdl, index)
-        _block_outputs(conv, fdl)
-    _recent(kd, yb, hist, head, b, work)
+        index = step // m.yb.shape[0]
+        _block_spectra(m, head, (index - 1) % m.gr.shape[0])
+        _block_products(m, index)
+        _block_outputs(m)
+    _recent(m.kd, m.yb, m.hist, head, b, work)
 
 
 @njit(cache=True, inline="always")
-def _sweep(fpar, inertia, r0, f, k, c, kk, u0, lim, w):
+def _sweep(fpar, inertia, r0, f, k, command, w):
     """One Gauss-Seidel sweep of the step's equations (w: the step's scratch rows, :data:`_V1` ...);
     returns (status, largest change of v1)."""
+    c, kk, u0, lim = command
     n = c.shape[0]
-    dt = fpar[0, P_DT]
+    dt = fpar[0, P.dt]
     change = 0.0
     for i in range(n):
-        cst, drag = fpar[i, P_C], fpar[i, P_DRAG]
+        cst, drag = fpar[i, P.stiffness], fpar[i, P.drag]
         cpl = 0.0
         for j in range(n):
             if j != i:
@@ -240,15 +259,13 @@ def _sweep(fpar, inertia, r0, f, k, c, kk, u0, lim, w):
 
 
 @njit(cache=True, inline="always")
-def _sweeps(fpar, inertia, r0, f, k, c, kk, u0, lim, w):
-    """Gauss-Seidel sweeps until no end velocity changes (one flap: a single sweep, the closed form)."""
-    n = c.shape[0]
+def _sweeps(fpar, inertia, r0, f, k, command, w):
+    """Gauss-Seidel sweeps until no end velocity changes."""
+    n = fpar.shape[0]
     for _ in range(MAX_SWEEPS):
-        status, change = _sweep(fpar, inertia, r0, f, k, c, kk, u0, lim, w)
+        status, change = _sweep(fpar, inertia, r0, f, k, command, w)
         if status != OK:
             return status
-        if n == 1:
-            return OK
         largest = 0.0
         for i in range(n):
             largest = max(largest, abs(w[_V1, i]))
@@ -258,20 +275,19 @@ def _sweeps(fpar, inertia, r0, f, k, c, kk, u0, lim, w):
 
 
 @njit(cache=True)
-def step_inverse(fpar, inertia, r0, c, kk):
+def step_inverse(fpar, inertia, r0, command):
     """S^-1 (N, N) of the unsaturated step's linear system S v_(k+1) = rhs,
     S = 2 M / dt + r0 + diag(c + (C_h + k) dt / 2), for one command set (c, k) per flap:
     column by column, so that a run with fixed commands solves each step by one product."""
+    c, kk = command[0], command[1]
     n = c.shape[0]
-    dt = fpar[0, P_DT]
-    if n == 1:  # one flap takes the closed form (its own SINGULAR check), never this
-        return np.full((1, 1), np.nan)
+    dt = fpar[0, P.dt]
     s, m, sinv = np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
     unit, x, y = np.zeros(n), np.empty(n), np.empty(n)
     for i in range(n):
         for j in range(n):
             s[i, j] = inertia[i, j] + r0[i, j]
-        s[i, i] += c[i] + (fpar[i, P_C] + kk[i]) * 0.5 * dt
+        s[i, i] += c[i] + (fpar[i, P.stiffness] + kk[i]) * 0.5 * dt
     for col in range(n):
         unit[col] = 1.0
         solve_small(s, unit, x, m, y)
@@ -281,13 +297,14 @@ def step_inverse(fpar, inertia, r0, c, kk):
 
 
 @njit(cache=True, inline="always")
-def _linear_solve(fpar, sinv, f, k, c, kk, u0, lim, w):
+def _linear_solve(fpar, sinv, f, k, command, w):
     """The step's equations as one linear system (every PTO unsaturated, no drag): v1 = S^-1 rhs, th1, p1.
     Returns whether that holds (else v1 is only a first guess for the sweeps)."""
+    c, kk, u0, lim = command
     n = c.shape[0]
-    dt = fpar[0, P_DT]
+    dt = fpar[0, P.dt]
     for i in range(n):  # the right-hand side in th1's row, free until the end
-        w[_TH1, i] = f[k, i] + u0[i] - w[_HP, i] + w[_IVP, i] - (fpar[i, P_C] + kk[i]) * w[_THH, i]
+        w[_TH1, i] = f[k, i] + u0[i] - w[_HP, i] + w[_IVP, i] - (fpar[i, P.stiffness] + kk[i]) * w[_THH, i]
     for i in range(n):
         v = 0.0
         for j in range(n):
@@ -297,20 +314,21 @@ def _linear_solve(fpar, sinv, f, k, c, kk, u0, lim, w):
     for i in range(n):
         w[_TH1, i] = w[_THH, i] + 0.5 * dt * w[_V1, i]
         w[_P1, i] = -(c[i] * w[_V1, i] + kk[i] * w[_TH1, i]) + u0[i]
-        linear &= fpar[i, P_DRAG] == 0.0 and -lim[i] <= w[_P1, i] <= lim[i]
+        linear &= fpar[i, P.drag] == 0.0 and -lim[i] <= w[_P1, i] <= lim[i]
     return linear
 
 
 @njit(cache=True, inline="always")
-def solve_array_step(fpar, coupled, st, ist, f, fs, k, c, kk, u0, lim, sinv, w, out):
-    """The coupled step t_k -> t_{k+1} with the excitation f[k], fs[k] (one value per flap) and the
-    memory in w[_HP], w[_HS]. st[0..3] = theta, theta', theta'', PTO torque (rows, one column per
-    flap); ist = [k, ring head, failing flap]; coupled = (M, M^-1, surge A_inf, 2 M / dt, r0, r0s)
-    (N, N) each; sinv = :func:`step_inverse` of this command set; w (10, N) scratch rows (indexed,
-    not sliced: no array views per step); out (N, n_fields). Returns a status."""
-    mass, mass_inv, mass_s, inertia, r0, r0s = coupled
+def solve_array_step(fpar, cm, st, ist, f, fs, k, command, sinv, w, out):
+    """The coupled step of N > 1 flaps t_k -> t_{k+1} with the excitation f[k], fs[k] (one value per
+    flap) and the memory in w[_HP], w[_HS]. st[0..3] = theta, theta', theta'', PTO torque (rows, one
+    column per flap); sinv = :func:`step_inverse` of this command set; w (10, N) scratch rows
+    (indexed, not sliced: no array views per step); cm: the :class:`CoupledMatrices`; out (N,
+    n_fields). Returns a status."""
+    mass, mass_inv, mass_s, inertia, r0, r0s = cm
+    c, kk, u0, lim = command
     n = c.shape[0]
-    dt = fpar[0, P_DT]
+    dt = fpar[0, P.dt]
     for i in range(n):
         if not (math.isfinite(f[k, i]) and math.isfinite(fs[k, i])):
             ist[2] = i
@@ -318,12 +336,9 @@ def solve_array_step(fpar, coupled, st, ist, f, fs, k, c, kk, u0, lim, sinv, w, 
     for i in range(n):  # the new command acts from t_k on: theta'' jumps by M^-1 (its torque change)
         w[_DP, i] = min(max(-(c[i] * st[1, i] + kk[i] * st[0, i]) + u0[i], -lim[i]), lim[i]) - st[3, i]
     for i in range(n):
-        if n == 1:
-            da = w[_DP, 0] / mass[0, 0]  # the single flap's division
-        else:
-            da = 0.0
-            for j in range(n):
-                da += mass_inv[i, j] * w[_DP, j]
+        da = 0.0
+        for j in range(n):
+            da += mass_inv[i, j] * w[_DP, j]
         w[_VP, i] = st[1, i] + 0.5 * dt * (st[2, i] + da)
         w[_THH, i] = st[0, i] + 0.5 * dt * st[1, i]
     for i in range(n):
@@ -331,10 +346,8 @@ def solve_array_step(fpar, coupled, st, ist, f, fs, k, c, kk, u0, lim, sinv, w, 
         for j in range(n):
             ivp += inertia[i, j] * w[_VP, j]
         w[_IVP, i] = ivp
-    if n == 1 or not _linear_solve(fpar, sinv, f, k, c, kk, u0, lim, w):
-        if n == 1:
-            w[_V1, 0] = w[_VP, 0]  # else the linear solution is the first guess
-        status = _sweeps(fpar, inertia, r0, f, k, c, kk, u0, lim, w)
+    if not _linear_solve(fpar, sinv, f, k, command, w):  # the linear solution is the sweeps' first guess
+        status = _sweeps(fpar, inertia, r0, f, k, command, w)
         if status != OK:
             return status
     for i in range(n):
@@ -343,7 +356,7 @@ def solve_array_step(fpar, coupled, st, ist, f, fs, k, c, kk, u0, lim, sinv, w, 
         ist[2] = i
         if not (math.isfinite(v1) and math.isfinite(th1) and math.isfinite(a1)):
             return NON_FINITE
-        if abs(th1) > fpar[i, P_MAX_PITCH]:
+        if abs(th1) > fpar[i, P.max_pitch]:
             return BLOW_UP
         w[_A1, i] = a1
     ist[0] += 1
@@ -364,43 +377,72 @@ def write_rows(fpar, mass, mass_s, r0, r0s, t, st, f, fs, hp, hs, out):
             mem += r0[i, j] * st[1, j]
             mem_s += r0s[i, j] * st[1, j]
         write_row(fpar[i], t, st[0, i], st[1, i], st[2, i], f[i], mem + hp[i], fs[i], mem_s + hs[i], st[3, i], out[i])
-        if n > 1:
-            row = out[i]
-            for j in range(n):
-                if j != i:
-                    row[_ADDED_MASS] -= mass[i, j] * st[2, j]
-                    row[_ADDED_MASS_S] -= mass_s[i, j] * st[2, j]
-            row[_TOTAL] = row[5] + row[6] + row[7] + row[8] + row[9] + row[10]
-            row[_TOTAL_S] = row[12] + row[13] + row[14] + row[15] + row[16] + row[17]
+        row = out[i]
+        for j in range(n):
+            if j != i:
+                row[COLUMN.torque_added_mass] -= mass[i, j] * st[2, j]
+                row[COLUMN.force_surge_added_mass] -= mass_s[i, j] * st[2, j]
+        write_totals(row)
 
 
 @njit(cache=True, inline="always")
-def advance_array(fpar, coupled, conv, fdl, hist, st, ist, f, fs, k, c, kk, u0, lim, sinv, work, out):
-    """One step with the convolution memory (:func:`memory`, into work's memory rows) and the
-    excitation f[k], fs[k]; the history takes the new rates on success. work: (10, N) scratch."""
-    n = c.shape[0]
-    head = ist[1]
-    memory(conv, fdl, hist, head, ist[0] + 1, work)
-    status = solve_array_step(fpar, coupled, st, ist, f, fs, k, c, kk, u0, lim, sinv, work, out)
+def push_rates(hist, ist, st):
+    """The new rates st[1] into the ring (both copies), its head one on."""
+    length = hist.shape[0] // 2
+    head = ist[1] + 1 if ist[1] + 1 < length else 0
+    for j in range(hist.shape[1]):
+        hist[head, j] = st[1, j]
+        hist[head + length, j] = st[1, j]
+    ist[1] = head
+
+
+@njit(cache=True, inline="always")
+def advance_one(par, cm, m, st, ist, f, fs, command, out):
+    """One flap's step with its excitation f, fs at t_{k+1}: the single flap's
+    (:func:`oswec_ros.dynamics.kernels.run_convolution`'s operations in its order) on the ring's
+    last L - 1 rates, its memory summed by blocks of MEMORY_BLOCK from t = 0. ``command``: (c, k,
+    u0, limit) of the flap (scalars); cm, m: the :class:`CoupledMatrices`, :class:`ArrayMemory`; out:
+    its row. Returns a status."""
+    k = ist[0]
+    rates = m.hist.reshape(-1)  # (2L, 1): one column, contiguous
+    newest = ist[1] + m.hist.shape[0] // 2  # its second copy: the last L - 1 rates end there
+    kr, ksr, block = m.kd[0], m.kd[1], m.block
+    d = k % MEMORY_BLOCK
+    if d == 0:
+        window = rates[newest + 1 - kr.shape[0]:newest + 1]
+        block_memory(kr, window, block[0])
+        block_memory(ksr, window, block[1])
+    hp = step_memory(kr, block[0], rates, newest, d)
+    hs = step_memory(ksr, block[1], rates, newest, d)
+    ist[2] = 0
+    if not (math.isfinite(f) and math.isfinite(fs)):
+        return BAD_EXCITATION
+    r0, r0s = cm.r0[0, 0], cm.r0s[0, 0]
+    status, th1, v1, a1, p1 = solve_step(par, st[0, 0], st[1, 0], st[2, 0], st[3, 0], f, command, hp, r0)
     if status == OK:
-        length = hist.shape[0] // 2
-        head = head + 1 if head + 1 < length else 0
-        for j in range(n):
-            hist[head, j] = st[1, j]
-            hist[head + length, j] = st[1, j]
-        ist[1] = head
+        ist[0] = k + 1
+        st[0, 0], st[1, 0], st[2, 0], st[3, 0] = th1, v1, a1, p1
+        write_row(par, ist[0] * par[P.dt], th1, v1, a1, f, r0 * v1 + hp, fs, r0s * v1 + hs, p1, out)
     return status
 
 
 @njit(cache=True)
-def run_array(fpar, coupled, conv, fdl, hist, st, ist, f, fs, offset, count, c, kk, u0, lim, work, out):
-    """``count`` steps with fixed commands; excitation f[offset + i] (one value per flap) at the end of step i.
-    The step API takes this with count 1: one set of operations for both. Returns (steps done,
-    status of the failing step or 0)."""
-    sinv = step_inverse(fpar, coupled[3], coupled[4], c, kk)
+def run_array(fpar, coupled, mem, st, ist, f, fs, offset, count, command, work, out):
+    """``count`` steps with fixed commands; excitation f[offset + i] (one value per flap) at the end
+    of step i, rows into out[i] (N, n_fields); work: (10, N) scratch. The step API takes this with
+    count 1: one set of operations for both. Returns (steps done, status of the failing step or 0)."""
+    cm, m = CoupledMatrices(*coupled), ArrayMemory(*mem)  # once per call: each costs reference counts
+    one = fpar.shape[0] == 1
+    sinv = np.empty((0, 0)) if one else step_inverse(fpar, cm.inertia, cm.r0, command)
+    flap = (command[0][0], command[1][0], command[2][0], command[3][0])  # one flap's command, as scalars
     for i in range(count):
-        status = advance_array(fpar, coupled, conv, fdl, hist, st, ist, f, fs, offset + i, c, kk, u0, lim, sinv,
-                               work, out[i])
+        k = offset + i
+        if one:
+            status = advance_one(fpar[0], cm, m, st, ist, f[k, 0], fs[k, 0], flap, out[i, 0])
+        else:
+            memory(m, ist[1], ist[0] + 1, work)
+            status = solve_array_step(fpar, cm, st, ist, f, fs, k, command, sinv, work, out[i])
         if status != OK:
             return i, status
+        push_rates(m.hist, ist, st)
     return count, OK
