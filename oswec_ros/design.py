@@ -45,7 +45,8 @@ from typing import Callable
 import numpy as np
 import yaml
 
-from .config import CONFIG_DIR, BaseGeometry, DeviceConfig, FlapGeometry, HydroSettings, MassProperties, PtoConfig
+from .config import (CONFIG_DIR, BaseGeometry, DeviceConfig, FlapGeometry, HydroSettings, MassProperties, PtoConfig,
+                     WaveSpec)
 from .progress import Progress
 
 FREEBOARD = 1.0     # [m] flap top above still water (the study)
@@ -156,9 +157,9 @@ def evaluate_width(hydro, sea: SeaState, *, n_components: int = 200) -> WidthRes
     """Frequency-domain mean power of a flap with the optimal passive PTO in the sea state."""
     from .frequency import optimal_passive_damping, passive_mean_power
     from .power import capture_factor, capture_width, incident_energy_flux
-    from .waves import irregular_wave
+    from .waves import wave_field
 
-    wave = irregular_wave(sea.hm0, sea.tp, n_components=n_components, water_depth=sea.depth, ramp_time=0.0)
+    wave = wave_field(WaveSpec(hs=sea.hm0, tp=sea.tp, n_components=n_components, ramp_time=0.0), water_depth=sea.depth)
     c = optimal_passive_damping(hydro, wave)
     power = passive_mean_power(hydro, wave, c)
     flux = incident_energy_flux(wave, water_depth=sea.depth, rho=hydro.rho, g=hydro.g)

@@ -2,7 +2,7 @@
 
 A run is one time-domain simulation (:class:`oswec_ros.dynamics.plant.Plant`
 with the registry's damper, :class:`oswec_ros.control.passive.Damper`) of a seeded irregular
-sea (:func:`oswec_ros.waves.irregular_wave`) at the bin centre: Hm0, and
+sea (a :class:`oswec_ros.config.WaveSpec`, :func:`oswec_ros.waves.wave_field`) at the bin centre: Hm0, and
 Tp = Te / alpha for the spectral shape. Its capture width is the mean absorbed
 power after the ramp over the incident flux of the simulated sea (the shared
 figures of :mod:`oswec_ros.power`). Components above the hydro band carry no
@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..config import WaveSpec
 from ..control import ControllerPto, plant_description
 from ..control.passive import Damper
 from ..dynamics import OUTPUT_FIELDS, DivergenceError, RadiationKernel, radiation_kernel
@@ -29,7 +30,7 @@ from ..dynamics.plant import Plant
 from ..frequency import optimal_passive_damping, passive_mean_power
 from ..hydro.coefficients import HingeHydro
 from ..power import incident_energy_flux, max_abs, summarize
-from ..waves import WaveField, irregular_wave
+from ..waves import WaveField, wave_field
 from .settings import AepSettings
 
 #: values returned per run, in this order
@@ -74,9 +75,9 @@ def within_band(wave: WaveField, hydro: HingeHydro) -> WaveField:
 
 def bin_wave(hydro: HingeHydro, hm0: float, tp: float, seed: int, settings: AepSettings) -> WaveField:
     """The seeded sea of a run, in the hydro's depth."""
-    return irregular_wave(hm0, tp, spectrum=settings.spectrum, gamma=settings.gamma, seed=int(seed),
-                          n_components=settings.n_components, ramp_time=settings.ramp_time,
-                          water_depth=hydro.water_depth)
+    spec = WaveSpec(hs=hm0, tp=tp, spectrum=settings.spectrum, gamma=settings.gamma, seed=int(seed),
+                    n_components=settings.n_components, ramp_time=settings.ramp_time)
+    return wave_field(spec, water_depth=hydro.water_depth)
 
 
 @dataclass(frozen=True)
