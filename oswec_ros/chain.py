@@ -25,7 +25,7 @@ from .hydro.coefficients import HingeHydro
 from .power import PowerSummary, capture_factor, cumulative_energy, incident_energy_flux, max_abs, running_mean, summarize
 from .progress import Progress
 from .pto import Limits, PtoModel
-from .spec import DEFAULT_SETTINGS
+from .spec import DEFAULT_SETTINGS, whole_steps
 from .waves import WaveField
 
 _DESCRIPTIONS = {
@@ -183,9 +183,7 @@ def simulate(hydro: HingeHydro, wave: WaveField | ExcitationSeries | None, pto_m
     the loads). ``radiation``: 'convolution' or 'state_space'. ``progress``: see
     :mod:`oswec_ros.progress` (the time steps done).
     """
-    n_steps = int(round(duration / dt))
-    if n_steps < 1 or abs(n_steps * dt - duration) > 1e-6 * dt:
-        raise ValueError(f"duration ({duration} s) must be a positive multiple of dt ({dt} s)")
+    n_steps = whole_steps(duration, dt)
     plant = Plant(hydro, wave, dt, limits=limits, pitch0=pitch0, pitch_rate0=pitch_rate0, drag=drag,
                   kernel=kernel, water_depth=water_depth, radiation=radiation)
     rows = np.empty((n_steps + 1, 1, len(OUTPUT_FIELDS)))

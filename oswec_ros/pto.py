@@ -114,6 +114,14 @@ class Limits:
         """The limits of a :class:`oswec_ros.config.PtoConfig` (its None: no limit)."""
         return cls(torque_limit=pto.torque_limit or math.inf, stroke_limit=pto.stroke_limit or math.inf)
 
+    def overridden(self, torque_limit: float | None = None, stroke_limit: float | None = None) -> "Limits":
+        """These limits with a run's overrides: None keeps this one, 0 is none (a value [N m], [rad])."""
+        def value(given, own):
+            return own if given is None else (given or math.inf)
+
+        return Limits(torque_limit=value(torque_limit, self.torque_limit),
+                      stroke_limit=value(stroke_limit, self.stroke_limit))
+
     @property
     def gains(self) -> dict[str, float]:
         """The finite limits, for a run summary."""

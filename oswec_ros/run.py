@@ -71,6 +71,7 @@ def array_twin_summary(flaps: list[TwinSummary], positions) -> TwinSummary:
 
 
 def _power_lines(r: dict) -> list[str]:
+    note = validity_note(r)
     return [
         f"  mean absorbed power {r['mean_power'] / 1e3:.4g} kW over {r['window_start']:.0f}-"
         f"{r['window_end']:.0f} s, incident {r['incident_power'] / 1e3:.4g} kW "
@@ -79,7 +80,7 @@ def _power_lines(r: dict) -> list[str]:
         f"(with its optimal passive damping: {100 * r['optimal_passive_capture_factor']:.3g} %)",
         f"  max |pitch| {r['max_abs_pitch']:.4g} rad, max |PTO torque| "
         f"{r['max_abs_torque_pto'] / 1e3:.4g} kN m",
-    ] + ([f"  VALIDITY: {validity_note(r)}"] if validity_note(r) else [])
+    ] + ([f"  VALIDITY: {note}"] if note else [])
 
 
 def _array_lines(s: dict) -> list[str]:

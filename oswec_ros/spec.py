@@ -27,6 +27,14 @@ DEFAULT_DEVICE = Path("config/devices/wecsim_oswec.yaml")
 RADIATION_KINDS = ("convolution", "state_space")
 
 
+def whole_steps(duration: float, dt: float) -> int:
+    """The number of steps of ``dt`` [s] in ``duration`` [s]; ValueError unless it is a whole number >= 1."""
+    n = round(duration / dt)
+    if n < 1 or abs(n * dt - duration) > 1e-6 * dt:
+        raise ValueError(f"duration ({duration} s) must be a positive multiple of dt ({dt} s)")
+    return int(n)
+
+
 class RunSettings(StrictModel):
     """How long and how finely a run is stepped, and what it takes the mean over."""
 
@@ -40,14 +48,12 @@ class RunSettings(StrictModel):
 
     @model_validator(mode="after")
     def _whole_steps(self):
-        n = round(self.duration / self.dt)
-        if n < 1 or abs(n * self.dt - self.duration) > 1e-6 * self.dt:
-            raise ValueError(f"duration ({self.duration} s) must be a positive multiple of dt ({self.dt} s)")
+        whole_steps(self.duration, self.dt)
         return self
 
     @property
     def n_steps(self) -> int:
-        return int(round(self.duration / self.dt))
+        return whole_steps(self.duration, self.dt)
 
 
 class RunSpec(StrictModel):
@@ -90,13 +96,7 @@ class RunSpec(StrictModel):
     def limits(self, device):
         """The machine's :class:`oswec_ros.pto.Limits`: the device file's, with this spec's over them."""
         from .pto import Limits
-        own = Limits.of_pto(device.pto)
-
-        def value(given, device_value):
-            return device_value if given is None else (given or math.inf)
-
-        return Limits(torque_limit=value(self.torque_limit, own.torque_limit),
-                      stroke_limit=value(self.stroke_limit, own.stroke_limit))
+        return Limits.of_pto(device.pto).overridden(self.torque_limit, self.stroke_limit)
 
     def controller_call(self, device) -> tuple[str, dict]:
         """(registry name, parameters) of what drives the PTO: :attr:`controller`, else the PTO law."""

@@ -35,7 +35,7 @@ def test_reactive_power_and_limits_cost_score():
     assert full.denominator == pytest.approx(base.denominator + 2)
     assert base.value < criterion(np.full(100, 5e3), np.zeros(100), np.zeros(100), stroke_limit=1.0,
                                   torque_limit=1.0).value * 10  # net 5 kW absorbed either way
-    assert final_score([base, full]) == pytest.approx((base.value + full.value) / 2)
+    assert final_score([base.value, full.value]) == pytest.approx((base.value + full.value) / 2)
 
 
 @pytest.mark.parametrize("kwargs, message", [

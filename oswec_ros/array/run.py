@@ -21,6 +21,7 @@ from ..dynamics import ExcitationSeries
 from ..progress import Progress
 from ..dynamics.plant import Plant
 from ..pto import Limits, PtoModel
+from ..spec import DEFAULT_SETTINGS, whole_steps
 from ..waves import WaveField
 from ..dynamics.radiation import ArrayKernel
 from ..hydro.coefficients import ArrayHydro
@@ -68,15 +69,14 @@ def array_ptos(array: FlapArray, hydro: ArrayHydro, dt: float = 0.1, wave: WaveF
 
 
 def simulate_array(hydro: ArrayHydro, wave: WaveField | Sequence[ExcitationSeries] | None,
-                   pto_models: Sequence[PtoModel], duration: float = 400.0, dt: float = 0.1, *,
+                   pto_models: Sequence[PtoModel], duration: float = DEFAULT_SETTINGS.duration,
+                   dt: float = DEFAULT_SETTINGS.dt, *,
                    limits: Limits | Sequence[Limits] | None = None, window_start: float | None = None, drag=0.0,
                    pitch0=0.0, pitch_rate0=0.0, kernel: ArrayKernel | None = None, water_depth: float | None = None,
                    progress: Progress | None = None) -> ArrayResult:
     """Run ``duration`` [s] at ``dt`` [s] with one PTO law per flap under ``limits`` (one, or one
     per flap); options as :func:`oswec_ros.chain.simulate`."""
-    n_steps = int(round(duration / dt))
-    if n_steps < 1 or abs(n_steps * dt - duration) > 1e-6 * dt:
-        raise ValueError(f"duration ({duration} s) must be a positive multiple of dt ({dt} s)")
+    n_steps = whole_steps(duration, dt)
     plant = Plant(hydro, wave, dt, limits=limits, pitch0=pitch0, pitch_rate0=pitch_rate0, drag=drag, kernel=kernel,
                   water_depth=water_depth)
     if progress is not None:

@@ -26,7 +26,7 @@ from .adapter import ControllerPto, plant_description
 from ..pto import Limits
 from .limits import constrained_bound, unconstrained_limit
 from .registry import ControllerError, load_controller
-from .wecccomp import DEFAULT_EFFICIENCY, criterion
+from .wecccomp import DEFAULT_EFFICIENCY, criterion, final_score
 
 
 @dataclass(frozen=True)
@@ -190,7 +190,7 @@ def write_report(out: Path, spec: str, params: dict, limits: Limits, runs, devic
 def _final(scores) -> float | None:
     """The competition's final score: the mean EC over the seas [W]; None without the limits."""
     ecs = [s.ec for s in scores]
-    return None if any(math.isnan(e) for e in ecs) else float(np.mean(ecs))
+    return None if any(math.isnan(e) for e in ecs) else final_score(ecs)
 
 
 def _json(v):

@@ -67,9 +67,9 @@ def criterion(absorbed, pitch, torque, *, stroke_limit: float, torque_limit: flo
     return Criterion(p_mean, p_abs, x95, f95, denominator, p_mean / denominator)
 
 
-def final_score(criteria) -> float:
-    """The competition's final score [W]: the mean of EC_n over the seas."""
-    values = [c.value for c in criteria]
+def final_score(values) -> float:
+    """The competition's final score [W]: the mean of the seas' EC_n [W]."""
+    values = list(values)
     if not values:
         raise ValueError("no sea to score")
     return float(np.mean(values))

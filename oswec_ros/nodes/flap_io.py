@@ -19,6 +19,7 @@ from rosgraph_msgs.msg import Clock
 from oswec_interfaces.msg import FlapState, PowerReport, SeaState
 
 from ..record.schema import flap_topic
+from ..spec import DEFAULT_SETTINGS
 from ..waves import SeaAtSteps
 from .base import STEP_QOS, Param, not_yet_listening, one_of, positive, unmatched
 from .convert import StepMessages
@@ -30,7 +31,7 @@ PTO_TOPIC = "/pto_command"
 
 FLAP_PARAMS = (
     DEVICE_PARAM, ARRAY_PARAM, DT_PARAM, RUN_ID_PARAM, HYDRO_CACHE_PARAM, TORQUE_LIMIT_PARAM, STROKE_LIMIT_PARAM,
-    Param("duration", 400.0, "simulated time [s]", positive, "> 0 [s]"),
+    Param("duration", DEFAULT_SETTINGS.duration, "simulated time [s]", positive, "> 0 [s]"),
     Param("mode", "lockstep", "lockstep | realtime", one_of("lockstep", "realtime"), "'lockstep' or 'realtime'"),
     Param("command_timeout", 2.0, "wall time to wait for a PTO command [s]", positive, "> 0 [s]"),
     Param("fallback", "zero", "torque when no command came: zero | hold", one_of("zero", "hold"), "'zero' or 'hold'"),

@@ -25,11 +25,12 @@ from rclpy.parameter import Parameter
 
 from ..config import (CONFIG_DIR, OFF, REPO_ROOT, ConfigError, DeviceConfig, FieldSchema, field_errors, field_schemas,
                       load_device)
+from ..spec import DEFAULT_SETTINGS
 from .base import Param, ParameterError, positive
 
 DEVICE_PARAM = Param("device", str(CONFIG_DIR / "devices" / "wecsim_oswec.yaml"),
                      "device YAML (geometry, mass, hydro settings, PTO)")
-DT_PARAM = Param("dt", 0.1, "simulation time step [s]", positive, "> 0 [s]")
+DT_PARAM = Param("dt", DEFAULT_SETTINGS.dt, "simulation time step [s]", positive, "> 0 [s]")
 HYDRO_CACHE_PARAM = Param("hydro_cache", "", "hydro database cache folder; empty = the default")
 ARRAY_PARAM = Param("array", "", "array file (N flaps of one design, config/devices/arrays/); empty = "
                     "the single flap of 'device'. Each flap's topics are in its namespace /flap_N")
@@ -75,13 +76,11 @@ def plant_limits(p: dict, pto):
     """The :class:`oswec_ros.pto.Limits` of the ``torque_limit`` and ``stroke_limit`` parameters in
     ``p`` over a device's (or an array flap's) PtoConfig ``pto``."""
     from ..pto import Limits
-    device = Limits.of_pto(pto)
 
-    def value(name: str, own: float) -> float:
-        return own if p[name] == DEVICE_LIMIT else (p[name] or math.inf)
+    def given(name: str):
+        return None if p[name] == DEVICE_LIMIT else p[name]
 
-    return Limits(torque_limit=value("torque_limit", device.torque_limit),
-                  stroke_limit=value("stroke_limit", device.stroke_limit))
+    return Limits.of_pto(pto).overridden(given("torque_limit"), given("stroke_limit"))
 
 
 def load_array_param(value: str):
