@@ -144,9 +144,15 @@ class SteppingPolicy:
     def begin(self, now: float) -> tuple[StepOutput, ...]:
         """States 0 go out at wall time ``now`` [s]: the command timeout counts from here, not from
         construction (building the simulator can take seconds on a loaded machine). Returns them."""
-        self.waiting_since = now
+        self.sent(now)
         self.last_heard = [now] * self.n_flaps
         return self.sim.outputs
+
+    def sent(self, now: float) -> None:
+        """A step's states went out at wall time ``now`` [s]: the command timeout counts from here, so
+        the plant's own step (numba compiling it on a first run, a loaded machine) is not the
+        controller's lateness."""
+        self.waiting_since = now
 
     @property
     def steps_per_tick(self) -> int:

@@ -82,6 +82,7 @@ class FlapDynamicsNode(TwinNode):
             if step.fallback:
                 self.get_logger().warning(step.fallback, throttle_duration_sec=2.0)
             self.pubs.publish(step.outputs, self.policy.readings)
+            self.policy.sent(time.monotonic())
             self.done = step.last
         return step is not None and not self.done
 
