@@ -230,6 +230,17 @@ def test_the_command_timeout_counts_from_the_first_state_not_from_construction()
     assert p.on_tick(ms(7100.0), True).fallback is not None
 
 
+def test_the_command_timeout_counts_from_when_the_states_went_out():
+    """A first run compiles the plant's step: the command came at 0 ms, the step's states went out
+    at 5 s; the controller's next command is awaited from there, not from its previous one."""
+    p = policy()
+    p.begin(0.0)
+    assert p.on_command(0, GOOD, 0.0) is not None  # the plant steps (here: seconds of JIT)
+    p.sent(ms(5000.0))
+    assert p.on_tick(ms(6000.0), True) is None and faults(p) == {}
+    assert p.on_tick(ms(7100.0), True).fallback is not None
+
+
 # ---------------------------------------------------------------- the plant's own duties
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_a_second_command_for_one_step_ends_the_run_refused(mode):
